@@ -1,0 +1,34 @@
+"""canopy's learning core: dual-branch Q-network, DRQN*, the policy and the EDDQN / DDQN* / DQN* losses."""
+
+from modules.action_control import ActionControl, action_counts
+from modules.algorithms import ALGOS, check_algo, make_loss, make_q_network
+from modules.drqn import DRQNet
+from modules.exploration import ValidEGreedyModule
+from modules.hyperparameters import LearnerConfig
+from modules.learner import Learner, make_learner
+from modules.losses import DDQNStarLoss, DQNStarLoss, EDDQNLoss
+from modules.policy import make_policy
+from modules.q_network import DualBranchEncoder, DualBranchNet, DualBranchQNet
+from modules.q_targets import QTargetEstimator
+
+__all__ = [
+    "ALGOS",
+    "ActionControl",
+    "DDQNStarLoss",
+    "DQNStarLoss",
+    "DRQNet",
+    "DualBranchEncoder",
+    "DualBranchNet",
+    "DualBranchQNet",
+    "EDDQNLoss",
+    "LearnerConfig",
+    "Learner",
+    "QTargetEstimator",
+    "ValidEGreedyModule",
+    "action_counts",
+    "check_algo",
+    "make_learner",
+    "make_loss",
+    "make_policy",
+    "make_q_network",
+]

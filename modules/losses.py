@@ -1,0 +1,121 @@
+"""DQN*, DDQN* and EDDQN losses (Section "Learning Setting", Eqs. ddqn and eddqn): one loss, three targets.
+
+All three are TorchRL's ``DQNLoss`` (MSE between ``Q(s, a)`` and a TD(0) target, hard target copies via
+``HardUpdate``); a variant only sets the two class attributes that :class:`modules.q_targets.QTargetEstimator`
+reads: who picks the next action (``double``) and the sign of the bootstrap (``bootstrap_sign``).
+DRQN* uses :class:`DQNStarLoss` with a recurrent network (:class:`modules.drqn.DRQNet`) on
+``[batch, time]`` slices.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from tensordict.utils import NestedKey
+from torchrl.data import Categorical, TensorSpec
+from torchrl.modules import QValueActor, set_recurrent_mode
+from torchrl.objectives import DQNLoss, ValueEstimators
+
+from modules.q_network import NUM_ACTIONS
+from modules.q_targets import QTargetEstimator, is_recurrent, training_mode
+
+
+class DQNStarLoss(DQNLoss):
+    """DQN*: ``y = r + γ·max_a Q̂(s', a)``, the frozen target network's max (Section "Learning Setting").
+
+    Args:
+        q_network: a module writing ``"action_value"`` (:class:`DualBranchQNet` or :class:`DRQNet`). The loss
+            wraps it in an unmasked ``QValueActor``: ``Q(s, a)`` of the stored action is read from the raw
+            Q-values, so an invalid move taken without correction (computer-vision phase) is still fitted to
+            its −0.75 / −1.5 reward instead of to a masked ``-inf``.
+
+    Keyword Args:
+        gamma: discount γ (0.95).
+        mask_next_action: the next-state argmax only considers the next state's valid moves.
+        action_mask_key: where the valid moves are.
+        action_spec: the env's action spec (``Categorical(4)`` by default).
+        loss_function: ``"l2"`` (the paper's MSE), ``"l1"`` or ``"smooth_l1"``.
+
+    The Q-network runs with dropout on for ``Q(s, a)`` (as Keras' ``fit``) when the loss is in train mode,
+    and with dropout off for the bootstrap (as Keras' ``predict``), whatever mode the shared policy left.
+    """
+
+    double: ClassVar[bool] = False
+    """Pick the next action with the online network (double Q-learning) rather than the target network."""
+    bootstrap_sign: ClassVar[float] = 1.0
+    """+1: add the discounted bootstrap value; −1: subtract it (EDDQN)."""
+
+    def __init__(
+        self,
+        q_network: TensorDictModuleBase,
+        *,
+        gamma: float = 0.95,
+        mask_next_action: bool = True,
+        action_mask_key: NestedKey = "action_mask",
+        action_spec: TensorSpec | None = None,
+        loss_function: str = "l2",
+    ) -> None:
+        action_spec = Categorical(NUM_ACTIONS) if action_spec is None else action_spec
+        # double_dqn stays False: the estimator forms every target, DQNLoss's own double path is not used.
+        super().__init__(
+            QValueActor(q_network, spec=action_spec),
+            loss_function=loss_function,
+            delay_value=True,
+            double_dqn=False,
+            action_space=action_spec,
+        )
+        self.recurrent = is_recurrent(q_network)
+        self._estimator_kwargs = {
+            "gamma": gamma,
+            "next_action_mask_key": action_mask_key if mask_next_action else None,
+        }
+        self.make_value_estimator()
+
+    def make_value_estimator(self, value_type: ValueEstimators | None = None, **hyperparams) -> DQNStarLoss:
+        """(Re)build the TD(0) target estimator; ``hyperparams`` (e.g. ``gamma``) update the current ones."""
+        if value_type not in (None, ValueEstimators.TD0):
+            raise ValueError(f"{type(self).__name__} forms TD(0) targets only; got value_type={value_type}")
+        self._estimator_kwargs.update(hyperparams)
+        self._value_estimator = QTargetEstimator(
+            value_network=self.value_network,
+            double=self.double,
+            bootstrap_sign=self.bootstrap_sign,
+            action_value_key=self.tensor_keys.action_value,
+            **self._estimator_kwargs,
+        )
+        self._forward_value_estimator_keys()
+        return self
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDict:
+        """MSE of ``Q(s_i, a_i)`` against ``y_i`` (Algorithm 1, "Calculate the loss"); writes ``td_error``."""
+        if self.recurrent and tensordict.ndim < 2:
+            raise ValueError(
+                "DRQN* learns on [batch, time] slices; reshape the SliceSampler batch to "
+                f"(num_slices, slice_len); got batch_size {tuple(tensordict.batch_size)}"
+            )
+        with set_recurrent_mode(True), training_mode(self.value_network, self.training):
+            return super().forward(tensordict)
+
+
+class DDQNStarLoss(DQNStarLoss):
+    """DDQN* (Eq. ddqn): ``y = r + γ·Q̂(s', argmax_a Q(s', a))`` — van Hasselt et al.'s double DQN.
+
+    The online network θ picks the next action and the frozen target network θ̂ evaluates it; θ̂ is only
+    ever a copy of θ. The paper's sentence "in DDQN*, the target network θ̂ is in fact, optimised" is a
+    slip: in double DQN (and in Algorithm 1) the gradient flows through θ only.
+    """
+
+    double = True
+
+
+class EDDQNLoss(DDQNStarLoss):
+    """EDDQN (Eq. eddqn, Section "Extended Double Deep Q-Network"): ``y = r − γ·Q̂(s', argmax_a Q(s', a))``.
+
+    DDQN* with the bootstrap subtracted instead of added; terminal transitions are cut as usual
+    (``y = r``). The fixed point of a self-loop with reward r is ``r / (1 + γ)`` instead of DDQN*'s
+    ``r / (1 − γ)``, which is the "stabilised" Q-value decay of the paper's box plots.
+    """
+
+    bootstrap_sign = -1.0

@@ -1,0 +1,48 @@
+"""The acting policy of Algorithm 1: greedy Q-values → ε-greedy over the valid moves → action control.
+
+The greedy argmax is taken over all four actions by default (``greedy_masked=False``), as Algorithm 1
+writes ``argmax_{a ∈ A}``: the model may then predict a move outside P_a ∪ P_r, which the env punishes
+(computer-vision training, correction off) or the correction replaces (missions, correction on).
+``greedy_masked=True`` hands the mask to TorchRL's ``QValueModule`` instead, so the argmax is over the
+valid moves only and the correction can never fire.
+"""
+
+from __future__ import annotations
+
+from tensordict.nn import TensorDictModuleBase, TensorDictSequential
+from tensordict.utils import NestedKey
+from torchrl.data import Categorical, TensorSpec
+from torchrl.modules import QValueActor
+
+from modules.action_control import ActionControl
+from modules.exploration import ValidEGreedyModule
+from modules.q_network import NUM_ACTIONS
+
+
+def make_policy(
+    q_network: TensorDictModuleBase,
+    *,
+    epsilon: float = 0.1,
+    correction: bool = False,
+    greedy_masked: bool = False,
+    action_spec: TensorSpec | None = None,
+    action_mask_key: NestedKey = "action_mask",
+    target_distance_key: NestedKey = "target_distance",
+) -> TensorDictSequential:
+    """QValueActor(q_network) → ValidEGreedyModule(ε) → ActionControl(correction), in eval mode.
+
+    Training: ``epsilon=0.1, correction=False``; missions: ``epsilon=0.05, correction=True`` (Table
+    hyper-parameters, Section "Policy for action control"). Eval mode because the authors act with Keras'
+    ``predict`` (no dropout); the losses set the mode they need per pass. Writes ``action``,
+    ``explored`` and ``corrected`` (see :func:`modules.action_control.action_counts`).
+    """
+    action_spec = Categorical(NUM_ACTIONS) if action_spec is None else action_spec
+    actor = QValueActor(
+        q_network, spec=action_spec, action_mask_key=action_mask_key if greedy_masked else None
+    )
+    policy = TensorDictSequential(
+        actor,
+        ValidEGreedyModule(action_spec, epsilon, action_mask_key=action_mask_key),
+        ActionControl(correction, action_mask_key=action_mask_key, target_distance_key=target_distance_key),
+    )
+    return policy.eval()
