@@ -1,0 +1,32 @@
+"""UAV navigation environments: procedural worlds, the paper's grid method, TorchRL and gymnasium faces."""
+
+from __future__ import annotations
+
+import gymnasium
+
+from envs.config import MODES, EnvConfig
+from envs.core import NavigationCore
+from envs.forest_env import ForestEnv
+from envs.gym_env import UAVForestGymEnv
+from envs.navigation import Action, Navigator, Outcome, RewardTable, SearchArea, search_area_m2
+from envs.transforms import ResizeImage, default_transforms
+from envs.worlds import DOMAINS, World, make_world
+
+GYM_ID = "UAVForest-v0"
+if GYM_ID not in gymnasium.registry:
+    gymnasium.register(GYM_ID, entry_point="envs.gym_env:UAVForestGymEnv")
+
+
+def make_env(config: EnvConfig | None = None, transforms: bool = True, **overrides):
+    """A `ForestEnv`, with `default_transforms()` unless `transforms=False`."""
+    from torchrl.envs import TransformedEnv
+
+    env = ForestEnv(config, **overrides)
+    return TransformedEnv(env, default_transforms()) if transforms else env
+
+
+__all__ = [
+    "DOMAINS", "GYM_ID", "MODES", "Action", "EnvConfig", "ForestEnv", "NavigationCore", "Navigator", "Outcome",
+    "ResizeImage", "RewardTable", "SearchArea", "UAVForestGymEnv", "World", "default_transforms", "make_env",
+    "make_world", "search_area_m2",
+]

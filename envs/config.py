@@ -1,0 +1,126 @@
+"""Typed configuration of the UAV environment, checked before pybullet is touched."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from numbers import Integral, Real
+
+from envs.navigation import RewardTable
+from envs.worlds import DOMAINS
+
+MODES = ("computer_vision",)  # "multirotor" (physics) joins with the quadrotor model
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Everything that defines an environment; the defaults are the paper's training setting.
+
+    Worlds are crop-stable: the forest of one seed is the same wherever two worlds overlap, so a larger world
+    (a 400 m mission) contains the training area of a smaller one and extends it into unseen parts.
+    """
+
+    domain: str = "forest"  # world generator, one of envs.worlds.DOMAINS
+    seed: int = 0  # world seed: same seed, same world; another seed is another (unseen) region
+    mission_distance: float = 100.0  # start-goal distance d (m); the search area T_sa is d²/2
+    world_size: int | None = None  # side of the world (m); None fits T_sa plus a view margin on each side
+    mode: str = "computer_vision"  # computer_vision: the UAV teleports from cell to cell
+    random_start: bool = True  # every episode is a fresh mission from a random free cell (CV training)
+    start: tuple[int, int] | None = None  # fixed start cell ŝ (with random_start=False); None: the SW corner
+    goal: tuple[int, int] | None = None  # fixed goal cell ĝ; None: d away from ŝ along the NE diagonal
+    max_steps: int = 100  # step limit per decision map; running out ends the episode as a failure (truncated)
+    width: int = 84  # native camera width (px)
+    height: int = 84  # native camera height (px)
+    fov: float = 90.0  # vertical field of view (degrees)
+    view_distance: float = 20.0  # far plane (m); scenery is streamed within it
+    altitude: float = 1.2  # flight altitude (m), under the canopy, above the undergrowth's base
+    proximity: float = 1.0  # an object closer than this (m) marks a cell blocked ("Policy for obstacle avoidance")
+    rewards: RewardTable = field(default_factory=RewardTable)
+
+    def __post_init__(self) -> None:
+        if self.domain not in DOMAINS:
+            raise ValueError(f"domain must be one of {', '.join(DOMAINS)}; got {self.domain!r}")
+        if self.mode not in MODES:
+            raise ValueError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
+        if isinstance(self.seed, bool) or not isinstance(self.seed, Integral):
+            raise ValueError(f"seed must be an int; got {self.seed!r}")
+        _positive("mission_distance", self.mission_distance)
+        if self.mission_distance < 2:
+            raise ValueError(f"mission_distance must be at least 2 m; got {self.mission_distance!r}")
+        for name in ("max_steps", "width", "height"):
+            _positive_int(name, getattr(self, name))
+        if self.world_size is not None:
+            _positive_int("world_size", self.world_size)
+        for name in ("view_distance", "altitude", "proximity"):
+            _positive(name, getattr(self, name))
+        if not 0 < self.fov < 180:
+            raise ValueError(f"fov must be in (0, 180) degrees; got {self.fov!r}")
+        if not isinstance(self.rewards, RewardTable):
+            raise ValueError(f"rewards must be a RewardTable; got {type(self.rewards).__name__}")
+        size = self.size
+        if self.square_side > size:
+            raise ValueError(f"world_size {size} m cannot hold the search area of a {self.mission_distance} m "
+                             f"mission (side {self.square_side} m); use world_size >= {self.square_side}")
+        for name in ("start", "goal"):
+            cell = getattr(self, name)
+            if cell is None:
+                continue
+            if len(cell) != 2 or not all(isinstance(c, Integral) for c in cell):
+                raise ValueError(f"{name} must be a cell (x, y) of ints; got {cell!r}")
+            if not all(0 <= c < size for c in cell):
+                raise ValueError(f"{name} {tuple(cell)} lies outside the world [0, {size}) x [0, {size})")
+
+        if self.random_start and (self.start is not None or self.goal is not None):
+            raise ValueError("start and goal fix a mission; they need random_start=False")
+        if self.start is not None and self.goal is None:
+            implied = tuple(int(c) + self.square_side - 1 for c in self.start)
+            if not all(c < size for c in implied):
+                raise ValueError(f"goal {implied} ({self.mission_distance} m from start {tuple(self.start)}) lies "
+                                 f"outside the world [0, {size}) x [0, {size})")
+
+    @property
+    def square_side(self) -> int:
+        """Side of T_sa in cells: the square whose diagonal is the start-goal segment, so side² ≈ d²/2.
+
+        ŝ and ĝ sit in opposite corner cells, `square_side - 1` cells apart along each axis.
+        """
+        return max(2, round(self.mission_distance / math.sqrt(2)))
+
+    @property
+    def margin(self) -> int:
+        return int(math.ceil(self.view_distance))
+
+    @property
+    def size(self) -> int:
+        return self.world_size if self.world_size is not None else self.square_side + 2 * self.margin
+
+    def replace(self, **changes) -> EnvConfig:
+        return replace(self, **changes)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, values: dict) -> EnvConfig:
+        """Build from a plain mapping (e.g. a hydra node); unknown keys fail with the allowed ones named."""
+        allowed = {f.name for f in fields(cls)}
+        unknown = sorted(set(values) - allowed)
+        if unknown:
+            raise ValueError(f"unknown env option(s) {', '.join(unknown)}; allowed: {', '.join(sorted(allowed))}")
+        values = dict(values)
+        if isinstance(values.get("rewards"), dict):
+            values["rewards"] = RewardTable(**values["rewards"])
+        for name in ("start", "goal"):
+            if values.get(name) is not None:
+                values[name] = tuple(values[name])
+        return cls(**values)
+
+
+def _positive(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value) or value <= 0:
+        raise ValueError(f"{name} must be a positive number; got {value!r}")
+
+
+def _positive_int(name: str, value) -> None:
+    if isinstance(value, bool) or not isinstance(value, Integral) or value <= 0:
+        raise ValueError(f"{name} must be a positive int; got {value!r}")

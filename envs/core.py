@@ -1,0 +1,155 @@
+"""The simulation core both env faces share: world + sim + navigator, in numpy.
+
+`ForestEnv` (TorchRL) and `UAVForestGymEnv` (gymnasium) are thin adapters over `NavigationCore`; neither holds
+any logic of its own beyond converting types.
+
+Episodes are decision maps (section "Mapping and Navigation"). A mission is a sequence of them from ŝ to ĝ: after
+an episode ends, `reset()` generates the next m̂ around the UAV and keeps the global map M, until ĝ is reached,
+when the next `reset()` starts a new mission. With `random_start` (computer-vision training, "Learning Setting")
+every `reset()` teleports the UAV to a random free cell and starts a fresh mission.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from envs.config import EnvConfig
+from envs.navigation import Navigator, Outcome, SearchArea
+from envs.sim import Camera, Sim
+from envs.worlds import World, make_world
+
+HEADING_YAW = (0.0, math.pi / 2, math.pi, -math.pi / 2)
+
+
+@dataclass(frozen=True)
+class StepInfo:
+    """What a step reports beyond the observation (gymnasium's `info`)."""
+
+    outcome: Outcome
+    reached_goal: bool  # ĝ reached: the mission is complete
+    decision_map: int  # decision maps generated in this mission
+
+
+class NavigationCore:
+    """One UAV in one world; `reset()` and `step()` return plain numpy observations."""
+
+    def __init__(self, config: EnvConfig | None = None) -> None:
+        self.config = config or EnvConfig()
+        cfg = self.config
+        self.world: World = make_world(cfg.domain, cfg.seed, cfg.size)
+        self.blocked = self.world.blocked_cells(cfg.altitude, cfg.proximity)
+        self.sim = Sim(self.world, Camera(cfg.width, cfg.height, cfg.fov, 0.1, cfg.view_distance))
+        self._free = self._reachable_free_cells()
+        self.rng = np.random.default_rng(cfg.seed)
+        self.navigator: Navigator | None = None
+        self.missions = 0
+        self._mission_over = True
+
+    def seed(self, seed: int) -> None:
+        """Seed the episode generator (starts and goals) and start over with a new mission on the next reset.
+
+        The world itself is fixed by `config.seed`.
+        """
+        self.rng = np.random.default_rng(seed)
+        self._mission_over = True
+
+    def close(self) -> None:
+        self.sim.close()
+
+    # --- world queries --------------------------------------------------------------------------------------
+    def _reachable_free_cells(self) -> np.ndarray:
+        """Bool grid of the largest 4-connected free region: starts and goals come from it, so a path exists."""
+        labels, count = ndimage.label(~self.blocked)
+        if count == 0:
+            raise ValueError(f"world {self.config.domain!r} seed {self.config.seed} has no free cell")
+        sizes = np.bincount(labels.ravel())
+        sizes[0] = 0
+        return labels == int(np.argmax(sizes))
+
+    def probe(self, cell: np.ndarray) -> bool:
+        """Computer-vision mode's proximity sensor: an object within `proximity` of the cell centre."""
+        x, y = int(cell[0]), int(cell[1])
+        size = self.world.size
+        return not (0 <= x < size and 0 <= y < size) or bool(self.blocked[x, y])
+
+    def _nearest_free(self, cell: np.ndarray, area: SearchArea) -> np.ndarray:
+        sub = self._free[area.x0:area.x1 + 1, area.y0:area.y1 + 1]
+        xs, ys = np.nonzero(sub)
+        if not len(xs):
+            raise ValueError(f"search area {area} holds no free cell in world seed {self.config.seed}")
+        d = (xs + area.x0 - cell[0]) ** 2 + (ys + area.y0 - cell[1]) ** 2
+        k = int(np.argmin(d))
+        return np.array([xs[k] + area.x0, ys[k] + area.y0], dtype=np.int64)
+
+    # --- missions -------------------------------------------------------------------------------------------
+    def _new_mission(self) -> None:
+        cfg, size = self.config, self.world.size
+        side = cfg.square_side - 1  # cells from ŝ to ĝ along each axis
+        if cfg.random_start:
+            # A random mission square, and the UAV teleported to a random free cell inside it, so that training
+            # sees decision maps from anywhere in a mission, not only from its corner.
+            xs, ys = np.nonzero(self._free)
+            while True:
+                k = int(self.rng.integers(len(xs)))
+                corner0 = np.array([xs[k], ys[k]], dtype=np.int64)
+                signs = [s for s in ((1, 1), (1, -1), (-1, 1), (-1, -1))
+                         if all(0 <= corner0[i] + side * s[i] < size for i in range(2))]
+                if signs:
+                    corner = corner0 + side * np.array(signs[int(self.rng.integers(len(signs)))])
+                    break
+            area = SearchArea.from_diagonal(tuple(corner0), tuple(corner))
+            inner = self._free[area.x0:area.x1 + 1, area.y0:area.y1 + 1]
+            ix, iy = np.nonzero(inner)
+            k = int(self.rng.integers(len(ix)))
+            start = np.array([ix[k] + area.x0, iy[k] + area.y0], dtype=np.int64)
+            goal = self._nearest_free(corner, area)
+        else:
+            start = np.array(cfg.start if cfg.start is not None else (cfg.margin, cfg.margin), dtype=np.int64)
+            corner = np.array(cfg.goal if cfg.goal is not None else start + side, dtype=np.int64)
+            if not (0 <= corner[0] < size and 0 <= corner[1] < size):
+                raise ValueError(f"goal {tuple(corner)} lies outside the world [0, {size}) x [0, {size})")
+            area = SearchArea.from_diagonal(tuple(start), tuple(corner))
+            start, goal = self._nearest_free(start, area), self._nearest_free(corner, area)
+        self.navigator = Navigator(tuple(start), tuple(goal), self.probe, cfg.rewards, cfg.max_steps, area)
+        self.missions += 1
+        self._mission_over = False
+
+    def reset(self) -> dict[str, np.ndarray]:
+        if self.config.random_start or self._mission_over or self.navigator is None:
+            self._new_mission()
+        else:
+            self.navigator.new_decision_map()
+        return self.observe(Outcome.RESET)
+
+    def step(self, action: int) -> tuple[dict[str, np.ndarray], float, bool, bool, StepInfo]:
+        """One move. Returns (observation, reward, terminated, truncated, info)."""
+        if self.navigator is None:
+            raise RuntimeError("call reset() before step()")
+        result = self.navigator.step(action)
+        if result.reached_goal:
+            self._mission_over = True
+        obs = self.observe(result.outcome)
+        info = StepInfo(result.outcome, result.reached_goal, self.navigator.decision_maps)
+        return obs, result.reward, result.reached_target, result.truncated, info
+
+    # --- observation ------------------------------------------------------------------------------------------
+    def observe(self, outcome: Outcome) -> dict[str, np.ndarray]:
+        nav, cfg = self.navigator, self.config
+        x, y = nav.position + 0.5
+        pixels, depth = self.sim.render(float(x), float(y), cfg.altitude, HEADING_YAW[nav.heading])
+        return {
+            "pixels": pixels,
+            "depth": depth,
+            "decision_map": nav.decision_map(),
+            "action_mask": nav.action_mask(),
+            "target_distance": nav.target_distance(),
+            "position": nav.position.copy(),
+            "target_cell": nav.target.copy(),
+            "goal": nav.goal.copy(),
+            "heading": np.array(nav.heading, dtype=np.int64),
+            "outcome": np.array(int(outcome), dtype=np.int64),
+        }

@@ -1,0 +1,258 @@
+"""The paper's grid method: global map M, decision map m̂, T_cell, constraints and the reward table (Eq. 1).
+
+Pure numpy, no pybullet and no torch, so it is tested on hand-built grids. The only contact with the world is
+the `probe`: a callable that says whether an object lies within 1 m of a cell ("Policy for obstacle avoidance");
+computer-vision mode answers it from the world's geometry, multirotor mode from the simulator's sensors.
+
+Conventions (sections "Mapping and Navigation" and "Reward Design"):
+- Cells are integer (x, y) on a 1 m grid. The search area T_sa is the axis-aligned square whose diagonal joins the
+  start ŝ and the goal ĝ, so T_sa = d²/2 for a start-goal distance d (5 000 m² at 100 m, 80 000 m² at 400 m).
+- A decision map m̂ is a 10 × 10 window laid out in the *heading frame*: "forward" is the grid axis closest to the
+  bearing from the UAV to ĝ when m̂ is generated, and the camera faces it. Row 0 of m̂ is the farthest row ahead
+  (5 cells), row 9 the farthest behind (4 cells); column 0 is 4 cells to the left, column 9 is 5 to the right.
+  The UAV starts m̂ at row 5, column 4, so it has at least four steps in every direction, as the paper asks.
+- T_cell is the cell of m̂, inside T_sa and not a known obstacle, closest to ĝ (ĝ itself when m̂ holds it).
+  Reaching T_cell ends the decision-map episode; the next m̂ is generated around the new position. M (known
+  obstacles P_o and the route P_r) persists across decision maps for the whole mission.
+- Constraints: a move outside T_sa or outside m̂ is *invalid* and a move into an obstacle (a known P_o cell, or
+  one the probe finds within 1 m) is *blocked*; both are hard constraints (the move is voided) with rewards
+  -0.75 and -1.5. Revisiting a route cell is a soft constraint (-0.25). A free cell costs -0.04; T_cell pays +1.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from enum import IntEnum
+
+import numpy as np
+
+MAP_SIZE = 10
+AHEAD, LEFT_SPAN = 5, 4  # m̂ spans forward offsets -4..+5 and right offsets -4..+5
+START_ROW, START_COL = AHEAD, LEFT_SPAN
+
+# Grid axes a heading can point along: 0 +x, 1 +y, 2 -x, 3 -y.
+HEADING_VECTORS = np.array([[1, 0], [0, 1], [-1, 0], [0, -1]], dtype=np.int64)
+
+
+class Action(IntEnum):
+    """The four moves, one cell each, in the heading frame."""
+
+    FORWARD = 0
+    BACKWARD = 1
+    LEFT = 2
+    RIGHT = 3
+
+
+class Outcome(IntEnum):
+    """What a step turned out to be; one case of Eq. (1) each (RESET marks a fresh observation)."""
+
+    RESET = 0
+    VALID = 1
+    REVISIT = 2
+    BLOCKED = 3
+    INVALID = 4
+    REACHED = 5
+
+
+# Cell codes of m̂ as grey levels (the paper's Fig. map_m: black obstacles, dark grey the UAV, medium grey the
+# route, light grey T_cell), then scaled to [-1, 1] by v / 127.5 - 1.
+MAP_PIXEL = {"obstacle": 0, "outside": 40, "current": 90, "route": 150, "target": 200, "available": 255}
+MAP_CODE = {name: value / 127.5 - 1.0 for name, value in MAP_PIXEL.items()}
+
+
+@dataclass(frozen=True)
+class RewardTable:
+    """Reward design, Eq. (1): one value per outcome."""
+
+    reached: float = 1.0
+    blocked: float = -1.5
+    invalid: float = -0.75
+    visited: float = -0.25
+    valid: float = -0.04
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if not isinstance(value, (int, float)) or not np.isfinite(value):
+                raise ValueError(f"reward {f.name} must be a finite number; got {value!r}")
+
+    def __call__(self, outcome: Outcome) -> float:
+        return {Outcome.REACHED: self.reached, Outcome.BLOCKED: self.blocked, Outcome.INVALID: self.invalid,
+                Outcome.REVISIT: self.visited, Outcome.VALID: self.valid, Outcome.RESET: 0.0}[outcome]
+
+
+@dataclass(frozen=True)
+class SearchArea:
+    """Inclusive cell bounds of T_sa."""
+
+    x0: int
+    y0: int
+    x1: int
+    y1: int
+
+    @classmethod
+    def from_diagonal(cls, start: tuple[int, int], goal: tuple[int, int]) -> SearchArea:
+        return cls(min(start[0], goal[0]), min(start[1], goal[1]), max(start[0], goal[0]), max(start[1], goal[1]))
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (self.x1 - self.x0 + 1, self.y1 - self.y0 + 1)
+
+    @property
+    def area(self) -> int:
+        return self.shape[0] * self.shape[1]
+
+    def contains(self, cell: np.ndarray) -> bool:
+        return bool(self.x0 <= cell[0] <= self.x1 and self.y0 <= cell[1] <= self.y1)
+
+
+def search_area_m2(distance: float) -> float:
+    """T_sa = π²/2 for a path (start-goal distance) π: the square whose diagonal is the path."""
+    return distance * distance / 2.0
+
+
+@dataclass(frozen=True)
+class StepResult:
+    outcome: Outcome
+    reward: float
+    reached_target: bool  # T_cell reached: the decision-map episode ends with success
+    reached_goal: bool  # ĝ reached: the mission ends with success
+    truncated: bool  # the decision map's step limit ran out
+
+
+class Navigator:
+    """Global map, decision maps and rewards for one mission from `start` to `goal`."""
+
+    def __init__(self, start: tuple[int, int], goal: tuple[int, int], probe: Callable[[np.ndarray], bool],
+                 rewards: RewardTable | None = None, max_steps: int = 100, area: SearchArea | None = None) -> None:
+        if max_steps < 1:
+            raise ValueError(f"max_steps must be a positive int; got {max_steps!r}")
+        self.start = np.asarray(start, dtype=np.int64)
+        self.goal = np.asarray(goal, dtype=np.int64)
+        self.area = area or SearchArea.from_diagonal(tuple(self.start), tuple(self.goal))
+        for name, cell in (("start", self.start), ("goal", self.goal)):
+            if not self.area.contains(cell):
+                raise ValueError(f"{name} {tuple(cell)} lies outside the search area {self.area}")
+        self.probe = probe
+        self.rewards = rewards or RewardTable()
+        self.max_steps = max_steps
+        # Global map M over T_sa: known obstacles P_o and the route P_r.
+        self.obstacles = np.zeros(self.area.shape, dtype=bool)
+        self.route = np.zeros(self.area.shape, dtype=bool)
+        self.position = self.start.copy()
+        self._mark_route(self.position)
+        self.decision_maps = 0
+        self.new_decision_map()
+
+    # --- global map -----------------------------------------------------------------------------------------
+    def _index(self, cell: np.ndarray) -> tuple[int, int]:
+        return int(cell[0] - self.area.x0), int(cell[1] - self.area.y0)
+
+    def _mark_route(self, cell: np.ndarray) -> None:
+        self.route[self._index(cell)] = True
+
+    def is_known_obstacle(self, cell: np.ndarray) -> bool:
+        return bool(self.obstacles[self._index(cell)])
+
+    def is_route(self, cell: np.ndarray) -> bool:
+        return bool(self.route[self._index(cell)])
+
+    # --- decision map -----------------------------------------------------------------------------------------
+    def new_decision_map(self) -> None:
+        """Re-centre m̂ on the UAV, set the heading toward ĝ and pick T_cell."""
+        self.origin = self.position.copy()
+        bearing = self.goal - self.position
+        # Heading: the grid axis closest to the bearing (ties go to the lower index, so the result is stable).
+        self.heading = int(np.argmax(HEADING_VECTORS @ bearing)) if bearing.any() else 0
+        self.forward = HEADING_VECTORS[self.heading]
+        self.right = np.array([self.forward[1], -self.forward[0]], dtype=np.int64)  # clockwise from forward
+        self.steps = 0
+        self.decision_maps += 1
+        self._choose_target()
+
+    def window_cells(self) -> np.ndarray:
+        """(10, 10, 2) global cells of m̂, indexed [row, col]."""
+        rows = AHEAD - np.arange(MAP_SIZE)  # forward offset of each row
+        cols = np.arange(MAP_SIZE) - LEFT_SPAN  # right offset of each column
+        return self.origin + rows[:, None, None] * self.forward + cols[None, :, None] * self.right
+
+    def in_window(self, cell: np.ndarray) -> bool:
+        rel = cell - self.origin
+        f, r = int(rel @ self.forward), int(rel @ self.right)
+        return -(MAP_SIZE - AHEAD - 1) <= f <= AHEAD and -LEFT_SPAN <= r <= MAP_SIZE - LEFT_SPAN - 1
+
+    def _lookup(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For an array of cells (..., 2): inside T_sa, known obstacle, on the route."""
+        a = self.area
+        inside = (cells[..., 0] >= a.x0) & (cells[..., 0] <= a.x1) & (cells[..., 1] >= a.y0) & (cells[..., 1] <= a.y1)
+        ix = np.clip(cells[..., 0] - a.x0, 0, a.shape[0] - 1)
+        iy = np.clip(cells[..., 1] - a.y0, 0, a.shape[1] - 1)
+        return inside, inside & self.obstacles[ix, iy], inside & self.route[ix, iy]
+
+    def _choose_target(self) -> None:
+        cells = self.window_cells().reshape(-1, 2)
+        inside, obstacle, _ = self._lookup(cells)
+        ok = inside & ~obstacle & ~(cells == self.position).all(1)
+        if not ok.any():  # boxed in: T_cell stays put and the step limit ends the episode
+            self.target = self.position.copy()
+            return
+        d_goal = np.linalg.norm((cells - self.goal).astype(float), axis=1)
+        d_here = np.linalg.norm((cells - self.position).astype(float), axis=1)
+        order = np.lexsort((d_here, d_goal))  # closest to ĝ, then closest to the UAV
+        self.target = cells[order[ok[order]][0]].copy()
+
+    def decision_map(self) -> np.ndarray:
+        """m̂ as float32 (10, 10) in [-1, 1], codes per `MAP_CODE`."""
+        inside, obstacle, route = self._lookup(self.window_cells())
+        out = np.full((MAP_SIZE, MAP_SIZE), MAP_CODE["available"], dtype=np.float32)
+        out[route] = MAP_CODE["route"]
+        out[obstacle] = MAP_CODE["obstacle"]
+        out[~inside] = MAP_CODE["outside"]
+        out[self.map_index(self.target)] = MAP_CODE["target"]
+        out[self.map_index(self.position)] = MAP_CODE["current"]
+        return out
+
+    def map_index(self, cell: np.ndarray) -> tuple[int, int]:
+        """(row, col) of a global cell inside m̂."""
+        rel = cell - self.origin
+        return AHEAD - int(rel @ self.forward), int(rel @ self.right) + LEFT_SPAN
+
+    # --- actions --------------------------------------------------------------------------------------------
+    def move_vector(self, action: int) -> np.ndarray:
+        return {0: self.forward, 1: -self.forward, 2: -self.right, 3: self.right}[int(action)]
+
+    def allowed(self, cell: np.ndarray) -> bool:
+        """P_a ∪ P_r: inside m̂ and T_sa, not a known obstacle (unknown cells count as available)."""
+        return self.in_window(cell) and self.area.contains(cell) and not self.is_known_obstacle(cell)
+
+    def action_mask(self) -> np.ndarray:
+        return np.array([self.allowed(self.position + self.move_vector(a)) for a in Action], dtype=bool)
+
+    def target_distance(self) -> np.ndarray:
+        """Euclidean distance from the cell each action leads to, to T_cell (Algorithm 1, correction step)."""
+        nxt = self.position[None] + np.stack([self.move_vector(a) for a in Action])
+        return np.linalg.norm((nxt - self.target).astype(np.float64), axis=1).astype(np.float32)
+
+    def step(self, action: int) -> StepResult:
+        """Apply one move: constraints, then Eq. (1)."""
+        if int(action) not in (0, 1, 2, 3):
+            raise ValueError(f"action must be one of 0 (forward), 1 (backward), 2 (left), 3 (right); got {action!r}")
+        cell = self.position + self.move_vector(action)
+        if not (self.in_window(cell) and self.area.contains(cell)):
+            outcome = Outcome.INVALID
+        elif self.is_known_obstacle(cell) or self.probe(cell):
+            outcome = Outcome.BLOCKED
+            self.obstacles[self._index(cell)] = True
+            if (cell == self.target).all():  # T_cell turned out to be an obstacle: head for the next best cell
+                self._choose_target()
+        else:
+            outcome = Outcome.REACHED if (cell == self.target).all() else (
+                Outcome.REVISIT if self.is_route(cell) else Outcome.VALID)
+            self.position = cell
+            self._mark_route(cell)
+        self.steps += 1
+        reached = outcome is Outcome.REACHED
+        return StepResult(outcome=outcome, reward=self.rewards(outcome), reached_target=reached,
+                          reached_goal=bool((self.position == self.goal).all()),
+                          truncated=not reached and self.steps >= self.max_steps)

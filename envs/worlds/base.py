@@ -1,0 +1,169 @@
+"""A world: obstacle geometry on a 1 m grid, scenery meshes per tile, lighting. Pure numpy, no pybullet.
+
+Worlds hand the Sim geometry; they never talk to pybullet themselves. The same primitives drive the picture
+(meshes) and the proximity test that marks cells blocked ("Policy for obstacle avoidance": an object closer than
+1 m to the UAV), so what the camera sees and what the rewards read cannot drift apart.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from envs.worlds import mesh as meshes
+
+# Materials are swatches of the texture atlas; a domain chooses their colours.
+BARK, LEAVES_DARK, LEAVES_MID, LEAVES_LIGHT, BUSH, LOG, STONE, MISC = range(8)
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """Directional light handed to TinyRenderer (`getCameraImage(lightDirection=...)`)."""
+
+    direction: tuple[float, float, float]
+    colour: tuple[float, float, float]
+    ambient: float
+    diffuse: float
+    specular: float
+
+
+@dataclass
+class Primitives:
+    """Obstacle geometry, one array per kind (metres; z up; the ground is z = 0).
+
+    - `prisms`  (N, 6): x, y, radius, z0, z1, material — vertical trunks, posts, towers.
+    - `cones`   (N, 6): x, y, radius, z0, z1, material — canopies (a cone, occupancy as its cylinder).
+    - `blobs`   (N, 6): x, y, z, radius, squash, material — bushes, rocks (occupancy as a sphere).
+    - `logs`    (N, 6): x0, y0, x1, y1, radius, material — fallen trunks lying on the ground.
+    """
+
+    prisms: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    cones: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    blobs: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+    logs: np.ndarray = field(default_factory=lambda: np.zeros((0, 6)))
+
+    def count(self) -> int:
+        return len(self.prisms) + len(self.cones) + len(self.blobs) + len(self.logs)
+
+
+@dataclass
+class World:
+    """A square world of `size` × `size` one-metre cells, cell (x, y) spanning [x, x+1) × [y, y+1)."""
+
+    domain: str
+    seed: int
+    size: int
+    primitives: Primitives
+    lighting: Lighting
+    palette: np.ndarray  # (8, 3) uint8: colour of each material swatch
+    ground: np.ndarray  # (h, w, 3) uint8: ground texture, stretched over each tile
+    tile_size: int = 16
+
+    # --- obstacle grid ------------------------------------------------------------------------------------
+    def blocked_cells(self, altitude: float, radius: float) -> np.ndarray:
+        """Bool grid [x, y]: True where some object lies closer than `radius` to the cell centre at `altitude`."""
+        key = (round(altitude, 6), round(radius, 6))
+        cache = self.__dict__.setdefault("_blocked_cache", {})
+        if key not in cache:
+            cache[key] = _blocked_grid(self.primitives, self.size, altitude, radius)
+        return cache[key]
+
+    # --- scenery ------------------------------------------------------------------------------------------
+    @property
+    def tiles_per_side(self) -> int:
+        return -(-self.size // self.tile_size)
+
+    @cached_property
+    def _tile_members(self) -> dict[str, np.ndarray]:
+        """Tile index (tx * tiles_per_side + ty) of each primitive, by its anchor point."""
+        out = {}
+        for kind in ("prisms", "cones", "blobs", "logs"):
+            arr = getattr(self.primitives, kind)
+            xy = arr[:, 0:2] if kind != "logs" else (arr[:, 0:2] + arr[:, 2:4]) / 2
+            t = np.clip((xy // self.tile_size).astype(np.int64), 0, self.tiles_per_side - 1)
+            out[kind] = t[:, 0] * self.tiles_per_side + t[:, 1]
+        return out
+
+    def tile_mesh(self, tx: int, ty: int) -> meshes.Mesh:
+        """One merged mesh of everything anchored in tile (tx, ty), ground included."""
+        builder = meshes.MeshBuilder()
+        ts = self.tile_size
+        faces, uv = meshes.ground_faces(tx * ts, ty * ts, ts)
+        builder.add_faces(faces, uv)
+        tile = tx * self.tiles_per_side + ty
+        members = self._tile_members
+        p = self.primitives
+        for x, y, r, z0, z1, m in p.prisms[members["prisms"] == tile]:
+            builder.add_faces(meshes.prism_faces(x, y, r, z0, z1, phase=x + y), meshes.swatch_uv(int(m)))
+        for x, y, r, z0, z1, m in p.cones[members["cones"] == tile]:
+            builder.add_faces(meshes.cone_faces(x, y, r, z0, z1, sides=7, phase=x - y), meshes.swatch_uv(int(m)))
+        for x, y, z, r, squash, m in p.blobs[members["blobs"] == tile]:
+            builder.add_faces(meshes.blob_faces(x, y, z, r, squash, phase=x * y), meshes.swatch_uv(int(m)))
+        for x0, y0, x1, y1, r, m in p.logs[members["logs"] == tile]:
+            builder.add_faces(meshes.log_faces(x0, y0, x1, y1, r), meshes.swatch_uv(int(m)))
+        return builder.build()
+
+    def atlas(self) -> np.ndarray:
+        """The texture atlas (256 × 256 RGB): one flat swatch per material, the ground in the last row."""
+        px = 256 // meshes.ATLAS_SWATCHES
+        atlas = np.zeros((256, 256, 3), dtype=np.uint8)
+        for index, colour in enumerate(self.palette):
+            row, col = divmod(index, meshes.ATLAS_SWATCHES)
+            atlas[row * px:(row + 1) * px, col * px:(col + 1) * px] = colour
+        rows = np.linspace(0, self.ground.shape[0] - 1, px).astype(int)
+        cols = np.linspace(0, self.ground.shape[1] - 1, 256).astype(int)
+        atlas[meshes.GROUND_ROW * px:] = self.ground[rows][:, cols]
+        # pybullet reads textures with v = 0 at the bottom row of the image file.
+        return atlas[::-1].copy()
+
+
+def _cylinder_distance(px, py, pz, x, y, r, z0, z1):
+    dh = np.maximum(np.hypot(px - x, py - y) - r, 0.0)
+    dz = np.maximum(np.maximum(z0 - pz, pz - z1), 0.0)
+    return np.hypot(dh, dz)
+
+
+def _blocked_grid(prims: Primitives, size: int, altitude: float, radius: float) -> np.ndarray:
+    """Mark every cell whose centre, at `altitude`, is within `radius` of some primitive.
+
+    Vectorised per kind over a stencil of nearby cells: each primitive only visits the cells its reach covers.
+    """
+    grid = np.zeros((size, size), dtype=bool)
+
+    def mark(anchor_xy: np.ndarray, reach: np.ndarray, dist_fn) -> None:
+        if not len(anchor_xy):
+            return
+        k = int(np.ceil(reach.max())) + 1
+        off = np.arange(-k, k + 1)
+        ox, oy = np.meshgrid(off, off, indexing="ij")
+        cx = np.floor(anchor_xy[:, 0:1]).astype(np.int64) + ox.reshape(1, -1)
+        cy = np.floor(anchor_xy[:, 1:2]).astype(np.int64) + oy.reshape(1, -1)
+        hit = dist_fn(cx + 0.5, cy + 0.5) < radius
+        hit &= (cx >= 0) & (cx < size) & (cy >= 0) & (cy < size)
+        grid[cx[hit], cy[hit]] = True
+
+    z = altitude
+    for arr in (prims.prisms, prims.cones):
+        if len(arr):
+            x, y, r, z0, z1 = (arr[:, i:i + 1] for i in range(5))
+            mark(arr[:, :2], arr[:, 2] + radius, lambda px, py, x=x, y=y, r=r, z0=z0, z1=z1:
+                 _cylinder_distance(px, py, z, x, y, r, z0, z1))
+    if len(prims.blobs):
+        b = prims.blobs
+        x, y, bz, r = (b[:, i:i + 1] for i in range(4))
+        mark(b[:, :2], b[:, 3] + radius,
+             lambda px, py: np.sqrt((px - x) ** 2 + (py - y) ** 2 + (z - bz) ** 2) - r)
+    if len(prims.logs):
+        lg = prims.logs
+        x0, y0, x1, y1, r = (lg[:, i:i + 1] for i in range(5))
+        half = np.hypot(x1 - x0, y1 - y0)[:, 0] / 2
+
+        def log_distance(px, py):
+            dx, dy = x1 - x0, y1 - y0
+            t = np.clip(((px - x0) * dx + (py - y0) * dy) / (dx * dx + dy * dy), 0.0, 1.0)
+            return np.sqrt((px - x0 - t * dx) ** 2 + (py - y0 - t * dy) ** 2 + (z - r) ** 2) - r
+
+        mark((lg[:, 0:2] + lg[:, 2:4]) / 2, half + lg[:, 4] + radius, log_distance)
+    return grid

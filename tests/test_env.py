@@ -1,0 +1,148 @@
+"""The env in TorchRL and gymnasium form: specs, checkers, determinism, bad input, transforms."""
+
+import gymnasium
+import numpy as np
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+from torchrl.envs import TransformedEnv
+from torchrl.envs.utils import check_env_specs
+
+import envs
+from envs import EnvConfig, ForestEnv, Outcome, ResizeImage, default_transforms
+
+SMALL = dict(mission_distance=30.0, view_distance=15.0)
+
+
+@pytest.fixture(scope="module")
+def env():
+    e = ForestEnv(**SMALL)
+    yield e
+    e.close()
+
+
+def test_check_env_specs_raw_and_transformed(env):
+    check_env_specs(env, seed=0)
+    tenv = TransformedEnv(ForestEnv(**SMALL), default_transforms())
+    check_env_specs(tenv, seed=0)
+    td = tenv.reset()
+    image = td["image"]
+    assert image.shape == (1, 84, 84) and image.dtype == torch.float32
+    assert -1.0 <= image.min() < image.max() <= 1.0
+    assert td["pixels"].dtype == torch.uint8  # raw frame kept for weather and logging
+    tenv.close()
+
+
+def test_rollout_carries_the_paper_fields(env):
+    env.set_seed(1)
+    td = env.rollout(40, break_when_any_done=False)
+    assert td["action_mask"].dtype == torch.bool and td["action_mask"].shape == (40, 4)
+    rewards = td["next", "reward"].squeeze(-1)
+    outcomes = td["next", "outcome"]
+    table = {Outcome.VALID: -0.04, Outcome.REVISIT: -0.25, Outcome.BLOCKED: -1.5, Outcome.INVALID: -0.75,
+             Outcome.REACHED: 1.0}
+    for o, r in zip(outcomes.tolist(), rewards.tolist()):
+        assert r == pytest.approx(table[Outcome(o)])
+    # Voided moves leave the UAV in place; any other move changes its cell by exactly one.
+    moved = (td["next", "position"] - td["position"]).abs().sum(-1)
+    voided = (outcomes == Outcome.BLOCKED) | (outcomes == Outcome.INVALID)
+    stayed_in_episode = ~td["next", "done"].squeeze(-1)
+    assert (moved[voided & stayed_in_episode] == 0).all()
+    assert (moved[~voided & stayed_in_episode] == 1).all()
+    assert td["depth"].min() > 0 and td["depth"].max() <= 15.0 + 1e-3
+
+
+def test_same_seed_same_world_and_first_observations():
+    a, b, c = ForestEnv(seed=5, **SMALL), ForestEnv(seed=5, **SMALL), ForestEnv(seed=6, **SMALL)
+    for e in (a, b, c):
+        e.set_seed(11)
+    ta, tb, _ = a.reset(), b.reset(), c.reset()
+    np.testing.assert_array_equal(a.core.world.primitives.prisms, b.core.world.primitives.prisms)
+    for key in ("pixels", "depth", "decision_map", "position", "goal"):
+        assert torch.equal(ta[key], tb[key]), key
+    assert not np.array_equal(a.core.blocked, c.core.blocked)
+    # Same actions from the same state give the same transitions.
+    ra = a.rollout(20, break_when_any_done=False, auto_reset=False, tensordict=ta)
+    td = tb
+    for t in range(20):
+        td = b.step(td.set("action", ra[t]["action"]))
+        assert torch.equal(td["next", "pixels"], ra[t]["next", "pixels"])
+        assert td["next", "reward"].item() == ra[t]["next", "reward"].item()
+        td = b.reset() if td["next", "done"].item() else td["next"].clone()
+    for e in (a, b, c):
+        e.close()
+
+
+def test_worlds_are_crop_stable():
+    small = envs.make_world("forest", 3, 80)
+    large = envs.make_world("forest", 3, 200)
+    assert np.array_equal(small.blocked_cells(1.2, 1.0)[:60, :60], large.blocked_cells(1.2, 1.0)[:60, :60])
+
+
+def test_gymnasium_face_passes_its_checker():
+    env = gymnasium.make("UAVForest-v0", **SMALL)
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, info = env.reset(seed=0)
+    assert set(obs) == {"pixels", "depth", "decision_map", "action_mask", "target_distance"}
+    assert {"position", "target_cell", "goal", "outcome"} <= set(info)
+    obs, reward, terminated, truncated, info = env.step(int(np.flatnonzero(obs["action_mask"])[0]))
+    assert reward in (-0.04, -0.25, -1.5, 1.0)
+    with pytest.raises(ValueError, match="action must be an int in"):
+        env.step(4)
+    env.close()
+
+
+def test_one_core_serves_both_faces():
+    gym_env = envs.UAVForestGymEnv(seed=2, **SMALL)
+    trl_env = ForestEnv(seed=2, **SMALL)
+    obs, _ = gym_env.reset(seed=4)
+    trl_env.set_seed(4)
+    td = trl_env.reset()
+    np.testing.assert_array_equal(obs["pixels"], td["pixels"].numpy())
+    np.testing.assert_array_equal(obs["decision_map"], td["decision_map"].numpy())
+    gym_env.close()
+    trl_env.close()
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (dict(domain="jungle"), r"domain must be one of forest; got 'jungle'"),
+    (dict(world_size=0), r"world_size must be a positive int; got 0"),
+    (dict(world_size=-5), r"world_size must be a positive int; got -5"),
+    (dict(mission_distance=-1.0), r"mission_distance must be a positive number; got -1.0"),
+    (dict(seed="3"), r"seed must be an int; got '3'"),
+    (dict(seed=2.5), r"seed must be an int; got 2.5"),
+    (dict(random_start=False, goal=(500, 3)), r"goal \(500, 3\) lies outside the world"),
+    (dict(random_start=False, start=(90, 90)), r"goal \(160, 160\) .* lies outside the world"),
+    (dict(mission_distance=400.0, world_size=100), r"world_size 100 m cannot hold the search area"),
+    (dict(mode="submarine"), r"mode must be one of computer_vision; got 'submarine'"),
+    (dict(fov=190.0), r"fov must be in \(0, 180\)"),
+])
+def test_bad_config_fails_with_one_clear_line(overrides, message):
+    with pytest.raises(ValueError, match=message) as err:
+        ForestEnv(**overrides)
+    assert "\n" not in str(err.value)
+
+
+def test_actions_outside_the_spec_are_refused(env):
+    env.reset()
+    td = env.reset()
+    with pytest.raises(ValueError, match=r"action must be one of 0 \(forward\).*got 9"):
+        env.step(td.set("action", torch.tensor(9)))
+    with pytest.raises(ValueError, match="action must be one int"):
+        env.step(td.set("action", torch.tensor([0.5])))
+
+
+def test_unknown_env_option_is_named():
+    with pytest.raises(ValueError, match="unknown env option\\(s\\) colour"):
+        EnvConfig.from_dict({"colour": "green"})
+
+
+def test_resize_transform_from_a_larger_native_frame():
+    tenv = TransformedEnv(ForestEnv(width=160, height=120, **SMALL), default_transforms())
+    td = tenv.reset()
+    assert td["pixels"].shape == (120, 160, 3) and td["image"].shape == (1, 84, 84)
+    check_env_specs(tenv, seed=0)
+    tenv.close()
+    r = ResizeImage(4, 4, in_keys=["x"])
+    flat = torch.full((1, 8, 8), 0.5)
+    assert torch.allclose(r._apply_transform(flat), torch.full((1, 4, 4), 0.5))

@@ -1,0 +1,145 @@
+"""The paper's grid method on hand-built layouts: Eq. (1), m̂ encoding, re-centring, T_sa."""
+
+import numpy as np
+import pytest
+
+from envs.config import EnvConfig
+from envs.navigation import MAP_CODE, Action, Navigator, Outcome, RewardTable, SearchArea, search_area_m2
+
+F, B, L, R = Action.FORWARD, Action.BACKWARD, Action.LEFT, Action.RIGHT
+
+
+def make_nav(obstacles=(), start=(2, 2), goal=(12, 12), max_steps=100):
+    blocked = {tuple(c) for c in obstacles}
+    return Navigator(start, goal, probe=lambda cell: tuple(int(v) for v in cell) in blocked, max_steps=max_steps)
+
+
+def test_layout_of_a_decision_map():
+    # Bearing (10, 10) ties between +x and +y; the tie goes to +x. Forward = +x, right = -y.
+    nav = make_nav()
+    assert nav.heading == 0
+    assert nav.forward.tolist() == [1, 0] and nav.right.tolist() == [0, -1]
+    # m̂ spans x in [2-4, 2+5] and y in [2-5, 2+4]; inside T_sa = [2, 12]²: x in [2, 7], y in [2, 6].
+    # The cell of that box closest to ĝ = (12, 12) is (7, 6).
+    assert nav.target.tolist() == [7, 6]
+    assert nav.map_index(nav.position) == (5, 4)
+    assert nav.map_index(np.array([7, 6])) == (0, 0)  # 5 ahead, 4 to the left
+
+
+def test_reward_for_each_case_of_eq1():
+    nav = make_nav(obstacles=[(2, 3)])
+    valid = nav.step(F)  # (2, 2) -> (3, 2), a fresh cell
+    assert (valid.outcome, valid.reward) == (Outcome.VALID, -0.04) and nav.position.tolist() == [3, 2]
+    revisit = nav.step(B)  # back to the start, which is on the route
+    assert (revisit.outcome, revisit.reward) == (Outcome.REVISIT, -0.25) and nav.position.tolist() == [2, 2]
+    invalid = nav.step(B)  # (1, 2) is outside T_sa: hard constraint, the move is voided
+    assert (invalid.outcome, invalid.reward) == (Outcome.INVALID, -0.75) and nav.position.tolist() == [2, 2]
+    blocked = nav.step(L)  # left of +x is +y: (2, 3) holds an object within 1 m
+    assert (blocked.outcome, blocked.reward) == (Outcome.BLOCKED, -1.5) and nav.position.tolist() == [2, 2]
+    assert nav.is_known_obstacle(np.array([2, 3]))
+    assert nav.action_mask().tolist() == [True, False, False, False]  # backward leaves T_sa, left is P_o
+    again = nav.step(L)  # a known obstacle stays blocked: the agent cannot revisit it
+    assert again.outcome == Outcome.BLOCKED and again.reward == -1.5
+    assert not any(r.reached_target for r in (valid, revisit, invalid, blocked, again))
+    assert nav.steps == 5
+
+
+def test_reaching_t_cell_pays_one_and_ends_the_decision_map():
+    nav = make_nav()
+    results = [nav.step(a) for a in [F] * 5 + [L] * 3]  # (2, 2) -> (7, 2) -> (7, 5)
+    assert all(r.outcome == Outcome.VALID for r in results)
+    last = nav.step(L)  # (7, 6) = T_cell
+    assert (last.outcome, last.reward, last.reached_target, last.truncated) == (Outcome.REACHED, 1.0, True, False)
+    assert not last.reached_goal
+
+
+def test_reached_outranks_revisit_and_blocked_t_cell_is_replaced():
+    nav = make_nav(obstacles=[(7, 6)])
+    for a in [F] * 5 + [L] * 3:
+        nav.step(a)
+    blocked = nav.step(L)
+    assert blocked.outcome == Outcome.BLOCKED
+    # (7, 6) is now P_o; the next cell of m̂ closest to ĝ = (12, 12) is (6, 6) or (7, 5), both at sqrt(61);
+    # the tie goes to the one closer to the UAV at (7, 5): itself is excluded, so (6, 6).
+    assert nav.target.tolist() == [6, 6]
+    nav.step(B)  # (6, 5)
+    done = nav.step(L)  # (6, 6)
+    assert done.outcome == Outcome.REACHED
+
+
+def test_step_limit_truncates():
+    nav = make_nav(max_steps=3)
+    out = [nav.step(a) for a in (F, B, F)]
+    assert [o.truncated for o in out] == [False, False, True]
+    assert not out[-1].reached_target
+
+
+def test_moves_outside_the_decision_map_are_invalid():
+    # A large T_sa so that only m̂'s border stops the UAV: 4 cells behind, the 5th step back is invalid.
+    nav = Navigator((20, 20), (60, 20), probe=lambda c: False, area=SearchArea(0, 0, 60, 40))
+    assert nav.heading == 0
+    outs = [nav.step(B).outcome for _ in range(5)]
+    assert outs == [Outcome.VALID] * 4 + [Outcome.INVALID]
+    assert nav.position.tolist() == [16, 20]
+
+
+def test_decision_map_codes():
+    nav = make_nav(obstacles=[(2, 3)])
+    nav.step(F)  # route (2, 2), (3, 2)
+    nav.step(L)  # (3, 3): valid
+    nav.step(B)  # (2, 3): blocked, known
+    m = nav.decision_map()
+    assert m.dtype == np.float32 and m.shape == (10, 10) and m.min() >= -1 and m.max() <= 1
+    codes = {v for v in MAP_CODE.values()}
+    assert len(codes) == 6  # distinct codes
+    assert m[nav.map_index(np.array([3, 3]))] == MAP_CODE["current"]
+    assert m[nav.map_index(np.array([2, 2]))] == MAP_CODE["route"]
+    assert m[nav.map_index(np.array([3, 2]))] == MAP_CODE["route"]
+    assert m[nav.map_index(np.array([2, 3]))] == MAP_CODE["obstacle"]
+    assert m[nav.map_index(np.array([7, 6]))] == MAP_CODE["target"]
+    assert m[nav.map_index(np.array([5, 5]))] == MAP_CODE["available"]
+    # Row 9 is 4 cells behind the start: x = -2, outside T_sa.
+    assert (m[9] == MAP_CODE["outside"]).all()
+    assert MAP_CODE["obstacle"] == -1.0 and MAP_CODE["available"] == 1.0
+
+
+def test_recentring_at_t_cell_keeps_the_global_map():
+    nav = make_nav(obstacles=[(4, 3)])
+    for a in [F, F, L]:  # (4, 2) then (4, 3) is blocked
+        nav.step(a)
+    for a in [F] * 3 + [L] * 4:
+        nav.step(a)
+    assert nav.position.tolist() == [7, 6] and nav.steps == 10
+    nav.new_decision_map()
+    # The UAV is at m̂'s start cell again; bearing to ĝ (5, 6) now points along +y: forward +y, right +x.
+    assert nav.heading == 1 and nav.right.tolist() == [1, 0]
+    assert nav.map_index(nav.position) == (5, 4) and nav.steps == 0 and nav.decision_maps == 2
+    m = nav.decision_map()
+    assert m[nav.map_index(np.array([4, 3]))] == MAP_CODE["obstacle"]  # M survives the re-centring
+    assert nav.map_index(np.array([3, 2])) == (9, 0) and m[9, 0] == MAP_CODE["route"]
+    # New window: x in [3, 12], y in [2, 11]; closest cell to (12, 12) is (12, 11).
+    assert nav.target.tolist() == [12, 11]
+
+
+def test_target_distance_and_mask():
+    nav = make_nav()
+    # From (2, 2), T_cell (7, 6): F (3, 2) -> sqrt(16+16); B (1, 2) -> sqrt(36+16); L (2, 3) -> sqrt(25+9);
+    # R (2, 1) -> sqrt(25+25).
+    expected = np.sqrt([32, 52, 34, 50]).astype(np.float32)
+    np.testing.assert_allclose(nav.target_distance(), expected, rtol=1e-6)
+    assert nav.action_mask().tolist() == [True, False, True, False]  # B and R leave T_sa
+
+
+def test_search_area_sizes():
+    assert search_area_m2(100) == 5000 and search_area_m2(400) == 80000
+    for d in (100, 400):
+        side = EnvConfig(mission_distance=d, random_start=False).square_side
+        assert abs(side * side - d * d / 2) / (d * d / 2) < 0.01  # 71² = 5041, 283² = 80089
+
+
+def test_reward_table_and_actions_are_checked():
+    assert RewardTable()(Outcome.REACHED) == 1.0
+    with pytest.raises(ValueError, match="reward blocked must be a finite number"):
+        RewardTable(blocked=float("nan"))
+    with pytest.raises(ValueError, match=r"action must be one of 0 \(forward\).*got 7"):
+        make_nav().step(7)
