@@ -45,9 +45,7 @@ class DRQNet(TensorDictSequential):
         dropout: float = 0.5,
         num_actions: int = NUM_ACTIONS,
     ) -> None:
-        encoder = TensorDictModule(
-            DualBranchEncoder(image_size, dropout), in_keys=list(in_keys), out_keys=["features"]
-        )
+        encoder = TensorDictModule(DualBranchEncoder(image_size, dropout), in_keys=list(in_keys), out_keys=["features"])
         lstm = LSTMModule(
             input_size=CONCAT_FEATURES,
             hidden_size=hidden_size,

@@ -37,9 +37,7 @@ def make_policy(
     ``explored`` and ``corrected`` (see :func:`modules.action_control.action_counts`).
     """
     action_spec = Categorical(NUM_ACTIONS) if action_spec is None else action_spec
-    actor = QValueActor(
-        q_network, spec=action_spec, action_mask_key=action_mask_key if greedy_masked else None
-    )
+    actor = QValueActor(q_network, spec=action_spec, action_mask_key=action_mask_key if greedy_masked else None)
     policy = TensorDictSequential(
         actor,
         ValidEGreedyModule(action_spec, epsilon, action_mask_key=action_mask_key),

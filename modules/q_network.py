@@ -127,6 +127,4 @@ class DualBranchQNet(TensorDictModule):
         dropout: float = 0.5,
         num_actions: int = NUM_ACTIONS,
     ) -> None:
-        super().__init__(
-            DualBranchNet(image_size, dropout, num_actions), in_keys=list(in_keys), out_keys=[out_key]
-        )
+        super().__init__(DualBranchNet(image_size, dropout, num_actions), in_keys=list(in_keys), out_keys=[out_key])

@@ -1,0 +1,148 @@
+"""Table network_structure and Table drqn_structure: layer shapes, parameter counts, recurrent state."""
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import step_mdp
+from torchrl.modules import set_recurrent_mode
+
+from modules import DRQNet, DualBranchQNet, make_q_network
+
+
+def _obs(*batch: int, seed: int = 0) -> TensorDict:
+    g = torch.Generator().manual_seed(seed)
+    return TensorDict(
+        image=torch.rand(*batch, 1, 84, 84, generator=g) * 2 - 1,
+        decision_map=torch.rand(*batch, 10, 10, generator=g) * 2 - 1,
+        batch_size=batch,
+    )
+
+
+def test_image_branch_layer_shapes_follow_keras_valid_padding():
+    # Keras defaults: conv stride 1 'valid' (out = in - k + 1), pool 2 with stride 2 (out = floor(in / 2)).
+    # 84 -conv8-> 77 -pool-> 38 -conv4-> 35 -pool-> 17 -conv3-> 15 -pool-> 7; 7 * 7 * 64 = 3136.
+    expected = [
+        (32, 77, 77), (32, 77, 77), (32, 38, 38),
+        (64, 35, 35), (64, 35, 35), (64, 17, 17),
+        (64, 15, 15), (64, 15, 15), (64, 7, 7),
+        (3136,), (256,), (256,), (256,), (10,), (10,),
+    ]  # fmt: skip
+    branch = DualBranchQNet().module.encoder.image_branch
+    x = torch.zeros(1, 1, 84, 84)
+    shapes = []
+    for layer in branch:
+        x = layer(x)
+        shapes.append(tuple(x.shape[1:]))
+    assert shapes == expected
+
+
+def test_map_branch_concatenation_and_output_shapes():
+    net = DualBranchQNet().module
+    obs = _obs(3)
+    assert net.encoder.map_branch(obs["decision_map"].reshape(3, 100)).shape == (3, 100)
+    assert net.encoder(obs["image"], obs["decision_map"]).shape == (3, 110)
+    assert net(obs["image"], obs["decision_map"]).shape == (3, 4)
+
+
+def test_parameter_count_matches_the_table_by_hand():
+    conv1 = 8 * 8 * 1 * 32 + 32  # 2,080
+    conv2 = 4 * 4 * 32 * 64 + 64  # 32,832
+    conv3 = 3 * 3 * 64 * 64 + 64  # 36,928
+    dense256 = 3136 * 256 + 256  # 803,072
+    dense10 = 256 * 10 + 10  # 2,570
+    map_dense = 100 * 100 + 100  # 10,100
+    map_prelu = 100  # one slope per unit, as Keras' PReLU
+    output = 110 * 4 + 4  # 444
+    expected = conv1 + conv2 + conv3 + dense256 + dense10 + map_dense + map_prelu + output
+    assert expected == 888_126
+    assert sum(p.numel() for p in DualBranchQNet().parameters()) == expected
+
+
+def test_drqn_parameter_count_by_hand():
+    encoder = 888_126 - (110 * 4 + 4)  # the same branches, without the dense output layer
+    for hidden in (100, 1000):
+        # nn.LSTM: 4 gates, each with input weights, recurrent weights and two bias vectors.
+        lstm = 4 * (110 * hidden + hidden * hidden + 2 * hidden)
+        head = hidden * 4 + 4
+        net = make_q_network(f"drqn{hidden}")
+        assert net.lstm.lstm.hidden_size == hidden
+        assert sum(p.numel() for p in net.parameters()) == encoder + lstm + head
+
+
+def test_q_network_reads_and_writes_the_contract_keys():
+    net = DualBranchQNet()
+    assert net.in_keys == ["image", "decision_map"]
+    assert net.out_keys == ["action_value"]
+    custom = DualBranchQNet(in_keys=("frame", "local_map"), out_key="q")
+    out = custom(TensorDict(frame=torch.zeros(2, 1, 84, 84), local_map=torch.zeros(2, 10, 10), batch_size=[2]))
+    assert out["q"].shape == (2, 4)
+
+
+def test_time_distributed_batches_give_the_per_sample_values():
+    net = DualBranchQNet().eval()
+    obs = _obs(2, 3)
+    batched = net(obs.clone())["action_value"]
+    assert batched.shape == (2, 3, 4)
+    single = net(obs[1, 2].clone())["action_value"]
+    assert single.shape == (4,)
+    torch.testing.assert_close(batched[1, 2], single, rtol=1e-5, atol=1e-6)
+
+
+def test_dropout_only_in_train_mode():
+    net = DualBranchQNet()
+    obs = _obs(4)
+    net.eval()
+    assert torch.equal(net(obs.clone())["action_value"], net(obs.clone())["action_value"])
+    net.train()
+    torch.manual_seed(0)
+    assert not torch.equal(net(obs.clone())["action_value"], net(obs.clone())["action_value"])
+
+
+def test_unknown_algo_is_a_one_line_value_error():
+    with pytest.raises(ValueError, match=r"algo must be one of eddqn, ddqn, dqn, drqn100, drqn1000; got 'drqn10'"):
+        make_q_network("drqn10")
+
+
+def _first_step(hidden: int, seed: int) -> TensorDict:
+    td = _obs(seed=seed)
+    td["is_init"] = torch.ones(1, dtype=torch.bool)
+    td["recurrent_state_h"] = torch.zeros(1, hidden)
+    td["recurrent_state_c"] = torch.zeros(1, hidden)
+    return td
+
+
+def test_drqn_carries_hidden_state_across_steps_and_resets_at_is_init():
+    net = DRQNet(100).eval()
+    step0 = net(_first_step(100, seed=0))
+    assert step0["next", "recurrent_state_h"].abs().sum() > 0
+    step1 = step_mdp(step0, exclude_action=False)  # carries ("next", recurrent_state_*) to the root
+    step1.update(_obs(seed=1))
+    step1["is_init"] = torch.zeros(1, dtype=torch.bool)
+    carried = net(step1.clone())["action_value"]
+    fresh = net(_first_step(100, seed=1))["action_value"]
+    assert not torch.allclose(carried, fresh)  # the state from step 0 changed step 1's Q-values
+    reset = step1.clone()
+    reset["is_init"] = torch.ones(1, dtype=torch.bool)  # a new episode with a stale hidden state
+    torch.testing.assert_close(net(reset)["action_value"], fresh)
+
+
+def test_drqn_sequence_pass_matches_step_by_step_rollout():
+    net = DRQNet(100).eval()
+    steps, td = [], _first_step(100, seed=0)
+    for t in range(4):
+        td = net(td)
+        steps.append(td.clone())
+        td = step_mdp(td, exclude_action=False)
+        td.update(_obs(seed=t + 1))
+        td["is_init"] = torch.zeros(1, dtype=torch.bool)
+    sequence = torch.stack(steps).unsqueeze(0)  # [batch 1, time 4]
+    stepwise = sequence["action_value"].clone()
+    with set_recurrent_mode(True):
+        whole = net(sequence.exclude("action_value", "next"))["action_value"]
+    torch.testing.assert_close(whole, stepwise, rtol=1e-5, atol=1e-6)
+
+
+def test_drqn_primer_registers_the_recurrent_states():
+    primer = DRQNet(1000).make_tensordict_primer()
+    assert primer.primers["recurrent_state_h"].shape == (1, 1000)
+    assert primer.primers["recurrent_state_c"].shape == (1, 1000)
