@@ -1,6 +1,12 @@
 """TD targets of DQN*, DDQN* and EDDQN worked out by hand (Eqs. ddqn, eddqn), DRQN* on sequences, the learner."""
 
+import csv
 import dataclasses
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 import torch
@@ -293,3 +299,30 @@ def test_drqn_learns_on_slice_sampler_batches_and_rejects_flat_ones():
     assert torch.isfinite(learner.update(batch))
     with pytest.raises(ValueError, match=r"reshape the SliceSampler batch to \(num_slices, slice_len\)"):
         learner.loss(batch.reshape(-1))
+
+
+# ---------------------------------------------------------------- the Q-value decay recipe, end to end
+
+
+def test_q_value_decay_recipe_writes_box_plots_and_values(tmp_path):
+    root = Path(__file__).resolve().parents[1]
+    run = subprocess.run(
+        [sys.executable, "recipes/q_value_decay.py", "rounds=2", "samples=8", f"hydra.run.dir={tmp_path}"],
+        cwd=root,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env={**os.environ, "MPLBACKEND": "Agg", "WANDB_MODE": "offline"},
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert (tmp_path / "q_value_decay_ddqn.png").stat().st_size > 0
+    assert (tmp_path / "q_value_decay_eddqn.png").stat().st_size > 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    for algo in ("ddqn", "eddqn"):
+        assert len(summary[algo]["median_per_round"]) == 3  # the initial values and two rounds
+    # the same initial network for both: round 0 is identical
+    assert summary["ddqn"]["median_per_round"][0] == summary["eddqn"]["median_per_round"][0]
+    assert summary["ddqn"]["self_loop_fixed_point"] == pytest.approx(-0.04 / 0.05)
+    assert summary["eddqn"]["self_loop_fixed_point"] == pytest.approx(-0.04 / 1.95)
+    with open(tmp_path / "q_values.csv") as f:
+        assert len(list(csv.reader(f))) == 1 + 2 * 3 * 8

@@ -1,0 +1,163 @@
+"""The Q-value decay experiment (Section "Extended Double Deep Q-Network", the DDQN* and EDDQN box plots).
+
+100 synthetic state-action samples, all with the free-cell reward −0.04 and a non-terminal next state, start
+from the same network (so the same initial Q-values) for DDQN* and for EDDQN and are updated round after round
+with the paper's hyper-parameters; the box plots show the Q-value assigned to the 100 samples per round. The
+dashed line is the self-loop fixed point of each target rule: r / (1 − γ) for DDQN*, r / (1 + γ) for EDDQN.
+
+    python recipes/q_value_decay.py [rounds=40] [next_state=same] [logger=wandb]
+
+Writes q_values.csv, summary.json and one PNG per algorithm into the run directory (runs/q_value_decay/<time>).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import os
+from pathlib import Path
+
+import hydra
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import torch  # noqa: E402
+from hydra.core.hydra_config import HydraConfig  # noqa: E402
+from omegaconf import DictConfig, OmegaConf  # noqa: E402
+from tensordict import TensorDict  # noqa: E402
+from torchrl.record.loggers import get_logger  # noqa: E402
+
+from modules import LearnerConfig, make_learner, make_q_network  # noqa: E402
+
+NEXT_STATES = ("shuffled", "same")
+
+
+def synthetic_samples(n: int, reward: float, next_state: str, generator: torch.Generator) -> TensorDict:
+    """n transitions between random states (image in [-1, 1], decision map in [-1, 1]) with reward ``reward``."""
+    if next_state not in NEXT_STATES:
+        raise ValueError(f"next_state must be one of {', '.join(NEXT_STATES)}; got {next_state!r}")
+    image = torch.rand(n, 1, 84, 84, generator=generator) * 2 - 1
+    decision_map = torch.rand(n, 10, 10, generator=generator) * 2 - 1
+    successor = torch.randperm(n, generator=generator) if next_state == "shuffled" else torch.arange(n)
+    all_valid = torch.ones(n, 4, dtype=torch.bool)  # a free cell: every move stays in P_a ∪ P_r
+    not_done = torch.zeros(n, 1, dtype=torch.bool)
+    return TensorDict(
+        image=image,
+        decision_map=decision_map,
+        action_mask=all_valid,
+        action=torch.randint(4, (n,), generator=generator),
+        next=TensorDict(
+            image=image[successor],
+            decision_map=decision_map[successor],
+            action_mask=all_valid,
+            reward=torch.full((n, 1), reward),
+            done=not_done,
+            terminated=not_done.clone(),
+            batch_size=[n],
+        ),
+        batch_size=[n],
+    )
+
+
+@torch.no_grad()
+def assigned_q_values(q_network: torch.nn.Module, samples: TensorDict) -> torch.Tensor:
+    """Q(s_i, a_i) of every sample, without dropout (as the agent would read them)."""
+    training = q_network.training
+    q_network.eval()
+    q = q_network(samples.select("image", "decision_map").clone())["action_value"]
+    q_network.train(training)
+    return q.gather(-1, samples["action"].unsqueeze(-1)).squeeze(-1)
+
+
+def box_plot(history: torch.Tensor, algo: str, fixed_point: float, ylim: tuple[float, float], path: Path) -> None:
+    """One box per round (round 0: the shared initial Q-values), like the paper's two figures."""
+    fig, ax = plt.subplots(figsize=(10, 4))
+    ax.boxplot(history.T.numpy(), positions=range(history.shape[0]), widths=0.6, showfliers=True)
+    ax.axhline(fixed_point, ls="--", color="grey", label=f"self-loop fixed point {fixed_point:.3f}")
+    step = max(1, history.shape[0] // 10)
+    ax.set_xticks(range(0, history.shape[0], step), [str(r) for r in range(0, history.shape[0], step)])
+    ax.set(xlabel="update round", ylabel="assigned Q-value", ylim=ylim, title=f"{algo.upper()}: Q-value per update")
+    ax.legend(loc="lower left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+@hydra.main(config_path="config", config_name="q_value_decay", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    out_dir = Path(HydraConfig.get().runtime.output_dir)
+    torch.manual_seed(cfg.seed)
+    generator = torch.Generator().manual_seed(cfg.seed)
+    learner_cfg = OmegaConf.to_container(cfg.learner)
+    learner_cfg["betas"] = tuple(learner_cfg["betas"])
+    config = LearnerConfig(**learner_cfg)
+
+    # Data: the same samples and the same initial network for every algorithm.
+    samples = synthetic_samples(cfg.samples, cfg.reward, cfg.next_state, generator)
+    initial_network = make_q_network("ddqn")
+
+    logger = None
+    if cfg.logger:
+        os.environ.setdefault("WANDB_MODE", "offline")  # offline unless the user asked otherwise: never blocks
+        logger = get_logger(
+            cfg.logger, str(out_dir), "q_value_decay", wandb_kwargs={"offline": True, "project": "canopy"}
+        )
+
+    histories: dict[str, torch.Tensor] = {}
+    fixed_points: dict[str, float] = {}
+    for algo in cfg.algos:
+        q_network = copy.deepcopy(initial_network)
+        learner = make_learner(algo, q_network, config=config)
+        history = [assigned_q_values(q_network, samples)]
+        for round_ in range(1, cfg.rounds + 1):
+            order = torch.randperm(cfg.samples, generator=generator)
+            for batch_index in order.split(config.batch_size):
+                learner.update(samples[batch_index].clone())
+            history.append(assigned_q_values(q_network, samples))
+            if logger is not None:
+                quartiles = torch.quantile(history[-1], torch.tensor([0.25, 0.5, 0.75]))
+                for name, value in zip(("q1", "median", "q3"), quartiles.tolist(), strict=True):
+                    logger.log_scalar(f"{algo}/q_{name}", value, step=round_)
+        histories[algo] = torch.stack(history)
+        # A sample whose successor is itself settles where q = r + sign * gamma * q.
+        fixed_points[algo] = cfg.reward / (1 - learner.loss.bootstrap_sign * config.gamma)
+        print(
+            f"{algo}: median Q  round 0 {histories[algo][0].median():+.4f}  "
+            f"round {cfg.rounds // 2} {histories[algo][cfg.rounds // 2].median():+.4f}  "
+            f"round {cfg.rounds} {histories[algo][-1].median():+.4f}"
+        )
+
+    # Report: raw values, a summary, one box plot per algorithm on a shared scale.
+    with open(out_dir / "q_values.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["algo", "round", "sample", "q_value"])
+        for algo, history in histories.items():
+            for round_, values in enumerate(history.tolist()):
+                writer.writerows([algo, round_, i, v] for i, v in enumerate(values))
+    summary = {
+        algo: {
+            "median_per_round": history.median(dim=1).values.tolist(),
+            "iqr_last_round": (torch.quantile(history[-1], 0.75) - torch.quantile(history[-1], 0.25)).item(),
+            "self_loop_fixed_point": fixed_points[algo],
+        }
+        for algo, history in histories.items()
+    }
+    (out_dir / "summary.json").write_text(json.dumps({"config": OmegaConf.to_container(cfg), **summary}, indent=2))
+    # One scale for all plots, wide enough for the fixed-point lines too.
+    low = min([h.min().item() for h in histories.values()] + list(fixed_points.values()))
+    high = max([h.max().item() for h in histories.values()] + list(fixed_points.values()))
+    pad = 0.05 * (high - low)
+    for algo, history in histories.items():
+        path = out_dir / f"q_value_decay_{algo}.png"
+        box_plot(history, algo, fixed_points[algo], (low - pad, high + pad), path)
+        if logger is not None and cfg.logger == "wandb":
+            import wandb
+
+            logger.experiment.log({f"{algo}/q_value_decay": wandb.Image(str(path))})
+    print(f"run directory: {out_dir}")
+
+
+if __name__ == "__main__":
+    main()
