@@ -7,7 +7,7 @@ dashed line is the self-loop fixed point of each target rule: r / (1 − γ) for
 
     python recipes/q_value_decay.py [rounds=40] [next_state=same] [logger=wandb]
 
-Writes q_values.csv, summary.json and one PNG per algorithm into the run directory (runs/q_value_decay/<time>).
+Writes config.yaml, q_values.csv, summary.json and one PNG per algorithm into the run directory.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from __future__ import annotations
 import copy
 import csv
 import json
-import os
+import sys
 from pathlib import Path
 
 import hydra
@@ -23,19 +23,22 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 import torch  # noqa: E402
-from hydra.core.hydra_config import HydraConfig  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 from tensordict import TensorDict  # noqa: E402
-from torchrl.record.loggers import get_logger  # noqa: E402
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from modules import LearnerConfig, make_learner, make_q_network  # noqa: E402
+from pipeline.loggers import RunLogger  # noqa: E402
+from pipeline.run_dir import RunDirectory  # noqa: E402
 
 NEXT_STATES = ("shuffled", "same")
 
 
 def synthetic_samples(n: int, reward: float, next_state: str, generator: torch.Generator) -> TensorDict:
-    """n transitions between random states (image in [-1, 1], decision map in [-1, 1]) with reward ``reward``."""
+    """n transitions between random states (image and decision map in [-1, 1]) that all earn ``reward``."""
     if next_state not in NEXT_STATES:
         raise ValueError(f"next_state must be one of {', '.join(NEXT_STATES)}; got {next_state!r}")
     image = torch.rand(n, 1, 84, 84, generator=generator) * 2 - 1
@@ -63,7 +66,7 @@ def synthetic_samples(n: int, reward: float, next_state: str, generator: torch.G
 
 @torch.no_grad()
 def assigned_q_values(q_network: torch.nn.Module, samples: TensorDict) -> torch.Tensor:
-    """Q(s_i, a_i) of every sample, without dropout (as the agent would read them)."""
+    """Q(s_i, a_i) of every sample, without dropout (as the agent reads them)."""
     training = q_network.training
     q_network.eval()
     q = q_network(samples.select("image", "decision_map").clone())["action_value"]
@@ -71,10 +74,10 @@ def assigned_q_values(q_network: torch.nn.Module, samples: TensorDict) -> torch.
     return q.gather(-1, samples["action"].unsqueeze(-1)).squeeze(-1)
 
 
-def box_plot(history: torch.Tensor, algo: str, fixed_point: float, ylim: tuple[float, float], path: Path) -> None:
-    """One box per round (round 0: the shared initial Q-values), like the paper's two figures."""
+def box_plot(history: torch.Tensor, algo: str, fixed_point: float, ylim: tuple[float, float], path: Path) -> np.ndarray:
+    """One box per round (round 0: the shared initial Q-values), like the paper's figures; returns the RGB image."""
     fig, ax = plt.subplots(figsize=(10, 4))
-    ax.boxplot(history.T.numpy(), positions=range(history.shape[0]), widths=0.6, showfliers=True)
+    ax.boxplot(history.T.numpy(), positions=range(history.shape[0]), widths=0.6)
     ax.axhline(fixed_point, ls="--", color="grey", label=f"self-loop fixed point {fixed_point:.3f}")
     step = max(1, history.shape[0] // 10)
     ax.set_xticks(range(0, history.shape[0], step), [str(r) for r in range(0, history.shape[0], step)])
@@ -82,29 +85,34 @@ def box_plot(history: torch.Tensor, algo: str, fixed_point: float, ylim: tuple[f
     ax.legend(loc="lower left")
     fig.tight_layout()
     fig.savefig(path, dpi=120)
+    fig.canvas.draw()
+    image = np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()
     plt.close(fig)
+    return image
 
 
 @hydra.main(config_path="config", config_name="q_value_decay", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    out_dir = Path(HydraConfig.get().runtime.output_dir)
-    torch.manual_seed(cfg.seed)
-    generator = torch.Generator().manual_seed(cfg.seed)
+    run = RunDirectory.create(cfg.run.root, "q_value_decay", cfg.seed, cfg.run.dir)
+    run.write_config(OmegaConf.to_yaml(cfg))
+    torch.manual_seed(cfg.seed)  # network initialisation and dropout
+    generator = torch.Generator().manual_seed(cfg.seed)  # samples and mini-batch order
     learner_cfg = OmegaConf.to_container(cfg.learner)
-    learner_cfg["betas"] = tuple(learner_cfg["betas"])
-    config = LearnerConfig(**learner_cfg)
+    config = LearnerConfig(**{**learner_cfg, "betas": tuple(learner_cfg["betas"])})
 
-    # Data: the same samples and the same initial network for every algorithm.
+    # Data and model: the same samples and the same initial network for every algorithm.
     samples = synthetic_samples(cfg.samples, cfg.reward, cfg.next_state, generator)
     initial_network = make_q_network("ddqn")
+    logger = RunLogger(
+        cfg.logger.backend,
+        run.path,
+        "q_value_decay",
+        config=OmegaConf.to_container(cfg),
+        project=cfg.logger.get("project", "canopy"),
+        mode=cfg.logger.get("mode", "offline"),
+    )
 
-    logger = None
-    if cfg.logger:
-        os.environ.setdefault("WANDB_MODE", "offline")  # offline unless the user asked otherwise: never blocks
-        logger = get_logger(
-            cfg.logger, str(out_dir), "q_value_decay", wandb_kwargs={"offline": True, "project": "canopy"}
-        )
-
+    # Loop: every round updates each sample once, then reads the Q-values assigned to the samples.
     histories: dict[str, torch.Tensor] = {}
     fixed_points: dict[str, float] = {}
     for algo in cfg.algos:
@@ -116,21 +124,19 @@ def main(cfg: DictConfig) -> None:
             for batch_index in order.split(config.batch_size):
                 learner.update(samples[batch_index].clone())
             history.append(assigned_q_values(q_network, samples))
-            if logger is not None:
-                quartiles = torch.quantile(history[-1], torch.tensor([0.25, 0.5, 0.75]))
-                for name, value in zip(("q1", "median", "q3"), quartiles.tolist(), strict=True):
-                    logger.log_scalar(f"{algo}/q_{name}", value, step=round_)
+            q1, median, q3 = torch.quantile(history[-1], torch.tensor([0.25, 0.5, 0.75])).tolist()
+            logger.log_scalars({f"{algo}/q_q1": q1, f"{algo}/q_median": median, f"{algo}/q_q3": q3}, step=round_)
         histories[algo] = torch.stack(history)
         # A sample whose successor is itself settles where q = r + sign * gamma * q.
         fixed_points[algo] = cfg.reward / (1 - learner.loss.bootstrap_sign * config.gamma)
+        medians = histories[algo].median(dim=1).values
         print(
-            f"{algo}: median Q  round 0 {histories[algo][0].median():+.4f}  "
-            f"round {cfg.rounds // 2} {histories[algo][cfg.rounds // 2].median():+.4f}  "
-            f"round {cfg.rounds} {histories[algo][-1].median():+.4f}"
+            f"{algo}: median Q  round 0 {medians[0]:+.4f}  round {cfg.rounds // 2} {medians[cfg.rounds // 2]:+.4f}"
+            f"  round {cfg.rounds} {medians[-1]:+.4f}  (self-loop fixed point {fixed_points[algo]:+.4f})"
         )
 
     # Report: raw values, a summary, one box plot per algorithm on a shared scale.
-    with open(out_dir / "q_values.csv", "w", newline="") as f:
+    with open(run.path / "q_values.csv", "w", newline="") as f:
         writer = csv.writer(f)
         writer.writerow(["algo", "round", "sample", "q_value"])
         for algo, history in histories.items():
@@ -144,19 +150,17 @@ def main(cfg: DictConfig) -> None:
         }
         for algo, history in histories.items()
     }
-    (out_dir / "summary.json").write_text(json.dumps({"config": OmegaConf.to_container(cfg), **summary}, indent=2))
+    run.summary_json.write_text(json.dumps(summary, indent=2))
     # One scale for all plots, wide enough for the fixed-point lines too.
     low = min([h.min().item() for h in histories.values()] + list(fixed_points.values()))
     high = max([h.max().item() for h in histories.values()] + list(fixed_points.values()))
     pad = 0.05 * (high - low)
     for algo, history in histories.items():
-        path = out_dir / f"q_value_decay_{algo}.png"
-        box_plot(history, algo, fixed_points[algo], (low - pad, high + pad), path)
-        if logger is not None and cfg.logger == "wandb":
-            import wandb
-
-            logger.experiment.log({f"{algo}/q_value_decay": wandb.Image(str(path))})
-    print(f"run directory: {out_dir}")
+        path = run.path / f"q_value_decay_{algo}.png"
+        image = box_plot(history, algo, fixed_points[algo], (low - pad, high + pad), path)
+        logger.log_image(f"{algo}/q_value_decay", image, step=cfg.rounds)
+    logger.finish()
+    print(f"run directory: {run.path}")
 
 
 if __name__ == "__main__":

@@ -307,7 +307,7 @@ def test_drqn_learns_on_slice_sampler_batches_and_rejects_flat_ones():
 def test_q_value_decay_recipe_writes_box_plots_and_values(tmp_path):
     root = Path(__file__).resolve().parents[1]
     run = subprocess.run(
-        [sys.executable, "recipes/q_value_decay.py", "rounds=2", "samples=8", f"hydra.run.dir={tmp_path}"],
+        [sys.executable, "recipes/q_value_decay.py", "rounds=2", "samples=8", f"run.dir={tmp_path}"],
         cwd=root,
         capture_output=True,
         text=True,

@@ -1,21 +1,30 @@
 # The Q-value decay experiment of Section "Extended Double Deep Q-Network" (the DDQN* and EDDQN box plots).
+# e.g. `python recipes/q_value_decay.py rounds=100 next_state=same logger=wandb`
+defaults:
+  - logger: none          # none | wandb (offline by default) | csv | tensorboard
+  - _self_
+  - override hydra/job_logging: disabled
+  - override hydra/hydra_logging: disabled
+
 seed: 0
-samples: 100            # state-action pairs, all rewarded as a free cell
-reward: -0.04           # r_valid of Eq. (1)
-rounds: 40              # update rounds; every round updates each sample once (mini-batches of learner.batch_size)
-next_state: shuffled    # s' of sample i: "shuffled" (another sample's state) or "same" (s' = s, a revisit)
+samples: 100              # state-action pairs, all rewarded as a free cell
+reward: -0.04             # r_valid of Eq. (1)
+rounds: 40                # update rounds; each round updates every sample once (mini-batches of learner.batch_size)
+next_state: shuffled      # s' of sample i: "shuffled" (another sample's state) or "same" (s' = s, a revisit)
 algos: [ddqn, eddqn]
-learner:                # modules.LearnerConfig; the paper's Table hyper-parameters
+learner:                  # modules.LearnerConfig; the paper's Table hyper-parameters
   gamma: 0.95
-  lr: 1.0e-3
+  lr: 0.001
   betas: [0.9, 0.999]
   batch_size: 32
   target_update_interval: 10
   mask_next_action: true
-logger: null            # null | wandb (offline, never asks to log in) | csv | tensorboard
+
+run:
+  root: runs/q_value_decay  # run directories go to <root>/<date>-q_value_decay-<seed>/
+  dir: null                 # an explicit run directory (tests)
 
 hydra:
   run:
-    dir: runs/q_value_decay/${now:%Y-%m-%d_%H-%M-%S}
-  job:
-    chdir: false
+    dir: .
+  output_subdir: null
