@@ -35,6 +35,13 @@ START_ROW, START_COL = AHEAD, LEFT_SPAN
 HEADING_VECTORS = np.array([[1, 0], [0, 1], [-1, 0], [0, -1]], dtype=np.int64)
 
 
+def move_vector(heading: int, action: int) -> np.ndarray:
+    """The grid step of `action` when "forward" is `HEADING_VECTORS[heading]` (right is clockwise from it)."""
+    forward = HEADING_VECTORS[int(heading)]
+    right = np.array([forward[1], -forward[0]], dtype=np.int64)
+    return (forward, -forward, -right, right)[int(action)]
+
+
 class Action(IntEnum):
     """The four moves, one cell each, in the heading frame."""
 
@@ -220,7 +227,7 @@ class Navigator:
 
     # --- actions --------------------------------------------------------------------------------------------
     def move_vector(self, action: int) -> np.ndarray:
-        return {0: self.forward, 1: -self.forward, 2: -self.right, 3: self.right}[int(action)]
+        return move_vector(self.heading, action)
 
     def allowed(self, cell: np.ndarray) -> bool:
         """P_a ∪ P_r: inside m̂ and T_sa, not a known obstacle (unknown cells count as available)."""

@@ -1,0 +1,56 @@
+"""What the training recipes share after hydra has composed the config: train, fly the evaluation mission, report."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from omegaconf import DictConfig
+
+from modules import make_policy
+from pipeline.mission import run_mission
+from pipeline.plots import route_map, training_curves, write_gif
+from pipeline.train import train
+
+
+def run_training_recipe(cfg: DictConfig) -> int:
+    try:
+        t = train(cfg)
+    except ValueError as err:  # configuration and checkpoint problems: one line, no traceback
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    run, summary = t.run, t.run.read_summary()
+    training_curves(t.run.read_metrics(), run.path / "training_curves.png")
+
+    ev = t.cfg.evaluation
+    # The same network acting as in the paper's missions: ε = 0.05 and the action-control correction.
+    policy = make_policy(t.acting_net, epsilon=t.learner_cfg.epsilon_mission, correction=bool(ev.correction),
+                         action_spec=t.action_spec)
+    frames: list | None = [] if ev.video else None
+    report = run_mission(t.env_factory, policy, distance=float(ev.mission_distance),
+                         max_decision_maps=int(ev.max_decision_maps), seed=int(t.cfg.seed),
+                         learner=t.learner if ev.learn else None, replay=t.replay if ev.learn else None,
+                         frames=frames)
+    world_blocked = t.env_factory.with_env(random_start=False, mission_distance=float(ev.mission_distance))
+    from envs import NavigationCore
+
+    truth = NavigationCore(world_blocked.env).blocked
+    route_map(report, truth, run.path / "mission_route.png")
+    (run.path / "mission.json").write_text(json.dumps(report.to_dict(), indent=2) + "\n")
+    if frames:
+        gif = write_gif(frames[:600], run.path / "mission.gif")
+        t.logger.log_video_file("mission/video", gif, t.state["frames"])
+    t.logger.log_scalars({f"mission/{k}": float(v) for k, v in report.row().items()}, t.state["frames"])
+    t.logger.finish()
+
+    print(f"run directory: {run.path}")
+    print(f"training: {summary['episodes']} episodes, {summary['completed']} completed, steps avg "
+          f"{summary['steps_avg']:.2f}, reward avg {summary['reward_avg']:.3f}, {summary['env_steps']} env steps, "
+          f"{summary['updates']} updates, {summary['time_s']:.0f} s; criterion "
+          f"({summary['success_streak_target']} in a row) {'reached' if summary['reached_criterion'] else 'not reached'}"
+          f" (best streak {summary['best_streak']})")
+    print(f"mission F{report.distance:.0f}: {'success' if report.success else 'failed'} after "
+          f"{report.decision_maps} decision maps, {report.steps} steps; obstacles {report.obstacles}, predictions "
+          f"{report.predictions}, corrections {report.corrections}, random {report.random}")
+    print(f"files: {', '.join(sorted(p.name for p in run.path.iterdir()))}")
+    return 0

@@ -1,0 +1,291 @@
+"""Training in computer-vision mode (section "Learning Setting", Algorithm 1) as an explicit loop.
+
+An explicit loop in the style of TorchRL's sota-implementations rather than `torchrl.trainers.Trainer`: the
+paper's stopping rule (a success streak over episodes), per-episode metrics rows and resumable counters read
+more plainly as ten lines of loop than as hooks registered at five points of a trainer.
+
+    collect a batch (ε-greedy over valid moves, correction off) -> replay -> K updates (loss, Adam, hard copy
+    every C) -> weights to the collector -> episodes, streak, metrics.csv, logger, checkpoint
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from dataclasses import asdict, dataclass, fields
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+from tensordict import TensorDict
+from torchrl.checkpoint import GlobalRNGState
+from tqdm import tqdm
+
+from envs import EnvConfig
+from modules import LearnerConfig, check_algo, make_learner, make_policy, make_q_network
+from pipeline.checkpoint import EnvRNG, ReplayState, TrainCheckpoint
+from pipeline.collectors import make_collector
+from pipeline.env_factory import EnvFactory
+from pipeline.episodes import EpisodeTracker, finished_episodes
+from pipeline.loggers import RunLogger
+from pipeline.replay import NOT_REPLAYED, as_sequences, make_replay_buffer
+from pipeline.run_dir import RunDirectory
+
+
+@dataclass(frozen=True)
+class TrainSettings:
+    """The `train:` node of the config; see recipes/config/eddqn_forest.yaml for a line on each field."""
+
+    success_streak: int = 50
+    max_episodes: int = 1500
+    max_frames: int | None = None
+    updates_per_batch: int = 8
+    warmup_frames: int = 64
+    checkpoint_every: int = 25
+    log_images_every: int = 50
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name == "max_frames" and value is None:
+                continue
+            minimum = 0 if f.name in ("warmup_frames", "updates_per_batch") else 1
+            if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+                raise ValueError(f"train.{f.name} must be an int >= {minimum}; got {value!r}")
+
+
+def resolve_device(name: str) -> torch.device:
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    try:
+        device = torch.device(name)
+    except RuntimeError as err:
+        raise ValueError(f"device must be auto, cpu, cuda or cuda:N; got {name!r}") from err
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise ValueError(f"device={name!r} but no CUDA device is available; use device=auto or cpu")
+    return device
+
+
+def _node(cfg: DictConfig, key: str) -> dict:
+    return OmegaConf.to_container(cfg[key], resolve=True) if key in cfg else {}
+
+
+@dataclass
+class Training:
+    """Everything the loop touches, built from one config (see `build`)."""
+
+    cfg: DictConfig
+    run: RunDirectory
+    algo: str
+    settings: TrainSettings
+    learner_cfg: LearnerConfig
+    env_factory: EnvFactory
+    q_net: torch.nn.Module
+    acting_net: torch.nn.Module  # the network the collector acts with: q_net itself on CPU, a CPU copy otherwise
+    action_spec: object
+    policy: torch.nn.Module
+    learner: object
+    collector: object
+    replay: object
+    logger: RunLogger
+    checkpoint: TrainCheckpoint
+    state: dict
+    tracker: EpisodeTracker
+    device: torch.device
+    sequence_length: int | None
+
+
+def validate(cfg: DictConfig) -> tuple[str, EnvConfig, LearnerConfig, TrainSettings]:
+    """Check every value the run depends on before anything is built; errors name the value and the range."""
+    algo = check_algo(str(cfg.algo.name))
+    env_cfg = EnvConfig.from_dict(_node(cfg, "env"))
+    learner = _node(cfg, "learner")
+    if "betas" in learner:
+        learner["betas"] = tuple(learner["betas"])
+    unknown = sorted(set(learner) - {f.name for f in fields(LearnerConfig)})
+    if unknown:
+        raise ValueError(f"unknown learner option(s) {', '.join(unknown)}; allowed: "
+                         f"{', '.join(f.name for f in fields(LearnerConfig))}")
+    learner_cfg = LearnerConfig(**learner)
+    settings = TrainSettings(**_node(cfg, "train"))
+    if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int):
+        raise ValueError(f"seed must be an int; got {cfg.seed!r}")
+    return algo, env_cfg, learner_cfg, settings
+
+
+def build(cfg: DictConfig) -> Training:
+    if cfg.get("resume"):
+        run = RunDirectory.existing(cfg.resume)
+        cfg = OmegaConf.merge(OmegaConf.load(run.path / "config.yaml"), {"resume": str(run.path)})
+    algo, env_cfg, learner_cfg, settings = validate(cfg)
+    device = resolve_device(str(cfg.device))
+    if not cfg.get("resume"):
+        run = RunDirectory.create(cfg.run.root, algo, int(cfg.seed), cfg.run.get("dir"))
+        run.write_config(OmegaConf.to_yaml(cfg, resolve=True))
+    torch.manual_seed(int(cfg.seed))
+
+    recurrent = bool(cfg.algo.recurrent)
+    sequence_length = learner_cfg.sequence_length if recurrent else None
+    q_net = make_q_network(algo)
+    extra = (q_net.make_tensordict_primer(),) if recurrent else ()
+    env_factory = EnvFactory(env_cfg, extra)
+    proof = env_factory()
+    action_spec = proof.action_spec
+    proof.close()
+
+    learner = make_learner(algo, q_net, config=learner_cfg, action_spec=action_spec)
+    learner.loss.to(device)
+    # Collection stays on the CPU; on a GPU box the policy is a CPU copy that receives the learner's weights.
+    acting_net = q_net if device.type == "cpu" else copy.deepcopy(q_net).cpu()
+    policy = make_policy(acting_net, epsilon=learner_cfg.epsilon_train, correction=False, action_spec=action_spec)
+    col = cfg.collector
+    collector = make_collector(str(col.kind), env_factory, policy, frames_per_batch=int(col.frames_per_batch),
+                               workers=int(col.workers), seed=int(cfg.seed))
+    replay = make_replay_buffer(learner_cfg.buffer_size, learner_cfg.batch_size, sequence_length=sequence_length)
+    logger_cfg = _node(cfg, "logger")
+    logger = RunLogger(logger_cfg.get("backend", "none"), run.path, exp_name=run.path.name,
+                       config=OmegaConf.to_container(cfg, resolve=True), project=logger_cfg.get("project", "canopy"),
+                       mode=logger_cfg.get("mode", "offline"))
+    tracker = EpisodeTracker(settings.success_streak)
+    state = {"frames": 0, "updates": 0, "batches": 0, "wall_time": 0.0, "collect_time": 0.0, "learn_time": 0.0,
+             "solved_at_frames": None, "solved_at_updates": None, "target_counter": 0, "loss": None,
+             "q_mean": None, "tracker": tracker.state_dict()}
+    components = dict(loss=learner.loss, optimizer=learner.optimizer, replay=ReplayState(replay),
+                      trainer_state=state, rng=GlobalRNGState())
+    if str(col.kind) == "single":
+        components["env_rng"] = EnvRNG(collector.env)
+    checkpoint = TrainCheckpoint(run.checkpoint_dir, algo, **components)
+    training = Training(cfg, run, algo, settings, learner_cfg, env_factory, q_net, acting_net, action_spec, policy,
+                        learner, collector, replay, logger, checkpoint, state, tracker, device, sequence_length)
+    if cfg.get("resume"):
+        checkpoint.load()
+        tracker.load_state_dict(state["tracker"])
+        learner.target_updater.counter = int(state["target_counter"])
+        run.truncate_metrics(tracker.episodes)
+        _sync_weights(training)
+    return training
+
+
+def _sync_weights(t: Training) -> None:
+    if t.device.type == "cpu" and str(t.cfg.collector.kind) == "single":
+        return  # the policy shares the learner's network
+    t.collector.update_policy_weights_(TensorDict.from_module(t.q_net).to("cpu"))
+
+
+def _save(t: Training) -> None:
+    t.state["tracker"] = t.tracker.state_dict()
+    t.state["target_counter"] = int(t.learner.target_updater.counter)
+    t.checkpoint.save()
+
+
+def train(cfg: DictConfig) -> Training:
+    """Run the loop until the success streak, the episode cap or the frame cap; then write summary.json."""
+    t = build(cfg)
+    s, state, tracker = t.settings, t.state, t.tracker
+    progress = tqdm(total=s.max_episodes, initial=tracker.episodes, desc=f"train {t.algo}", unit="ep",
+                    disable=not t.cfg.run.progress, dynamic_ncols=True)
+    started = time.perf_counter() - state["wall_time"]
+    tick = time.perf_counter()
+    done = tracker.solved or tracker.episodes >= s.max_episodes
+    iterator = iter(t.collector) if not done else iter(())
+    for batch in iterator:
+        now = time.perf_counter()
+        state["collect_time"] += now - tick
+        frames_before = state["frames"]
+        state["frames"] += batch.numel()
+        state["batches"] += 1
+        t.replay.extend(batch.exclude(*NOT_REPLAYED).reshape(-1))
+
+        tick = time.perf_counter()
+        losses = []
+        if len(t.replay) >= max(s.warmup_frames, t.learner_cfg.batch_size):
+            for _ in range(s.updates_per_batch):
+                sample = as_sequences(t.replay.sample(), t.sequence_length).to(t.device)
+                losses.append(float(t.learner.update(sample)))
+                state["updates"] += 1
+            _sync_weights(t)
+        t.policy.eval()  # act without dropout (the loss switches modes for its own passes)
+        state["learn_time"] += time.perf_counter() - tick
+        if losses:
+            state["loss"] = sum(losses) / len(losses)
+        state["q_mean"] = float(batch["chosen_action_value"].float().mean())
+
+        rows = []
+        width = batch.shape[0] if batch.ndim > 1 else 1
+        for ep in finished_episodes(batch):
+            tracker.record(ep)
+            if tracker.solved and state["solved_at_frames"] is None:
+                state["solved_at_frames"] = frames_before + (ep.t + 1) * width
+                state["solved_at_updates"] = state["updates"] - len(losses)
+            rows.append(dict(episode=tracker.episodes, frames=frames_before + (ep.t + 1) * width,
+                             updates=state["updates"], steps=ep.steps, reward=round(ep.reward, 6),
+                             success=int(ep.success), streak=tracker.streak, loss=state["loss"],
+                             q_mean=round(state["q_mean"], 6), epsilon=t.learner_cfg.epsilon_train,
+                             wall_time=round(time.perf_counter() - started, 3)))
+        t.run.append_metrics(rows)
+        progress.update(len(rows))
+        progress.set_postfix(streak=tracker.streak, eps=t.learner_cfg.epsilon_train,
+                             loss=f"{state['loss']:.4f}" if state["loss"] is not None else "-")
+        _log_batch(t, batch, rows)
+        state["wall_time"] = time.perf_counter() - started
+
+        finished = (tracker.solved or tracker.episodes >= s.max_episodes
+                    or (s.max_frames is not None and state["frames"] >= s.max_frames))
+        if finished or state["batches"] % s.checkpoint_every == 0:
+            _save(t)
+        if finished:
+            break
+        tick = time.perf_counter()
+    progress.close()
+    t.collector.shutdown()
+    state["wall_time"] = time.perf_counter() - started
+    if not t.checkpoint.exists():
+        _save(t)
+    t.run.write_summary(summarize(t))
+    return t
+
+
+def _log_batch(t: Training, batch, rows: list[dict]) -> None:
+    step = t.state["frames"]
+    scalars = {"train/loss": t.state["loss"], "train/q_mean": t.state["q_mean"],
+               "train/epsilon": t.learner_cfg.epsilon_train, "train/streak": t.tracker.streak,
+               "train/episodes": t.tracker.episodes, "train/updates": t.state["updates"]}
+    if rows:
+        scalars.update({"train/episode_reward": sum(r["reward"] for r in rows) / len(rows),
+                        "train/episode_steps": sum(r["steps"] for r in rows) / len(rows),
+                        "train/success_rate": sum(r["success"] for r in rows) / len(rows)})
+    t.logger.log_scalars(scalars, step)
+    if t.state["batches"] % t.settings.log_images_every == 1:
+        last = batch.reshape(-1)[-1]
+        t.logger.log_image("train/decision_map", last["decision_map"].repeat_interleave(8, 0)
+                           .repeat_interleave(8, 1).numpy(), step)
+        t.logger.log_image("train/camera", last["image"][0].numpy(), step)
+
+
+def summarize(t: Training) -> dict:
+    """The paper's training-table columns (Table training_forest) and what it took to get there."""
+    rows = t.run.read_metrics()
+    steps = [int(r["steps"]) for r in rows]
+    rewards = [float(r["reward"]) for r in rows]
+    state = t.state
+    return {
+        "algo": t.algo,
+        "seed": int(t.cfg.seed),
+        "episodes": len(rows),
+        "steps_avg": sum(steps) / len(steps) if steps else None,
+        "completed": sum(int(r["success"]) for r in rows),
+        "reward_avg": sum(rewards) / len(rewards) if rewards else None,
+        "time_s": round(state["wall_time"], 3),
+        "env_steps": state["frames"],
+        "updates": state["updates"],
+        "reached_criterion": t.tracker.solved,
+        "success_streak_target": t.settings.success_streak,
+        "best_streak": t.tracker.best_streak,
+        "env_steps_to_criterion": state["solved_at_frames"],
+        "updates_to_criterion": state["solved_at_updates"],
+        "collect_time_s": round(state["collect_time"], 3),
+        "learn_time_s": round(state["learn_time"], 3),
+        "env_config": asdict(t.env_factory.env),
+    }
+
+
+__all__ = ["Training", "TrainSettings", "build", "resolve_device", "summarize", "train", "validate"]

@@ -1,0 +1,3 @@
+# DDQN*: double DQN, online argmax evaluated by the target network (Eq. ddqn)
+name: ddqn
+recurrent: false

@@ -1,0 +1,3 @@
+# DQN*: the frozen target network's max
+name: dqn
+recurrent: false

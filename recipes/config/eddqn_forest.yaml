@@ -1,0 +1,54 @@
+# The main job: EDDQN trained in computer-vision mode on the default forest until 50 consecutive successful
+# decision maps (or 1 500 episodes), then one F100-style evaluation mission. Override anything on the command
+# line, e.g. `python recipes/eddqn_forest.py algo=ddqn env.seed=3 collector=multi_sync logger=csv`.
+defaults:
+  - algo: eddqn
+  - env: forest
+  - collector: single
+  - logger: wandb
+  - _self_
+  - override hydra/job_logging: disabled
+  - override hydra/hydra_logging: disabled
+
+seed: 0                      # seeds torch, the collector's envs and the episode generator
+device: auto                 # auto: CUDA for the learner when present (collection stays on CPU), else cpu
+resume: null                 # a run directory to continue from its last checkpoint
+
+train:
+  success_streak: 50         # stop after this many consecutive successful decision-map episodes (paper: 50)
+  max_episodes: 1500         # the paper's cap of 1 500 iterations, read as decision-map episodes
+  max_frames: null           # optional cap on env steps (tests and smoke runs)
+  updates_per_batch: 8       # gradient updates after each collected batch (update-to-data ratio = this / frames)
+  warmup_frames: 64          # updates start once the replay holds this many transitions
+  checkpoint_every: 25       # batches between checkpoints (one is also written at the end)
+  log_images_every: 50       # batches between decision-map / camera frames sent to the logger
+
+learner:                     # Table hyper-parameters; see modules.LearnerConfig for each field
+  gamma: 0.95
+  lr: 0.001
+  betas: [0.9, 0.999]
+  batch_size: 32
+  buffer_size: 800
+  target_update_interval: 10
+  epsilon_train: 0.1
+  epsilon_mission: 0.05
+  mask_next_action: true
+  sequence_length: 8
+  loss_function: l2
+
+evaluation:
+  mission_distance: 100.0    # F100
+  max_decision_maps: 60      # the mission fails when it needs more decision maps than this
+  correction: true           # the action-control correction, as in the paper's missions
+  learn: false               # keep learning online during the mission (issue 5's missions do)
+  video: true                # write the mission's camera frames as a GIF in the run directory
+
+run:
+  root: runs                 # run directories go to <root>/<date>-<algo>-<seed>/
+  dir: null                  # an explicit run directory (tests); default: <root>/<date>-<algo>-<seed>
+  progress: true             # tqdm progress bars
+
+hydra:
+  run:
+    dir: .
+  output_subdir: null
