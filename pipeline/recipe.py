@@ -44,10 +44,11 @@ def run_training_recipe(cfg: DictConfig) -> int:
     t.logger.finish()
 
     print(f"run directory: {run.path}")
+    reached = "reached" if summary["reached_criterion"] else "not reached"
     print(f"training: {summary['episodes']} episodes, {summary['completed']} completed, steps avg "
           f"{summary['steps_avg']:.2f}, reward avg {summary['reward_avg']:.3f}, {summary['env_steps']} env steps, "
           f"{summary['updates']} updates, {summary['time_s']:.0f} s; criterion "
-          f"({summary['success_streak_target']} in a row) {'reached' if summary['reached_criterion'] else 'not reached'}"
+          f"({summary['success_streak_target']} in a row) {reached}"
           f" (best streak {summary['best_streak']})")
     print(f"mission F{report.distance:.0f}: {'success' if report.success else 'failed'} after "
           f"{report.decision_maps} decision maps, {report.steps} steps; obstacles {report.obstacles}, predictions "

@@ -51,6 +51,18 @@ def value_noise(seed: int, x: np.ndarray, y: np.ndarray, scale: float) -> np.nda
     return a * (1 - fv) + b * fv
 
 
+def chunk_rng(seed: int, stream: int, cx: int, cy: int) -> np.random.Generator:
+    """The generator of chunk (cx, cy) for one `stream` of draws. Chunks never share a generator, so a world
+    of any size holds the same objects wherever it overlaps another of the same seed (crop stability)."""
+    return np.random.default_rng([seed & 0xFFFFFFFF, stream, cx + 2**20, cy + 2**20])
+
+
+def chunks_covering(size: int) -> list[tuple[int, int]]:
+    """The chunks (cx, cy) that a world of `size` metres overlaps."""
+    n = -(-size // CHUNK)
+    return [(cx, cy) for cx in range(n) for cy in range(n)]
+
+
 def random_lighting(rng: np.random.Generator) -> Lighting:
     """Sun direction and ambient level vary by seed (the paper's forest changes luminosity)."""
     azimuth = rng.uniform(0, 2 * np.pi)
@@ -63,7 +75,7 @@ def random_lighting(rng: np.random.Generator) -> Lighting:
 
 def _forest_chunk(seed: int, cx: int, cy: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Trees, canopies, bushes and logs anchored in chunk (cx, cy)."""
-    rng = np.random.default_rng([seed & 0xFFFFFFFF, 0xF0, cx + 2**20, cy + 2**20])
+    rng = chunk_rng(seed, 0xF0, cx, cy)
     density = lambda p: value_noise(seed, p[:, 0], p[:, 1], 40.0)  # noqa: E731  thickets and clearings
     spacing = CHUNK / SITES_PER_CHUNK
     site = (np.arange(SITES_PER_CHUNK) + 0.5) * spacing
@@ -99,7 +111,7 @@ def _forest_chunk(seed: int, cx: int, cy: int) -> tuple[np.ndarray, np.ndarray, 
 
 def make_forest(seed: int, size: int) -> World:
     """The forest of `seed` cropped to `size` × `size` metres: a larger world contains the smaller one."""
-    chunks = [_forest_chunk(seed, cx, cy) for cx in range(-(-size // CHUNK)) for cy in range(-(-size // CHUNK))]
+    chunks = [_forest_chunk(seed, cx, cy) for cx, cy in chunks_covering(size)]
     prisms, cones, blobs, logs = (np.concatenate([c[k] for c in chunks]) for k in range(4))
 
     def inside(xy: np.ndarray) -> np.ndarray:
@@ -114,19 +126,29 @@ def make_forest(seed: int, size: int) -> World:
                  lighting=random_lighting(rng), palette=_palette(rng), ground=_forest_floor(rng))
 
 
-def _palette(rng: np.random.Generator) -> np.ndarray:
-    jitter = lambda c: np.clip(np.array(c) + rng.integers(-12, 13, 3), 0, 255)  # noqa: E731
-    colours = [(78, 58, 40), (34, 66, 30), (52, 92, 38), (88, 124, 56), (60, 98, 44), (96, 76, 52),
-               (120, 120, 116), (150, 150, 150)]
+def jittered_palette(rng: np.random.Generator, colours: list[tuple[int, int, int]], spread: int = 12,
+                     ) -> np.ndarray:
+    """(len(colours), 3) uint8 material colours, each channel moved by up to `spread` per seed."""
+    jitter = lambda c: np.clip(np.array(c) + rng.integers(-spread, spread + 1, 3), 0, 255)  # noqa: E731
     return np.stack([jitter(c) for c in colours]).astype(np.uint8)
+
+
+def ground_texture(rng: np.random.Generator, low: tuple[int, int, int], high: tuple[int, int, int],
+                   speckle: tuple[float, float] = (0.8, 1.15)) -> np.ndarray:
+    """(64, 64, 3) uint8 ground: two octaves of value noise between colours `low` and `high`, speckled."""
+    gx, gy = np.meshgrid(np.arange(64.0), np.arange(64.0), indexing="ij")
+    texture_seed = int(rng.integers(2**31))
+    tex = 0.6 * value_noise(texture_seed, gx, gy, 8.0) + 0.4 * value_noise(texture_seed + 1, gx, gy, 2.0)
+    rgb = np.array(low)[None, None] * (1 - tex[..., None]) + np.array(high)[None, None] * tex[..., None]
+    rgb *= rng.uniform(*speckle, (64, 64, 1))
+    return np.clip(rgb, 0, 255).astype(np.uint8)
+
+
+def _palette(rng: np.random.Generator) -> np.ndarray:
+    return jittered_palette(rng, [(78, 58, 40), (34, 66, 30), (52, 92, 38), (88, 124, 56), (60, 98, 44),
+                                  (96, 76, 52), (120, 120, 116), (150, 150, 150)])
 
 
 def _forest_floor(rng: np.random.Generator) -> np.ndarray:
     """Leaf litter and moss: two octaves of noise between a brown and a green."""
-    gx, gy = np.meshgrid(np.arange(64.0), np.arange(64.0), indexing="ij")
-    texture_seed = int(rng.integers(2**31))
-    tex = 0.6 * value_noise(texture_seed, gx, gy, 8.0) + 0.4 * value_noise(texture_seed + 1, gx, gy, 2.0)
-    brown, moss = np.array([92, 74, 50]), np.array([70, 88, 48])
-    rgb = brown[None, None] * (1 - tex[..., None]) + moss[None, None] * tex[..., None]
-    rgb *= rng.uniform(0.8, 1.15, (64, 64, 1))
-    return np.clip(rgb, 0, 255).astype(np.uint8)
+    return ground_texture(rng, (92, 74, 50), (70, 88, 48))

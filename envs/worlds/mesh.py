@@ -134,3 +134,50 @@ def ground_faces(x0: float, y0: float, size: float) -> tuple[np.ndarray, np.ndar
     uv = np.array([[0.01, v_lo], [0.99, v_lo], [0.99, v_hi], [0.01, v_hi]])
     faces = corners[[[0, 1, 2], [0, 2, 3]]]
     return faces, uv[[[0, 1, 2], [0, 2, 3]]]
+
+
+def hexahedron_faces(bottom: np.ndarray, top: np.ndarray, caps: tuple[bool, bool] = (False, True)) -> np.ndarray:
+    """A closed-sided box between two quads, each (4, 3) counter-clockwise seen from above (+z).
+
+    Sides wind counter-clockwise seen from outside, as `prism_faces` does; `caps` adds the bottom and top quads.
+    The quads need not be level or equal, so tilted and tapered boxes (a neck, a blade) come out of it too.
+    """
+    b, t = np.asarray(bottom, dtype=np.float64), np.asarray(top, dtype=np.float64)
+    nxt = np.array([1, 2, 3, 0])
+    faces = [np.stack([b, b[nxt], t[nxt]], 1), np.stack([b, t[nxt], t], 1)]
+    if caps[0]:
+        faces.append(np.stack([b[[0, 0]], b[[2, 3]], b[[1, 2]]], 1))
+    if caps[1]:
+        faces.append(np.stack([t[[0, 0]], t[[1, 2]], t[[2, 3]]], 1))
+    return np.concatenate(faces)
+
+
+def slab_faces(x0: float, y0: float, x1: float, y1: float, half_width: float, z0: float, z1: float,
+               bottom: bool = False) -> np.ndarray:
+    """An upright box along the segment (x0, y0)-(x1, y1): a hedge, a fence rail, a nacelle (10 or 12 faces)."""
+    axis = np.array([x1 - x0, y1 - y0], dtype=np.float64)
+    axis /= np.linalg.norm(axis) + 1e-12
+    side = np.array([-axis[1], axis[0]]) * half_width
+    a, b = np.array([x0, y0], dtype=np.float64), np.array([x1, y1], dtype=np.float64)
+    ring = np.stack([a - side, b - side, b + side, a + side])
+    return hexahedron_faces(np.column_stack([ring, np.full(4, z0)]), np.column_stack([ring, np.full(4, z1)]),
+                            caps=(bottom, True))
+
+
+def tuft_faces(x: np.ndarray, y: np.ndarray, radius: np.ndarray, height: np.ndarray) -> np.ndarray:
+    """Grass tufts, vectorised: per tuft two crossed blades, each a triangle wound both ways (4 faces).
+
+    Two-sided faces because a blade has no inside: TinyRenderer culls back faces.
+    """
+    x, y, r, h = (np.atleast_1d(np.asarray(v, dtype=np.float64)) for v in (x, y, radius, height))
+    phase = np.mod(x * 12.9898 + y * 78.233, np.pi)  # a stable pseudo-random orientation per tuft
+    lean = 0.35 * r
+    faces = []
+    for k in range(2):
+        angle = phase + k * np.pi / 2
+        d = np.stack([np.cos(angle), np.sin(angle)], 1) * r[:, None]
+        base_a = np.column_stack([x - d[:, 0], y - d[:, 1], np.zeros_like(x)])
+        base_b = np.column_stack([x + d[:, 0], y + d[:, 1], np.zeros_like(x)])
+        apex = np.column_stack([x - d[:, 1] / r * lean, y + d[:, 0] / r * lean, h])
+        faces += [np.stack([base_a, base_b, apex], 1), np.stack([base_b, base_a, apex], 1)]
+    return np.concatenate(faces)
