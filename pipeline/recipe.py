@@ -13,9 +13,16 @@ from pipeline.plots import route_map, training_curves, write_gif
 from pipeline.train import train
 
 
+def command_line_overrides() -> list[str]:
+    """The overrides hydra received (applied on top of a resumed run's saved config)."""
+    from hydra.core.hydra_config import HydraConfig
+
+    return list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
+
+
 def run_training_recipe(cfg: DictConfig) -> int:
     try:
-        t = train(cfg)
+        t = train(cfg, command_line_overrides())
     except ValueError as err:  # configuration and checkpoint problems: one line, no traceback
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)

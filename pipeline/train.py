@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 
 import torch
@@ -112,10 +113,26 @@ def validate(cfg: DictConfig) -> tuple[str, EnvConfig, LearnerConfig, TrainSetti
     return algo, env_cfg, learner_cfg, settings
 
 
-def build(cfg: DictConfig) -> Training:
+RESUMABLE_GROUPS = ("algo", "env", "collector", "logger")
+
+
+def resumed_config(run: RunDirectory, overrides: Sequence[str] = ()) -> DictConfig:
+    """The saved config of `run`, with dotted command-line overrides (e.g. `train.max_frames=500`) on top."""
+    cfg = OmegaConf.load(run.path / "config.yaml")
+    dotted = [o for o in overrides if not o.split("=", 1)[0].lstrip("+~").startswith("resume")]
+    for item in dotted:
+        key = item.split("=", 1)[0].lstrip("+~")
+        if key in RESUMABLE_GROUPS:
+            raise ValueError(f"resume continues the saved config; {item!r} would switch a config group "
+                             f"(only dotted overrides such as train.max_frames=500 may change on resume)")
+    return OmegaConf.merge(cfg, OmegaConf.from_dotlist(dotted), {"resume": str(run.path)})
+
+
+def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
+    """Everything from one config; with `resume`, the run's saved config plus the dotted `overrides`."""
     if cfg.get("resume"):
         run = RunDirectory.existing(cfg.resume)
-        cfg = OmegaConf.merge(OmegaConf.load(run.path / "config.yaml"), {"resume": str(run.path)})
+        cfg = resumed_config(run, overrides)
     algo, env_cfg, learner_cfg, settings = validate(cfg)
     device = resolve_device(str(cfg.device))
     if not cfg.get("resume"):
@@ -177,9 +194,9 @@ def _save(t: Training) -> None:
     t.checkpoint.save()
 
 
-def train(cfg: DictConfig) -> Training:
+def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
     """Run the loop until the success streak, the episode cap or the frame cap; then write summary.json."""
-    t = build(cfg)
+    t = build(cfg, overrides)
     s, state, tracker = t.settings, t.state, t.tracker
     progress = tqdm(total=s.max_episodes, initial=tracker.episodes, desc=f"train {t.algo}", unit="ep",
                     disable=not t.cfg.run.progress, dynamic_ncols=True)

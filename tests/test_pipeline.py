@@ -1,0 +1,144 @@
+"""The main recipe end to end in a subprocess with tiny settings (as TorchRL's and CleanRL's own tests do), resume
+after SIGKILL, determinism, and bad input at start."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RECIPE = ROOT / "recipes" / "eddqn_forest.py"
+# Small world and short decision maps so that episodes end often; a couple of updates per batch.
+TINY = ["env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "collector.frames_per_batch=16",
+        "train.updates_per_batch=1", "train.warmup_frames=32", "evaluation.max_decision_maps=2",
+        "evaluation.video=false", "run.progress=false"]
+
+
+def run_recipe(*overrides: str, timeout: float = 300) -> subprocess.CompletedProcess:
+    env = dict(os.environ, WANDB_MODE="offline", WANDB_SILENT="true", MPLBACKEND="Agg", OMP_NUM_THREADS="1")
+    return subprocess.run([sys.executable, str(RECIPE), *overrides], capture_output=True, text=True,
+                          timeout=timeout, env=env, cwd=ROOT)
+
+
+def error_lines(stderr: str) -> list[str]:
+    """The recipe's own error lines (pybullet prints a build banner on import, which is not ours)."""
+    assert "Traceback" not in stderr, stderr[-3000:]
+    return [line for line in stderr.splitlines() if line.startswith("error:")]
+
+
+def read_rows(path: Path) -> list[dict]:
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_recipe_writes_a_consistent_run_directory(tmp_path):
+    run_dir = tmp_path / "run"
+    proc = run_recipe(*TINY, "train.max_frames=64", f"run.dir={run_dir}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for name in ("config.yaml", "metrics.csv", "summary.json", "training_curves.png", "mission_route.png",
+                 "mission.json", "checkpoint/manifest.json"):
+        assert (run_dir / name).exists(), name
+    assert list((run_dir / "wandb").glob("offline-run-*")), "wandb should have written an offline run to sync later"
+    rows = read_rows(run_dir / "metrics.csv")
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["env_steps"] == 64  # four batches of 16
+    assert len(rows) == summary["episodes"] >= 64 // 8  # every decision map ends within 8 steps
+    steps = [int(r["steps"]) for r in rows]
+    assert all(1 <= s <= 8 for s in steps)
+    assert summary["steps_avg"] == pytest.approx(sum(steps) / len(steps))
+    assert summary["completed"] == sum(int(r["success"]) for r in rows)
+    assert summary["reward_avg"] == pytest.approx(sum(float(r["reward"]) for r in rows) / len(rows))
+    assert [int(r["episode"]) for r in rows] == list(range(1, len(rows) + 1))
+    assert summary["updates"] == 3  # updates start once 32 transitions are stored: after batches 2, 3, 4
+    assert summary["reached_criterion"] is False and summary["algo"] == "eddqn"
+    streak = 0
+    for r in rows:  # the streak column follows the success column
+        streak = streak + 1 if r["success"] == "1" else 0
+        assert int(r["streak"]) == streak
+    mission = json.loads((run_dir / "mission.json").read_text())
+    assert mission["predictions"] + mission["corrections"] + mission["random"] == mission["steps"]
+    assert "run directory:" in proc.stdout
+
+
+def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
+    run_dir = tmp_path / "run"
+    env = dict(os.environ, WANDB_MODE="offline", WANDB_SILENT="true", MPLBACKEND="Agg", OMP_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, str(RECIPE), *TINY, "logger=none", "train.checkpoint_every=1",
+                             "train.max_frames=100000", f"run.dir={run_dir}"], cwd=ROOT, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    manifest = run_dir / "checkpoint" / "manifest.json"
+    deadline = time.time() + 240
+    while time.time() < deadline and not (manifest.exists() and len(read_rows(run_dir / "metrics.csv")) >= 4):
+        time.sleep(0.5)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert manifest.exists(), "the run should have checkpointed before it was killed"
+    frames_at_kill = int(read_rows(run_dir / "metrics.csv")[-1]["frames"])
+
+    resumed = run_recipe(f"resume={run_dir}", f"train.max_frames={frames_at_kill + 48}")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    rows = read_rows(run_dir / "metrics.csv")
+    assert [int(r["episode"]) for r in rows] == list(range(1, len(rows) + 1))  # no gap, no duplicate
+    frames = [int(r["frames"]) for r in rows]
+    assert frames == sorted(frames)
+    assert summary["episodes"] == len(rows)
+    assert summary["env_steps"] >= frames_at_kill + 48 - 16
+    assert summary["updates"] > 0
+
+
+def test_resume_refuses_a_foreign_checkpoint_and_changes_nothing(tmp_path):
+    run_dir = tmp_path / "run"
+    assert run_recipe(*TINY, "logger=none", "train.max_frames=32", f"run.dir={run_dir}").returncode == 0
+    manifest = run_dir / "checkpoint" / "manifest.json"
+    manifest.write_text(json.dumps({"format": "torchrl.checkpoint", "metadata": {"format": "someone-else"}}))
+    before = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
+    proc = run_recipe(f"resume={run_dir}")
+    assert proc.returncode == 2
+    [line] = error_lines(proc.stderr)
+    assert "is not a canopy training checkpoint" in line
+    assert before == {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
+
+
+@pytest.mark.parametrize("override, message", [
+    ("env.domain=jungle", "error: domain must be one of"),
+    ("learner.gamma=1.5", "error: gamma must be in [0, 1]; got 1.5"),
+    ("collector.workers=0", "error: collector.workers must be a positive int; got 0"),
+    ("train.max_episodes=-3", "error: train.max_episodes must be an int >= 1; got -3"),
+    ("device=tpu", "error: device must be auto, cpu, cuda or cuda:N; got 'tpu'"),
+])
+def test_bad_override_fails_at_start_with_one_line(tmp_path, override, message):
+    proc = run_recipe(override, "logger=none", f"run.dir={tmp_path / 'run'}", timeout=120)
+    assert proc.returncode == 2
+    [line] = error_lines(proc.stderr)
+    assert line.startswith(message), line
+
+
+def test_unknown_group_option_is_refused_by_hydra(tmp_path):
+    proc = run_recipe("algo=rainbow", timeout=120)
+    assert proc.returncode != 0 and "algo" in proc.stderr and "eddqn" in proc.stderr
+
+
+def test_same_seed_gives_identical_metrics(tmp_path):
+    from hydra import compose, initialize_config_dir
+
+    from pipeline.train import train
+
+    def metrics(name: str) -> list[dict]:
+        with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
+            cfg = compose("eddqn_forest", overrides=[*TINY, "logger=none", "train.max_frames=48",
+                                                     f"run.dir={tmp_path / name}"])
+        t = train(cfg)
+        return [{k: v for k, v in r.items() if k != "wall_time"} for r in t.run.read_metrics()]
+
+    first, second = metrics("a"), metrics("b")
+    assert len(first) >= 6 and first == second
