@@ -34,7 +34,9 @@ def make_policy(
     Training: ``epsilon=0.1, correction=False``; missions: ``epsilon=0.05, correction=True`` (Table
     hyper-parameters, Section "Policy for action control"). Eval mode because the authors act with Keras'
     ``predict`` (no dropout); the losses set the mode they need per pass. Writes ``action``,
-    ``explored`` and ``corrected`` (see :func:`modules.action_control.action_counts`).
+    ``explored`` and ``corrected`` (see :func:`modules.action_control.action_counts`). Like every TorchRL
+    exploration module, the ε-draw only happens under ``ExplorationType.RANDOM`` (the default, and the
+    collectors'); a mission that should keep ε = 0.05 must not run under ``DETERMINISTIC``.
     """
     action_spec = Categorical(NUM_ACTIONS) if action_spec is None else action_spec
     actor = QValueActor(q_network, spec=action_spec, action_mask_key=action_mask_key if greedy_masked else None)
