@@ -23,6 +23,7 @@ from envs.sim import Camera, Sim
 from envs.worlds import World, make_world
 
 HEADING_YAW = (0.0, math.pi / 2, math.pi, -math.pi / 2)
+STEP_SECONDS = 1.0  # world-clock time of one computer-vision step (a 1 m move): animals walk, rotors turn
 
 
 @dataclass(frozen=True)
@@ -48,6 +49,7 @@ class NavigationCore:
         self.navigator: Navigator | None = None
         self.missions = 0
         self._mission_over = True
+        self.time = 0.0  # world clock (s); moving bodies' poses are functions of it (envs/worlds/movers.py)
 
     def seed(self, seed: int) -> None:
         """Seed the episode generator (starts and goals) and start over with a new mission on the next reset.
@@ -56,6 +58,7 @@ class NavigationCore:
         """
         self.rng = np.random.default_rng(seed)
         self._mission_over = True
+        self.time = 0.0
 
     def close(self) -> None:
         self.sim.close()
@@ -74,7 +77,11 @@ class NavigationCore:
         """Computer-vision mode's proximity sensor: an object within `proximity` of the cell centre."""
         x, y = int(cell[0]), int(cell[1])
         size = self.world.size
-        return not (0 <= x < size and 0 <= y < size) or bool(self.blocked[x, y])
+        if not (0 <= x < size and 0 <= y < size) or bool(self.blocked[x, y]):
+            return True
+        # Moving obstacles (animals) where they stand now, in the frame the agent acted on.
+        return bool(self.world.movers) and self.world.moving_obstacle_near(
+            np.array([x + 0.5, y + 0.5, self.config.altitude]), self.time, self.config.proximity)
 
     def _nearest_free(self, cell: np.ndarray, area: SearchArea) -> np.ndarray:
         sub = self._free[area.x0:area.x1 + 1, area.y0:area.y1 + 1]
@@ -130,6 +137,7 @@ class NavigationCore:
         if self.navigator is None:
             raise RuntimeError("call reset() before step()")
         result = self.navigator.step(action)
+        self.time += STEP_SECONDS
         if result.reached_goal:
             self._mission_over = True
         obs = self.observe(result.outcome)
@@ -140,7 +148,7 @@ class NavigationCore:
     def observe(self, outcome: Outcome) -> dict[str, np.ndarray]:
         nav, cfg = self.navigator, self.config
         x, y = nav.position + 0.5
-        pixels, depth = self.sim.render(float(x), float(y), cfg.altitude, HEADING_YAW[nav.heading])
+        pixels, depth = self.sim.render(float(x), float(y), cfg.altitude, HEADING_YAW[nav.heading], t=self.time)
         return {
             "pixels": pixels,
             "depth": depth,

@@ -48,6 +48,8 @@ class Sim:
         self._pb = None
         self._shapes: dict[tuple[int, int], int] = {}  # tile -> visual shape id (kept for the client's life)
         self._bodies: dict[tuple[int, int], int] = {}  # tiles now in the scene -> body id
+        self._mover_shapes: dict[tuple[int, int], int] = {}  # (group, mesh) -> visual shape id
+        self._movers: dict[tuple[int, int], int] = {}  # (group, body) of moving bodies now in the scene -> body id
         self._texture = -1
         self._projection = None
         self._texture_dir: tempfile.TemporaryDirectory | None = None
@@ -80,6 +82,8 @@ class Sim:
         self._client = None
         self._shapes.clear()
         self._bodies.clear()
+        self._mover_shapes.clear()
+        self._movers.clear()
         if self._texture_dir is not None:
             self._texture_dir.cleanup()
             self._texture_dir = None
@@ -90,8 +94,8 @@ class Sim:
     def __getstate__(self) -> dict:
         # A pickled Sim travels without its client; the copy connects on first use.
         state = self.__dict__.copy()
-        state.update(_client=None, _pb=None, _shapes={}, _bodies={}, _texture=-1, _projection=None,
-                     _texture_dir=None)
+        state.update(_client=None, _pb=None, _shapes={}, _bodies={}, _mover_shapes={}, _movers={}, _texture=-1,
+                     _projection=None, _texture_dir=None)
         return state
 
     # --- scenery streaming ----------------------------------------------------------------------------------
@@ -138,10 +142,41 @@ class Sim:
     def view_matrix(self, x: float, y: float, z: float, yaw: float) -> list[float]:
         return self._pb.computeViewMatrix([x, y, z], [x + math.cos(yaw), y + math.sin(yaw), z], [0, 0, 1])
 
-    def render(self, x: float, y: float, z: float, yaw: float) -> tuple[np.ndarray, np.ndarray]:
-        """RGB (H, W, 3) uint8 and metric depth (H, W) float32 from (x, y, z) facing `yaw`, level."""
+    # --- moving bodies (envs/worlds/movers.py) -------------------------------------------------------------
+    def _place_movers(self, x: float, y: float, t: float) -> None:
+        """Each moving body within reach of the camera, posed at world time `t`; the others leave the scene."""
+        pb, cid = self._pb, self._client
+        for g, group in enumerate(self.world.movers):
+            if not len(group):
+                continue
+            pos, quat = group.poses(t)
+            near = np.hypot(pos[:, 0] - x, pos[:, 1] - y) < self.camera.far + group.reach + 1.0
+            for i in range(len(group)):
+                body = self._movers.get((g, i))
+                if not near[i]:
+                    if body is not None:
+                        pb.removeBody(self._movers.pop((g, i)), physicsClientId=cid)
+                    continue
+                if body is None:
+                    key = (g, int(group.shape[i]))
+                    if key not in self._mover_shapes:
+                        mesh = group.meshes[key[1]]
+                        self._mover_shapes[key] = pb.createVisualShape(
+                            pb.GEOM_MESH, vertices=mesh.vertices.tolist(), indices=mesh.indices.tolist(),
+                            uvs=mesh.uvs.tolist(), normals=mesh.normals.tolist(), physicsClientId=cid)
+                    body = pb.createMultiBody(baseMass=0, baseVisualShapeIndex=self._mover_shapes[key],
+                                              physicsClientId=cid)
+                    pb.changeVisualShape(body, -1, textureUniqueId=self._texture, physicsClientId=cid)
+                    self._movers[(g, i)] = body
+                pb.resetBasePositionAndOrientation(body, pos[i].tolist(), quat[i].tolist(), physicsClientId=cid)
+
+    def render(self, x: float, y: float, z: float, yaw: float, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+        """RGB (H, W, 3) uint8 and metric depth (H, W) float32 from (x, y, z) facing `yaw`, level, at world
+        time `t` (s), which poses the moving bodies."""
         self.connect()
         self._stream(x, y, yaw)
+        if self.world.movers:
+            self._place_movers(x, y, t)
         return self.capture(self.view_matrix(x, y, z, yaw))
 
     def capture(self, view: list[float]) -> tuple[np.ndarray, np.ndarray]:

@@ -105,7 +105,7 @@ def test_one_core_serves_both_faces():
 
 
 @pytest.mark.parametrize("overrides, message", [
-    (dict(domain="jungle"), r"domain must be one of forest; got 'jungle'"),
+    (dict(domain="jungle"), r"domain must be one of forest, plain, savanna; got 'jungle'"),
     (dict(world_size=0), r"world_size must be a positive int; got 0"),
     (dict(world_size=-5), r"world_size must be a positive int; got -5"),
     (dict(mission_distance=-1.0), r"mission_distance must be a positive number; got -1.0"),

@@ -6,8 +6,11 @@ from collections.abc import Callable
 
 from envs.worlds.base import Lighting, Primitives, World
 from envs.worlds.forest import make_forest
+from envs.worlds.plain import make_plain
+from envs.worlds.savanna import make_savanna
 
-WORLD_BUILDERS: dict[str, Callable[[int, int], World]] = {"forest": make_forest}
+WORLD_BUILDERS: dict[str, Callable[[int, int], World]] = {"forest": make_forest, "plain": make_plain,
+                                                          "savanna": make_savanna}
 DOMAINS = tuple(WORLD_BUILDERS)
 
 

@@ -65,6 +65,16 @@ class Primitives:
         return (arr[:, 0:2] + arr[:, 2:4]) / 2 if kind in ("logs", "walls") else arr[:, 0:2]
 
 
+def crop_to_world(parts: list[Primitives], size: int) -> Primitives:
+    """Chunks' primitives merged, keeping those anchored inside [0, size)²: how chunked worlds stay crop-stable."""
+    out = {}
+    for kind in Primitives.KINDS:
+        arr = np.concatenate([getattr(p, kind) for p in parts])
+        xy = Primitives(**{kind: arr}).anchors(kind)
+        out[kind] = arr[(xy >= 0).all(1) & (xy < size).all(1)]
+    return Primitives(**out)
+
+
 @dataclass
 class World:
     """A square world of `size` × `size` one-metre cells, cell (x, y) spanning [x, x+1) × [y, y+1)."""
