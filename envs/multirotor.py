@@ -333,7 +333,7 @@ class Battery:
         self.used = 0.0
 
     def drain(self, thrusts: np.ndarray, dt: float) -> None:
-        self.used += (self._rotor_k * float(np.sum(thrusts ** 1.5)) + self.params.avionics_power) * dt
+        self.used += (self._rotor_k * float((thrusts ** 1.5).sum()) + self.params.avionics_power) * dt
 
     @property
     def fraction(self) -> float:

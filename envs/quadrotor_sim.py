@@ -49,6 +49,7 @@ class QuadrotorSim(Sim):
         self.controller = CascadedPID(self.params, self.config.gains)
         self.rotors = Rotors(self.params, self.config.dt)
         self.contacts = 0  # contact events with scenery over the client's life
+        self.clock = 0.0  # simulated seconds flown over the sim's life
         self.landed = True
         self._reset_ids()
         self._overhang = max_overhang(world.primitives)
@@ -280,6 +281,7 @@ class QuadrotorSim(Sim):
                     break
             if t >= limit:
                 break
+        self.clock += t
         if landing and arrived:
             rotors.stop()
             ctrl.reset()
@@ -291,12 +293,14 @@ class QuadrotorSim(Sim):
         return math.atan2(rot[1, 0], rot[0, 0])
 
     # --- on-board camera ------------------------------------------------------------------------------------
-    def render_onboard(self) -> tuple[np.ndarray, np.ndarray]:
+    def render_onboard(self, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
         """RGB and metric depth from the camera fixed to the body: it looks along body +x with body +z up, so the
-        airframe's attitude tilts the image."""
+        airframe's attitude tilts the image. Moving bodies stand where they are at world time `t`."""
         self.connect()
         pos, rot, _, _ = self.state()
         self._stream(float(pos[0]), float(pos[1]), self._yaw_of(rot))
+        if getattr(self.world, "movers", ()):
+            self._place_movers(float(pos[0]), float(pos[1]), t)
         view = self._pb.computeViewMatrix(pos.tolist(), (pos + rot[:, 0]).tolist(), rot[:, 2].tolist())
         return self.capture(view)
 
