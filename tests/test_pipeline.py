@@ -109,11 +109,30 @@ def test_resume_refuses_a_foreign_checkpoint_and_changes_nothing(tmp_path):
     assert before == {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
 
 
+def compose_config(*overrides: str):
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
+        return compose("eddqn_forest", overrides=list(overrides))
+
+
 @pytest.mark.parametrize("override, message", [
-    ("env.domain=jungle", "error: domain must be one of"),
-    ("learner.gamma=1.5", "error: gamma must be in [0, 1]; got 1.5"),
+    ("env.domain=jungle", "domain must be one of"),
+    ("learner.gamma=1.5", "gamma must be in [0, 1]; got 1.5"),
+    ("train.max_episodes=-3", "train.max_episodes must be an int >= 1; got -3"),
+    ("+learner.momentum=0.9", "unknown learner option(s) momentum; allowed:"),
+    ("env.world_size=0", "world_size must be a positive int; got 0"),
+])
+def test_bad_values_are_named_before_anything_is_built(override, message):
+    from pipeline.train import validate
+
+    with pytest.raises(ValueError) as err:
+        validate(compose_config(override))
+    assert str(err.value).startswith(message) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize("override, message", [
     ("collector.workers=0", "error: collector.workers must be a positive int; got 0"),
-    ("train.max_episodes=-3", "error: train.max_episodes must be an int >= 1; got -3"),
     ("device=tpu", "error: device must be auto, cpu, cuda or cuda:N; got 'tpu'"),
 ])
 def test_bad_override_fails_at_start_with_one_line(tmp_path, override, message):
@@ -129,15 +148,10 @@ def test_unknown_group_option_is_refused_by_hydra(tmp_path):
 
 
 def test_same_seed_gives_identical_metrics(tmp_path):
-    from hydra import compose, initialize_config_dir
-
     from pipeline.train import train
 
     def metrics(name: str) -> list[dict]:
-        with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
-            cfg = compose("eddqn_forest", overrides=[*TINY, "logger=none", "train.max_frames=48",
-                                                     f"run.dir={tmp_path / name}"])
-        t = train(cfg)
+        t = train(compose_config(*TINY, "logger=none", "train.max_frames=48", f"run.dir={tmp_path / name}"))
         return [{k: v for k, v in r.items() if k != "wall_time"} for r in t.run.read_metrics()]
 
     first, second = metrics("a"), metrics("b")
