@@ -6,10 +6,11 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from numbers import Integral, Real
 
+from envs.multirotor import MultirotorConfig
 from envs.navigation import RewardTable
 from envs.worlds import DOMAINS
 
-MODES = ("computer_vision",)  # "multirotor" (physics) joins with the quadrotor model
+MODES = ("computer_vision", "multirotor")  # teleports vs quadrotor physics (envs/modes.py)
 
 
 @dataclass(frozen=True)
@@ -24,7 +25,7 @@ class EnvConfig:
     seed: int = 0  # world seed: same seed, same world; another seed is another (unseen) region
     mission_distance: float = 100.0  # start-goal distance d (m); the search area T_sa is d²/2
     world_size: int | None = None  # side of the world (m); None fits T_sa plus a view margin on each side
-    mode: str = "computer_vision"  # computer_vision: the UAV teleports from cell to cell
+    mode: str = "computer_vision"  # computer_vision: the UAV teleports from cell to cell; multirotor: it flies
     random_start: bool = True  # every episode is a fresh mission from a random free cell (CV training)
     start: tuple[int, int] | None = None  # fixed start cell ŝ (with random_start=False); None: the SW corner
     goal: tuple[int, int] | None = None  # fixed goal cell ĝ; None: d away from ŝ along the NE diagonal
@@ -36,6 +37,7 @@ class EnvConfig:
     altitude: float = 1.2  # flight altitude (m), under the canopy, above the undergrowth's base
     proximity: float = 1.0  # an object closer than this (m) marks a cell blocked ("Policy for obstacle avoidance")
     rewards: RewardTable = field(default_factory=RewardTable)
+    multirotor: MultirotorConfig = field(default_factory=MultirotorConfig)  # flight settings (multirotor mode)
 
     def __post_init__(self) -> None:
         if self.domain not in DOMAINS:
@@ -57,6 +59,8 @@ class EnvConfig:
             raise ValueError(f"fov must be in (0, 180) degrees; got {self.fov!r}")
         if not isinstance(self.rewards, RewardTable):
             raise ValueError(f"rewards must be a RewardTable; got {type(self.rewards).__name__}")
+        if not isinstance(self.multirotor, MultirotorConfig):
+            raise ValueError(f"multirotor must be a MultirotorConfig; got {type(self.multirotor).__name__}")
         size = self.size
         if self.square_side > size:
             raise ValueError(f"world_size {size} m cannot hold the search area of a {self.mission_distance} m "
@@ -110,6 +114,8 @@ class EnvConfig:
         values = dict(values)
         if isinstance(values.get("rewards"), dict):
             values["rewards"] = RewardTable(**values["rewards"])
+        if isinstance(values.get("multirotor"), dict):
+            values["multirotor"] = MultirotorConfig.from_dict(values["multirotor"])
         for name in ("start", "goal"):
             if values.get(name) is not None:
                 values[name] = tuple(values[name])

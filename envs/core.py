@@ -7,6 +7,9 @@ Episodes are decision maps (section "Mapping and Navigation"). A mission is a se
 an episode ends, `reset()` generates the next m̂ around the UAV and keeps the global map M, until ĝ is reached,
 when the next `reset()` starts a new mission. With `random_start` (computer-vision training, "Learning Setting")
 every `reset()` teleports the UAV to a random free cell and starts a fresh mission.
+
+How the UAV gets from cell to cell is the mode's mover (envs/modes.py): teleports in computer-vision mode,
+quadrotor flights in multirotor mode; both advance the world clock `time` by the simulated seconds they took.
 """
 
 from __future__ import annotations
@@ -18,8 +21,9 @@ import numpy as np
 from scipy import ndimage
 
 from envs.config import EnvConfig
+from envs.modes import make_mover
 from envs.navigation import Navigator, Outcome, SearchArea
-from envs.sim import Camera, Sim
+from envs.sim import Camera
 from envs.worlds import World, make_world
 
 HEADING_YAW = (0.0, math.pi / 2, math.pi, -math.pi / 2)
@@ -33,6 +37,7 @@ class StepInfo:
     outcome: Outcome
     reached_goal: bool  # ĝ reached: the mission is complete
     decision_map: int  # decision maps generated in this mission
+    battery_depleted: bool = False  # the flight-time budget ran out: the mission has failed (multirotor mode)
 
 
 class NavigationCore:
@@ -43,7 +48,10 @@ class NavigationCore:
         cfg = self.config
         self.world: World = make_world(cfg.domain, cfg.seed, cfg.size)
         self.blocked = self.world.blocked_cells(cfg.altitude, cfg.proximity)
-        self.sim = Sim(self.world, Camera(cfg.width, cfg.height, cfg.fov, 0.1, cfg.view_distance))
+        # The mode's mover (envs/modes.py): teleports (computer vision) or quadrotor physics (multirotor).
+        self.mover = make_mover(cfg, self.world, Camera(cfg.width, cfg.height, cfg.fov, 0.1, cfg.view_distance),
+                                step_seconds=STEP_SECONDS)
+        self.sim = self.mover.sim
         self._free = self._reachable_free_cells()
         self.rng = np.random.default_rng(cfg.seed)
         self.navigator: Navigator | None = None
@@ -75,6 +83,8 @@ class NavigationCore:
 
     def probe(self, cell: np.ndarray) -> bool:
         """Computer-vision mode's proximity sensor: an object within `proximity` of the cell centre."""
+        if self.config.mode == "multirotor":  # the simulator's proximity sensing answers instead
+            return self.mover.probe(cell, self.time)
         x, y = int(cell[0]), int(cell[1])
         size = self.world.size
         if not (0 <= x < size and 0 <= y < size) or bool(self.blocked[x, y]):
@@ -124,12 +134,14 @@ class NavigationCore:
         self.navigator = Navigator(tuple(start), tuple(goal), self.probe, cfg.rewards, cfg.max_steps, area)
         self.missions += 1
         self._mission_over = False
+        self.time += self.mover.start_mission(self.navigator.position, self.navigator.heading)  # take-off
 
     def reset(self) -> dict[str, np.ndarray]:
         if self.config.random_start or self._mission_over or self.navigator is None:
             self._new_mission()
         else:
             self.navigator.new_decision_map()
+            self.time += self.mover.new_decision_map(self.navigator)  # turn to the new heading
         return self.observe(Outcome.RESET)
 
     def step(self, action: int) -> tuple[dict[str, np.ndarray], float, bool, bool, StepInfo]:
@@ -137,18 +149,19 @@ class NavigationCore:
         if self.navigator is None:
             raise RuntimeError("call reset() before step()")
         result = self.navigator.step(action)
-        self.time += STEP_SECONDS
-        if result.reached_goal:
+        self.time += self.mover.after_step(self.navigator, result)  # the move flown (or teleported)
+        depleted = self.mover.depleted
+        if result.reached_goal or depleted:
             self._mission_over = True
         obs = self.observe(result.outcome)
-        info = StepInfo(result.outcome, result.reached_goal, self.navigator.decision_maps)
-        return obs, result.reward, result.reached_target, result.truncated, info
+        info = StepInfo(result.outcome, result.reached_goal, self.navigator.decision_maps, depleted)
+        truncated = result.truncated or (depleted and not result.reached_target)
+        return obs, result.reward, result.reached_target, truncated, info
 
     # --- observation ------------------------------------------------------------------------------------------
     def observe(self, outcome: Outcome) -> dict[str, np.ndarray]:
-        nav, cfg = self.navigator, self.config
-        x, y = nav.position + 0.5
-        pixels, depth = self.sim.render(float(x), float(y), cfg.altitude, HEADING_YAW[nav.heading], t=self.time)
+        nav = self.navigator
+        pixels, depth = self.mover.render(nav, self.time)
         return {
             "pixels": pixels,
             "depth": depth,
@@ -160,4 +173,5 @@ class NavigationCore:
             "goal": nav.goal.copy(),
             "heading": np.array(nav.heading, dtype=np.int64),
             "outcome": np.array(int(outcome), dtype=np.int64),
+            **self.mover.telemetry(),  # sim_time, collisions, battery
         }

@@ -14,11 +14,12 @@ from envs.navigation import MAP_SIZE, Action, Outcome
 
 # The info that travels in every TensorDict, so that collectors and evaluation can count outcomes and rebuild
 # routes without reaching into the env.
-INFO_KEYS = ("position", "target_cell", "goal", "heading", "outcome")
+INFO_KEYS = ("position", "target_cell", "goal", "heading", "outcome", "sim_time", "collisions", "battery")
 
 
 class ForestEnv(EnvBase):
-    """UAV navigation over decision maps in a procedurally generated world (computer-vision mode).
+    """UAV navigation over decision maps in a procedurally generated world, in computer-vision mode (teleports)
+    or multirotor mode (quadrotor physics), after `config.mode`.
 
     Args:
         config: an `EnvConfig`; keyword arguments override its fields (`ForestEnv(seed=3, max_steps=50)`).
@@ -53,6 +54,10 @@ class ForestEnv(EnvBase):
             goal=cell(),
             heading=Categorical(4, shape=(), dtype=torch.int64, device=self.device),
             outcome=Categorical(len(Outcome), shape=(), dtype=torch.int64, device=self.device),
+            # Mission telemetry (envs/modes.py): simulated time since take-off (s), scenery contacts, charge left.
+            sim_time=Unbounded(shape=(), dtype=torch.float32, device=self.device),
+            collisions=Unbounded(shape=(), dtype=torch.int64, device=self.device),
+            battery=Bounded(0.0, 1.0, shape=(), dtype=torch.float32, device=self.device),
             device=self.device,
         )
         self.action_spec = Categorical(len(Action), shape=(), dtype=torch.int64, device=self.device)

@@ -13,7 +13,7 @@ from envs.core import NavigationCore
 from envs.navigation import MAP_SIZE, Action
 
 # Keys the policy reads go in the observation; the bookkeeping ones go in `info`.
-INFO_FIELDS = ("position", "target_cell", "goal", "heading", "outcome")
+INFO_FIELDS = ("position", "target_cell", "goal", "heading", "outcome", "sim_time", "collisions", "battery")
 
 
 class UAVForestGymEnv(gym.Env):

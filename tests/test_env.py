@@ -114,7 +114,7 @@ def test_one_core_serves_both_faces():
     (dict(random_start=False, goal=(500, 3)), r"goal \(500, 3\) lies outside the world"),
     (dict(random_start=False, start=(90, 90)), r"goal \(160, 160\) .* lies outside the world"),
     (dict(mission_distance=400.0, world_size=100), r"world_size 100 m cannot hold the search area"),
-    (dict(mode="submarine"), r"mode must be one of computer_vision; got 'submarine'"),
+    (dict(mode="submarine"), r"mode must be one of computer_vision, multirotor; got 'submarine'"),
     (dict(fov=190.0), r"fov must be in \(0, 180\)"),
 ])
 def test_bad_config_fails_with_one_clear_line(overrides, message):
