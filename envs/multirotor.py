@@ -119,7 +119,7 @@ class MultirotorConfig:
     yaw_rate: float = 90.0  # degrees/s, turning to a new heading
     arrive_tolerance: float = 0.1  # m: a cell centre is reached within this distance ...
     settle_speed: float = 0.2  # m/s: ... and below this speed
-    flight_timeout: float = 10.0  # s: a leg that has not arrived by then ends the step anyway
+    flight_timeout: float = 10.0  # s after the reference ends: a leg that has not arrived by then ends anyway
     decision_time: float = 0.1  # s of hover simulated for a voided move (the UAV waits for the next action)
     flight_time_budget: float | None = None  # battery capacity as seconds of hover; None: unlimited
     quadrotor: QuadrotorParams = field(default_factory=QuadrotorParams)
