@@ -10,6 +10,7 @@ from envs.forest_env import ForestEnv
 from envs.gym_env import UAVForestGymEnv
 from envs.navigation import Action, Navigator, Outcome, RewardTable, SearchArea, search_area_m2
 from envs.transforms import ResizeImage, default_transforms
+from envs.weather import WEATHER_NAMES, Weather, weather_from_name
 from envs.worlds import DOMAINS, World, make_world
 
 GYM_ID = "UAVForest-v0"
@@ -27,6 +28,6 @@ def make_env(config: EnvConfig | None = None, transforms: bool = True, **overrid
 
 __all__ = [
     "DOMAINS", "GYM_ID", "MODES", "Action", "EnvConfig", "ForestEnv", "NavigationCore", "Navigator", "Outcome",
-    "ResizeImage", "RewardTable", "SearchArea", "UAVForestGymEnv", "World", "default_transforms", "make_env",
-    "make_world", "search_area_m2",
+    "ResizeImage", "RewardTable", "SearchArea", "UAVForestGymEnv", "WEATHER_NAMES", "Weather", "World",
+    "default_transforms", "make_env", "make_world", "search_area_m2", "weather_from_name",
 ]

@@ -144,16 +144,17 @@ class Sim:
 
     # --- moving bodies (envs/worlds/movers.py) -------------------------------------------------------------
     def _place_movers(self, x: float, y: float, t: float) -> None:
-        """Each moving body within reach of the camera, posed at world time `t`; the others leave the scene."""
+        """Each moving body within reach of the camera, posed at world time `t`; far ones leave the scene (with
+        a few metres' hysteresis, so that a body on the edge of the range is not created and removed each step)."""
         pb, cid = self._pb, self._client
         for g, group in enumerate(self.world.movers):
             if not len(group):
                 continue
             pos, quat = group.poses(t)
-            near = np.hypot(pos[:, 0] - x, pos[:, 1] - y) < self.camera.far + group.reach + 1.0
+            gap = np.hypot(pos[:, 0] - x, pos[:, 1] - y) - self.camera.far - group.reach
             for i in range(len(group)):
                 body = self._movers.get((g, i))
-                if not near[i]:
+                if gap[i] > (8.0 if body is not None else 1.0):
                     if body is not None:
                         pb.removeBody(self._movers.pop((g, i)), physicsClientId=cid)
                     continue

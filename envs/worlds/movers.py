@@ -11,6 +11,7 @@ is there.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import ClassVar
 
 import numpy as np
@@ -40,7 +41,7 @@ class MovingBodies:
     def occupancy(self, t: float) -> np.ndarray:
         return np.zeros((0, 5))
 
-    @property
+    @cached_property
     def reach(self) -> np.ndarray:
         """(N,) horizontal extent of each body around its pose origin (m): how far it can poke into view."""
         per_shape = np.array([np.hypot(m.vertices[:, 0], m.vertices[:, 1]).max() if len(m.vertices) else 0.0
@@ -71,18 +72,19 @@ class PathWalkers(MovingBodies):
     radius: np.ndarray  # (N,) occupancy radius (m) around the body's centre
     height: np.ndarray  # (N,) occupancy top (m)
 
-    def _segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    @cached_property
+    def _segments(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Each path's segment starts, vectors, lengths and cumulative lengths (computed once)."""
         start = self.paths
-        end = np.roll(self.paths, -1, axis=1)
-        length = np.linalg.norm(end - start, axis=2)
-        return start, end - start, length
+        delta = np.roll(self.paths, -1, axis=1) - start
+        length = np.linalg.norm(delta, axis=2)
+        return start, delta, length, np.cumsum(length, axis=1)
 
     def positions(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(N, 2) ground positions and (N,) headings (radians) at time `t`."""
         if not len(self.shape):
             return np.zeros((0, 2)), np.zeros(0)
-        start, delta, length = self._segments()
-        cum = np.cumsum(length, axis=1)
+        start, delta, length, cum = self._segments
         s = np.mod(self.offset + self.speed * t, cum[:, -1])
         seg = np.minimum((cum <= s[:, None]).sum(1), length.shape[1] - 1)
         rows = np.arange(len(seg))
