@@ -68,13 +68,14 @@ def action_counts(
 ) -> dict[str, int]:
     """The paper's table columns over a batch of steps: Predictions, Corrections, Random.
 
-    Random counts ε-draws, Corrections counts predictions voided and replaced, Predictions counts the
-    model's own actions that were executed as predicted; the three add up to the number of steps.
+    Random counts ε-draws; Predictions counts the steps where the model chose (every step that did not
+    explore), so Predictions + Random = steps; Corrections counts the predictions that the correction voided
+    and replaced, a subset of Predictions (the paper's tables list Corrections ≤ Predictions).
     """
     explored = tensordict.get(explored_key)
     corrected = tensordict.get(corrected_key)
     return {
-        "predictions": int((~explored & ~corrected).sum()),
+        "predictions": int((~explored).sum()),
         "corrections": int(corrected.sum()),
         "random": int(explored.sum()),
     }

@@ -65,8 +65,9 @@ class TrainCheckpoint:
     def save(self) -> Path:
         return self.checkpoint.save(self.path, metadata={"format": FORMAT, "algo": self.algo})
 
-    def load(self) -> None:
-        """Restore in place; any problem is one ValueError naming the checkpoint and what is wrong.
+    def load(self, components: tuple[str, ...] | None = None) -> None:
+        """Restore in place (all components, or the named ones); any problem is one ValueError naming the
+        checkpoint and what is wrong.
 
         The manifest is checked before any state is touched, so a foreign checkpoint changes nothing.
         """
@@ -84,7 +85,7 @@ class TrainCheckpoint:
             raise ValueError(f"checkpoint {self.path} was written by algo={meta.get('algo')}; this run is "
                              f"algo={self.algo}")
         try:
-            self.checkpoint.load(self.path, tensor_load_kwargs={"weights_only": True})
+            self.checkpoint.load(self.path, components=components, tensor_load_kwargs={"weights_only": True})
         except (CheckpointError, RuntimeError, KeyError, ValueError, TypeError, OSError) as err:
             reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
             raise ValueError(f"checkpoint {self.path} cannot be loaded into this run: {reason}") from err

@@ -7,21 +7,33 @@ from dataclasses import dataclass, field
 from torchrl.envs import InitTracker, RewardSum, StepCounter, Transform, TransformedEnv
 
 from envs import EnvConfig, ForestEnv, default_transforms
+from envs.weather import weather_from_name
 
 
 @dataclass(frozen=True)
 class EnvFactory:
     """`EnvFactory(env=EnvConfig(...))()` builds ForestEnv + the paper's image transforms + episode counters.
 
-    `extra_transforms` go last (e.g. a DRQN* primer); they are cloned for each env built, so one factory can
-    serve many workers. `ForestEnv` connects to pybullet lazily, on its first render, in the worker itself.
+    `weather` (snow15, snow30, dust15, dust30, fog15, fog30 or none) goes first, on the RGB frame before
+    grey-scale; its particles are seeded from `weather_seed`. `extra_transforms` go last (e.g. a DRQN*
+    primer); they are cloned for each env built, so one factory can serve many workers. `ForestEnv` connects
+    to pybullet lazily, on its first render, in the worker itself.
     """
 
     env: EnvConfig = field(default_factory=EnvConfig)
     extra_transforms: tuple[Transform, ...] = ()
+    weather: str = "none"
+    weather_seed: int = 0
+
+    def __post_init__(self) -> None:
+        weather_from_name(self.weather)  # an unknown name fails here, in the main process, with the allowed ones
 
     def __call__(self) -> TransformedEnv:
-        env = TransformedEnv(ForestEnv(self.env), default_transforms())
+        env = TransformedEnv(ForestEnv(self.env))
+        if self.weather != "none":
+            env.append_transform(weather_from_name(self.weather, seed=self.weather_seed))
+        for transform in default_transforms():
+            env.append_transform(transform.clone())
         env.append_transform(StepCounter())  # ("next", "step_count"): steps per decision map
         env.append_transform(RewardSum())  # ("next", "episode_reward"): return per decision map
         env.append_transform(InitTracker())  # is_init: where recurrent states restart
@@ -29,5 +41,7 @@ class EnvFactory:
             env.append_transform(transform.clone())
         return env
 
-    def with_env(self, **changes) -> EnvFactory:
-        return EnvFactory(self.env.replace(**changes), self.extra_transforms)
+    def with_env(self, weather: str | None = None, **changes) -> EnvFactory:
+        """The same factory with EnvConfig fields (and optionally the weather) changed."""
+        return EnvFactory(self.env.replace(**changes), self.extra_transforms,
+                          self.weather if weather is None else weather, self.weather_seed)

@@ -2,8 +2,9 @@
 Forest" and "Policy for action control"): ε = 0.05, the action-control correction on, and, when asked, online
 learning as in the paper's second phase (Algorithm 1: one mini-batch update after each decision map).
 
-The counters are the paper's table columns: Predictions, Corrections, Random (from the policy's `explored` and
-`corrected` flags), Obstacles (blocked moves), Steps and Reward per decision map.
+The counters are the paper's table columns: Predictions (= steps - Random), Corrections (a subset of them),
+Random (from the policy's `explored` and `corrected` flags), Obstacles (blocked moves), Steps and Reward per
+decision map, Time (simulated flight time; wall time beside it).
 """
 
 from __future__ import annotations
@@ -18,9 +19,38 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import ExplorationType, set_exploration_type
 
 from envs import Outcome
+from envs.metrics import path_length, shortest_path_length, spl
 from envs.navigation import move_vector
 from pipeline.env_factory import EnvFactory
 from pipeline.replay import NOT_REPLAYED
+
+
+@dataclass(frozen=True)
+class MissionSpec:
+    """One test of the paper's sequence (Tables visibility and test_sequence)."""
+
+    name: str
+    distance: float  # ŝ–ĝ distance (m)
+    domain: str = "forest"
+    weather: str = "none"
+
+
+MISSIONS = {m.name: m for m in (
+    MissionSpec("F100", 100.0), MissionSpec("F400", 400.0),
+    MissionSpec("s15", 400.0, weather="snow15"), MissionSpec("d15", 400.0, weather="dust15"),
+    MissionSpec("f15", 400.0, weather="fog15"), MissionSpec("s30", 400.0, weather="snow30"),
+    MissionSpec("d30", 400.0, weather="dust30"), MissionSpec("f30", 400.0, weather="fog30"),
+    MissionSpec("P400", 400.0, domain="plain"), MissionSpec("S400", 400.0, domain="savanna"),
+    MissionSpec("P100", 100.0, domain="plain"), MissionSpec("S100", 100.0, domain="savanna"),
+)}
+TEST_SEQUENCE = ("F100", "F400", "s15", "d15", "f15", "s30", "d30", "f30", "P400", "S400")
+"""Tests I–X in the paper's order (Table test_sequence); the model keeps learning from one to the next."""
+
+
+def mission_spec(name: str) -> MissionSpec:
+    if name not in MISSIONS:
+        raise ValueError(f"mission must be one of {', '.join(MISSIONS)}; got {name!r}")
+    return MISSIONS[name]
 
 
 @dataclass
@@ -36,12 +66,19 @@ class MissionReport:
     reward: float = 0.0
     updates: int = 0
     wall_time_s: float = 0.0
+    sim_time_s: float = 0.0  # simulated flight time (multirotor: physics; computer vision: 1 s per move)
+    collisions: int = 0  # contacts with scenery (multirotor mode)
+    battery_depleted: bool = False
+    path_length: float = 0.0  # metres flown (cell moves)
+    shortest_path: float = float("inf")  # A* on the true obstacle grid within T_sa
+    spl: float = 0.0  # success weighted by path length (Anderson et al., 2018)
     start: list[int] = field(default_factory=list)
     goal: list[int] = field(default_factory=list)
     route: list[list[int]] = field(default_factory=list)
     blocked: list[list[int]] = field(default_factory=list)
     steps_per_map: list[int] = field(default_factory=list)
     reward_per_map: list[float] = field(default_factory=list)
+    truth: np.ndarray | None = field(default=None, repr=False)  # the world's true obstacle grid, for figures
 
     @property
     def steps_avg(self) -> float:
@@ -52,14 +89,19 @@ class MissionReport:
         return float(np.mean(self.reward_per_map)) if self.reward_per_map else 0.0
 
     def row(self) -> dict:
-        """The paper's mission-table row (Table test_sizes) plus success."""
-        return {"distance_m": self.distance, "success": self.success, "wall_time_s": round(self.wall_time_s, 2),
-                "obstacles": self.obstacles, "predictions": self.predictions, "corrections": self.corrections,
-                "random": self.random, "steps_avg": round(self.steps_avg, 3), "reward_avg": round(self.reward_avg, 4),
-                "decision_maps": self.decision_maps, "steps": self.steps}
+        """The paper's mission-table row (Table test_sizes) plus success and the path metrics."""
+        return {
+            "distance_m": self.distance, "success": self.success, "sim_time_s": round(self.sim_time_s, 1),
+            "wall_time_s": round(self.wall_time_s, 2), "obstacles": self.obstacles, "predictions": self.predictions,
+            "corrections": self.corrections, "random": self.random, "steps_avg": round(self.steps_avg, 3),
+            "reward_avg": round(self.reward_avg, 4), "decision_maps": self.decision_maps, "steps": self.steps,
+            "collisions": self.collisions, "path_length_m": round(self.path_length, 1),
+            "shortest_path_m": self.shortest_path, "spl": round(self.spl, 4),
+        }
 
     def to_dict(self) -> dict:
         out = asdict(self)
+        out.pop("truth")
         out.update(steps_avg=self.steps_avg, reward_avg=self.reward_avg)
         return out
 
@@ -89,7 +131,7 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
             report.steps += 1
             report.random += int(out["explored"])
             report.corrections += int(out["corrected"])
-            report.predictions += int(~out["explored"] & ~out["corrected"])
+            report.predictions += int(~out["explored"])  # corrections are a subset of predictions
             map_steps += 1
             map_reward += float(nxt["reward"])
             if outcome is Outcome.BLOCKED:
@@ -118,8 +160,20 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                     break
                 if report.decision_maps >= max_decision_maps:
                     break
+                if bool(nxt.get("battery", torch.ones(())) <= 0):
+                    report.battery_depleted = True
+                    break
     report.reward = float(sum(report.reward_per_map))
     report.wall_time_s = time.perf_counter() - started
+    report.sim_time_s = float(nxt.get("sim_time", torch.tensor(float(report.steps))))
+    report.collisions = int(nxt.get("collisions", torch.zeros((), dtype=torch.int64)))
+    report.path_length = path_length(report.route)
+    core = env.base_env.core
+    area = core.navigator.area
+    report.shortest_path = shortest_path_length(core.blocked, report.start, report.goal,
+                                                (area.x0, area.y0, area.x1, area.y1))
+    report.spl = spl([report.success], [report.shortest_path], [report.path_length]) if report.success else 0.0
+    report.truth = core.blocked
     env.close()
     return report
 

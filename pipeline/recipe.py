@@ -38,11 +38,7 @@ def run_training_recipe(cfg: DictConfig) -> int:
                          max_decision_maps=int(ev.max_decision_maps), seed=int(t.cfg.seed),
                          learner=t.learner if ev.learn else None, replay=t.replay if ev.learn else None,
                          frames=frames)
-    world_blocked = t.env_factory.with_env(random_start=False, mission_distance=float(ev.mission_distance))
-    from envs import NavigationCore
-
-    truth = NavigationCore(world_blocked.env).blocked
-    route_map(report, truth, run.path / "mission_route.png")
+    route_map(report, report.truth, run.path / "mission_route.png")
     (run.path / "mission.json").write_text(json.dumps(report.to_dict(), indent=2) + "\n")
     if frames:
         gif = write_gif(frames[:600], run.path / "mission.gif")

@@ -22,13 +22,14 @@ from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
 from envs import EnvConfig
-from modules import LearnerConfig, check_algo, make_learner, make_policy, make_q_network
-from pipeline.checkpoint import EnvRNG, ReplayState, TrainCheckpoint
+from modules import LearnerConfig, check_algo, make_policy
+from pipeline.agent import build_agent, env_config, learner_config
+from pipeline.checkpoint import EnvRNG, TrainCheckpoint
 from pipeline.collectors import make_collector
 from pipeline.env_factory import EnvFactory
 from pipeline.episodes import EpisodeTracker, finished_episodes
 from pipeline.loggers import RunLogger
-from pipeline.replay import NOT_REPLAYED, as_sequences, make_replay_buffer
+from pipeline.replay import NOT_REPLAYED, as_sequences
 from pipeline.run_dir import RunDirectory
 
 
@@ -98,19 +99,10 @@ class Training:
 def validate(cfg: DictConfig) -> tuple[str, EnvConfig, LearnerConfig, TrainSettings]:
     """Check every value the run depends on before anything is built; errors name the value and the range."""
     algo = check_algo(str(cfg.algo.name))
-    env_cfg = EnvConfig.from_dict(_node(cfg, "env"))
-    learner = _node(cfg, "learner")
-    if "betas" in learner:
-        learner["betas"] = tuple(learner["betas"])
-    unknown = sorted(set(learner) - {f.name for f in fields(LearnerConfig)})
-    if unknown:
-        raise ValueError(f"unknown learner option(s) {', '.join(unknown)}; allowed: "
-                         f"{', '.join(f.name for f in fields(LearnerConfig))}")
-    learner_cfg = LearnerConfig(**learner)
     settings = TrainSettings(**_node(cfg, "train"))
     if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int):
         raise ValueError(f"seed must be an int; got {cfg.seed!r}")
-    return algo, env_cfg, learner_cfg, settings
+    return algo, env_config(cfg), learner_config(cfg), settings
 
 
 RESUMABLE_GROUPS = ("algo", "env", "collector", "logger")
@@ -140,24 +132,15 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
         run.write_config(OmegaConf.to_yaml(cfg, resolve=True))
     torch.manual_seed(int(cfg.seed))
 
-    recurrent = bool(cfg.algo.recurrent)
-    sequence_length = learner_cfg.sequence_length if recurrent else None
-    q_net = make_q_network(algo)
-    extra = (q_net.make_tensordict_primer(),) if recurrent else ()
-    env_factory = EnvFactory(env_cfg, extra)
-    proof = env_factory()
-    action_spec = proof.action_spec
-    proof.close()
-
-    learner = make_learner(algo, q_net, config=learner_cfg, action_spec=action_spec)
-    learner.loss.to(device)
+    agent = build_agent(cfg, device)
+    q_net, learner, replay, env_factory = agent.q_net, agent.learner, agent.replay, agent.env_factory
+    sequence_length, action_spec = agent.sequence_length, agent.action_spec
     # Collection stays on the CPU; on a GPU box the policy is a CPU copy that receives the learner's weights.
     acting_net = q_net if device.type == "cpu" else copy.deepcopy(q_net).cpu()
     policy = make_policy(acting_net, epsilon=learner_cfg.epsilon_train, correction=False, action_spec=action_spec)
     col = cfg.collector
     collector = make_collector(str(col.kind), env_factory, policy, frames_per_batch=int(col.frames_per_batch),
                                workers=int(col.workers), seed=int(cfg.seed))
-    replay = make_replay_buffer(learner_cfg.buffer_size, learner_cfg.batch_size, sequence_length=sequence_length)
     logger_cfg = _node(cfg, "logger")
     logger = RunLogger(logger_cfg.get("backend", "none"), run.path, exp_name=run.path.name,
                        config=OmegaConf.to_container(cfg, resolve=True), project=logger_cfg.get("project", "canopy"),
@@ -166,11 +149,10 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
     state = {"frames": 0, "updates": 0, "batches": 0, "wall_time": 0.0, "collect_time": 0.0, "learn_time": 0.0,
              "solved_at_frames": None, "solved_at_updates": None, "target_counter": 0, "loss": None,
              "q_mean": None, "tracker": tracker.state_dict()}
-    components = dict(loss=learner.loss, optimizer=learner.optimizer, replay=ReplayState(replay),
-                      trainer_state=state, rng=GlobalRNGState())
+    extra = dict(trainer_state=state, rng=GlobalRNGState())
     if str(col.kind) == "single":
-        components["env_rng"] = EnvRNG(collector.env)
-    checkpoint = TrainCheckpoint(run.checkpoint_dir, algo, **components)
+        extra["env_rng"] = EnvRNG(collector.env)
+    checkpoint = agent.checkpoint(run.checkpoint_dir, **extra)
     training = Training(cfg, run, algo, settings, learner_cfg, env_factory, q_net, acting_net, action_spec, policy,
                         learner, collector, replay, logger, checkpoint, state, tracker, device, sequence_length)
     if cfg.get("resume"):

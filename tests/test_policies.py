@@ -115,7 +115,7 @@ def test_mission_policy_unmasked_argmax_then_correction():
     out = policy(_policy_input())
     assert out["action"].tolist() == [3, 2]
     assert out["corrected"].tolist() == [T, T]
-    assert action_counts(out) == {"predictions": 0, "corrections": 2, "random": 0}
+    assert action_counts(out) == {"predictions": 2, "corrections": 2, "random": 0}
 
 
 def test_training_policy_executes_the_prediction_uncorrected():
@@ -135,4 +135,6 @@ def test_masked_argmax_makes_the_correction_idle():
 
 def test_action_counts_add_up_to_the_steps():
     td = TensorDict(explored=torch.tensor([T, F, F, F, T]), corrected=torch.tensor([F, T, F, F, F]), batch_size=[5])
-    assert action_counts(td) == {"predictions": 2, "corrections": 1, "random": 2}
+    counts = action_counts(td)
+    assert counts == {"predictions": 3, "corrections": 1, "random": 2}
+    assert counts["predictions"] + counts["random"] == 5 and counts["corrections"] <= counts["predictions"]

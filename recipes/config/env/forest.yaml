@@ -12,3 +12,4 @@ fov: 90.0
 view_distance: 20.0
 altitude: 1.2
 proximity: 1.0
+weather: none               # snow15 | snow30 | dust15 | dust30 | fog15 | fog30 | none (a transform on the RGB frame)

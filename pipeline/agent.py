@@ -1,0 +1,87 @@
+"""The agent a config describes (network, learner with online + target nets and optimiser, replay, env factory),
+built fresh for training or read back from a run directory, so that missions keep learning where training
+stopped ("second phase", section "Learning Setting")."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import torch
+from omegaconf import DictConfig, OmegaConf
+
+from envs import EnvConfig
+from modules import Learner, LearnerConfig, check_algo, make_learner, make_q_network
+from pipeline.checkpoint import ReplayState, TrainCheckpoint
+from pipeline.env_factory import EnvFactory
+from pipeline.replay import make_replay_buffer
+from pipeline.run_dir import RunDirectory
+
+AGENT_COMPONENTS = ("loss", "optimizer", "replay")
+
+
+def learner_config(cfg: DictConfig) -> LearnerConfig:
+    """The `learner:` node as a LearnerConfig; unknown keys fail with the allowed ones named."""
+    values = OmegaConf.to_container(cfg.learner, resolve=True) if "learner" in cfg else {}
+    allowed = [f.name for f in fields(LearnerConfig)]
+    unknown = sorted(set(values) - set(allowed))
+    if unknown:
+        raise ValueError(f"unknown learner option(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}")
+    if "betas" in values:
+        values["betas"] = tuple(values["betas"])
+    return LearnerConfig(**values)
+
+
+def env_config(cfg: DictConfig) -> EnvConfig:
+    """The `env:` node as an EnvConfig (its `weather` key belongs to the transforms, see `env_factory`)."""
+    values = OmegaConf.to_container(cfg.env, resolve=True) if "env" in cfg else {}
+    values.pop("weather", None)
+    return EnvConfig.from_dict(values)
+
+
+def env_factory(cfg: DictConfig, extra_transforms: tuple = ()) -> EnvFactory:
+    weather = str(cfg.env.get("weather", "none")) if "env" in cfg else "none"
+    return EnvFactory(env_config(cfg), tuple(extra_transforms), weather, int(cfg.get("seed", 0)))
+
+
+@dataclass
+class Agent:
+    cfg: DictConfig
+    algo: str
+    q_net: torch.nn.Module
+    learner: Learner
+    replay: object
+    learner_cfg: LearnerConfig
+    env_factory: EnvFactory
+    sequence_length: int | None  # DRQN*: replayed slice length; None for feed-forward networks
+    action_spec: object  # the env's action spec
+
+    def checkpoint(self, path: Path, **extra) -> TrainCheckpoint:
+        """A checkpoint of this agent (network, target, optimiser, replay) plus `extra` components at `path`."""
+        return TrainCheckpoint(path, self.algo, loss=self.learner.loss, optimizer=self.learner.optimizer,
+                               replay=ReplayState(self.replay), **extra)
+
+
+def build_agent(cfg: DictConfig, device: torch.device | str = "cpu") -> Agent:
+    """A fresh agent for `cfg` (algo, env, learner nodes); the learner lives on `device`."""
+    algo = check_algo(str(cfg.algo.name))
+    lcfg = learner_config(cfg)
+    recurrent = bool(cfg.algo.recurrent)
+    q_net = make_q_network(algo)
+    factory = env_factory(cfg, (q_net.make_tensordict_primer(),) if recurrent else ())
+    proof = factory()
+    action_spec = proof.action_spec
+    proof.close()
+    learner = make_learner(algo, q_net, config=lcfg, action_spec=action_spec)
+    learner.loss.to(device)
+    sequence_length = lcfg.sequence_length if recurrent else None
+    replay = make_replay_buffer(lcfg.buffer_size, lcfg.batch_size, sequence_length=sequence_length)
+    return Agent(cfg, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
+
+
+def load_agent(run_dir: str | Path) -> tuple[RunDirectory, Agent]:
+    """The agent saved in `run_dir/checkpoint` (a training run or a mission directory), on the CPU."""
+    run = RunDirectory.existing(run_dir)
+    agent = build_agent(OmegaConf.load(run.path / "config.yaml"))
+    agent.checkpoint(run.checkpoint_dir).load(components=AGENT_COMPONENTS)
+    return run, agent

@@ -1,0 +1,30 @@
+"""A mission from a trained model (sections "Navigability within the Forest" and "Learning Setting", second phase).
+
+    python recipes/mission.py checkpoint=runs/<date>-eddqn-0 mission=F100
+    python recipes/mission.py checkpoint=runs/<date>-eddqn-0 mission=F400 mode=computer_vision
+
+Writes a mission directory with mission.json (the paper's table row and more), mission_row.md / .csv,
+mission_route.png (the route over the map, obstacles met in red), mission.gif and checkpoint/ (the model after
+learning in flight), plus config.yaml, so the directory can seed the next mission.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
+
+from pipeline.mission_recipe import run_mission_recipe  # noqa: E402
+
+
+@hydra.main(config_path="config", config_name="mission", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    run_mission_recipe(cfg)
+
+
+if __name__ == "__main__":
+    main()

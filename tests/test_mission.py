@@ -1,0 +1,77 @@
+"""Missions from a trained model: the recipe end to end, the counters, online learning, the updated checkpoint."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = ["env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "collector.frames_per_batch=16",
+        "train.updates_per_batch=1", "train.warmup_frames=16", "train.max_frames=32", "logger=none",
+        "evaluation.max_decision_maps=1", "evaluation.video=false", "run.progress=false"]
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory) -> Path:
+    from hydra import compose, initialize_config_dir
+
+    from pipeline.train import train
+
+    run_dir = tmp_path_factory.mktemp("trained") / "run"
+    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
+        cfg = compose("eddqn_forest", overrides=[*TINY, f"run.dir={run_dir}"])
+    train(cfg)
+    return run_dir
+
+
+def test_mission_learns_online_and_its_counters_add_up(trained_run):
+    from pipeline.agent import load_agent
+    from pipeline.mission import mission_spec
+    from pipeline.mission_recipe import fly
+
+    _, agent = load_agent(trained_run)
+    before = {k: v.clone() for k, v in agent.q_net.state_dict().items()}
+    report = fly(agent, mission_spec("F100"), mode="computer_vision", max_decision_maps=3, max_steps=10)
+    assert report.decision_maps == 3 and len(report.steps_per_map) == 3 and sum(report.steps_per_map) == report.steps
+    assert report.predictions + report.random == report.steps
+    assert report.corrections <= report.predictions
+    assert report.obstacles == len(report.blocked)
+    assert report.reward == pytest.approx(sum(report.reward_per_map))
+    assert report.updates == 3  # Algorithm 1: one mini-batch update after each decision map
+    after = agent.q_net.state_dict()
+    assert any(not torch.equal(before[k], after[k]) for k in before), "the model should have learned in flight"
+    assert report.sim_time_s == pytest.approx(report.steps)  # computer-vision mode: 1 s per move
+    assert report.shortest_path >= 138  # ŝ and ĝ sit ~70 cells apart along each axis: ~140 moves at least
+    assert report.spl == 0.0 and not report.success
+
+
+def test_mission_recipe_writes_a_report_and_an_updated_checkpoint(trained_run, tmp_path):
+    out = tmp_path / "mission"
+    env = dict(os.environ, MPLBACKEND="Agg", OMP_NUM_THREADS="1")
+    proc = subprocess.run([sys.executable, str(ROOT / "recipes" / "mission.py"), f"checkpoint={trained_run}",
+                           "mission=F100", "mode=computer_vision", "max_decision_maps=2", "max_steps=6",
+                           f"out={out}"], capture_output=True, text=True, timeout=300, env=env, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    for name in ("mission.json", "mission_row.md", "mission_row.csv", "mission_route.png", "mission.gif",
+                 "config.yaml", "checkpoint/manifest.json"):
+        assert (out / name).exists(), name
+    report = json.loads((out / "mission.json").read_text())
+    assert report["mission"] == "F100" and report["algo"] == "eddqn" and report["decision_maps"] == 2
+    # The mission directory seeds the next mission: it loads like a run directory.
+    from pipeline.agent import load_agent
+
+    _, agent = load_agent(out)
+    assert agent.algo == "eddqn"
+
+
+def test_unknown_mission_is_named(trained_run):
+    proc = subprocess.run([sys.executable, str(ROOT / "recipes" / "mission.py"), f"checkpoint={trained_run}",
+                           "mission=F999"], capture_output=True, text=True, timeout=120, cwd=ROOT)
+    assert proc.returncode == 2
+    assert any(line.startswith("error: mission must be one of F100, F400") for line in proc.stderr.splitlines())
