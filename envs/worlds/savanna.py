@@ -35,7 +35,7 @@ SPECIES = {
     "elephant": (Build(2.8, 1.5, 1.5, 1.1, 2.9, 0.35, 0.8, trunk=True), ELEPHANT, ELEPHANT, 1.8, 3.2, 0.6, (1, 3)),
 }
 SPECIES_NAMES = tuple(SPECIES)
-HERDS_PER_CHUNK = 0.6
+HERDS_PER_CHUNK = 1.0
 PATH_POINTS = 32
 
 
