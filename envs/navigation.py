@@ -234,7 +234,10 @@ class Navigator:
         return self.in_window(cell) and self.area.contains(cell) and not self.is_known_obstacle(cell)
 
     def action_mask(self) -> np.ndarray:
-        return np.array([self.allowed(self.position + self.move_vector(a)) for a in Action], dtype=bool)
+        """P_a ∪ P_r per action. When no move is allowed (boxed in by known obstacles, e.g. cells an animal
+        blocked and left), every move is offered: the UAV must try one, and each is still punished."""
+        mask = np.array([self.allowed(self.position + self.move_vector(a)) for a in Action], dtype=bool)
+        return mask if mask.any() else np.ones(len(Action), dtype=bool)
 
     def target_distance(self) -> np.ndarray:
         """Euclidean distance from the cell each action leads to, to T_cell (Algorithm 1, correction step)."""

@@ -22,7 +22,7 @@ from envs import Outcome
 from envs.metrics import path_length, shortest_path_length, spl
 from envs.navigation import move_vector
 from pipeline.env_factory import EnvFactory
-from pipeline.replay import NOT_REPLAYED
+from pipeline.replay import NOT_REPLAYED, as_sequences
 
 
 @dataclass(frozen=True)
@@ -108,8 +108,12 @@ class MissionReport:
 
 def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distance: float = 100.0,
                 max_decision_maps: int = 60, seed: int = 0, learner=None, replay=None,
-                frames: list | None = None) -> MissionReport:
-    """Fly one mission; `frames`, when a list, receives the camera frames for a video."""
+                sequence_length: int | None = None, frames: list | None = None) -> MissionReport:
+    """Fly one mission; `frames`, when a list, receives the camera frames for a video.
+
+    With `learner` and `replay`, each finished decision map goes to the replay and one mini-batch update follows
+    (DRQN*: slices of `sequence_length`).
+    """
     if max_decision_maps < 1:
         raise ValueError(f"max_decision_maps must be a positive int; got {max_decision_maps!r}")
     env = env_factory.with_env(random_start=False, mission_distance=float(distance))()
@@ -151,7 +155,7 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                 if learner is not None and replay is not None:
                     replay.extend(torch.stack(episode))
                     if len(replay) >= replay._batch_size:
-                        learner.update(replay.sample())
+                        learner.update(as_sequences(replay.sample(), sequence_length))
                         report.updates += 1
                         policy.eval()
                 episode = []

@@ -30,10 +30,11 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
     torch.manual_seed(seed)
     return run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
                        learner=agent.learner if learn else None, replay=agent.replay if learn else None,
-                       frames=frames)
+                       sequence_length=agent.sequence_length, frames=frames)
 
 
-def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Path, frames: list | None) -> None:
+def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Path, frames: list | None,
+                 save_checkpoint: bool = True) -> None:
     """mission.json, mission_row.{md,csv}, mission_route.png, mission.gif, config.yaml and the updated checkpoint."""
     out.mkdir(parents=True, exist_ok=True)
     row = {"mission": spec.name, "method": agent.algo, **report.row()}
@@ -49,7 +50,8 @@ def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Pa
     if frames:
         write_gif(frames[:900], out / "mission.gif")
     (out / "config.yaml").write_text(OmegaConf.to_yaml(agent.cfg, resolve=True))
-    agent.checkpoint(out / "checkpoint").save()
+    if save_checkpoint:
+        agent.checkpoint(out / "checkpoint").save()
 
 
 def run_mission_recipe(cfg: DictConfig) -> int:

@@ -37,7 +37,7 @@ def run_training_recipe(cfg: DictConfig) -> int:
     report = run_mission(t.env_factory, policy, distance=float(ev.mission_distance),
                          max_decision_maps=int(ev.max_decision_maps), seed=int(t.cfg.seed),
                          learner=t.learner if ev.learn else None, replay=t.replay if ev.learn else None,
-                         frames=frames)
+                         sequence_length=t.sequence_length, frames=frames)
     route_map(report, report.truth, run.path / "mission_route.png")
     (run.path / "mission.json").write_text(json.dumps(report.to_dict(), indent=2) + "\n")
     if frames:

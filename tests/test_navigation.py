@@ -143,3 +143,11 @@ def test_reward_table_and_actions_are_checked():
         RewardTable(blocked=float("nan"))
     with pytest.raises(ValueError, match=r"action must be one of 0 \(forward\).*got 7"):
         make_nav().step(7)
+
+
+def test_a_boxed_in_uav_is_offered_every_move():
+    # Start in T_sa's corner (2, 2): backward and right leave T_sa; forward and left are known obstacles.
+    nav = make_nav(obstacles=[(3, 2), (2, 3)])
+    assert nav.step(F).outcome == Outcome.BLOCKED and nav.step(L).outcome == Outcome.BLOCKED
+    assert nav.action_mask().tolist() == [True, True, True, True]
+    assert nav.step(R).outcome == Outcome.INVALID  # offered, and still punished
