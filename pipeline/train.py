@@ -40,6 +40,7 @@ class TrainSettings:
     success_streak: int = 50
     max_episodes: int = 1500
     max_frames: int | None = None
+    max_minutes: float | None = None
     updates_per_batch: int = 8
     warmup_frames: int = 64
     checkpoint_every: int = 25
@@ -48,7 +49,11 @@ class TrainSettings:
     def __post_init__(self) -> None:
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "max_frames" and value is None:
+            if f.name in ("max_frames", "max_minutes") and value is None:
+                continue
+            if f.name == "max_minutes":
+                if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
+                    raise ValueError(f"train.max_minutes must be a positive number; got {value!r}")
                 continue
             minimum = 0 if f.name in ("warmup_frames", "updates_per_batch") else 1
             if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
@@ -228,7 +233,8 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
         state["wall_time"] = time.perf_counter() - started
 
         finished = (tracker.solved or tracker.episodes >= s.max_episodes
-                    or (s.max_frames is not None and state["frames"] >= s.max_frames))
+                    or (s.max_frames is not None and state["frames"] >= s.max_frames)
+                    or (s.max_minutes is not None and state["wall_time"] >= 60 * s.max_minutes))
         if finished or state["batches"] % s.checkpoint_every == 0:
             _save(t)
         if finished:

@@ -18,6 +18,7 @@ train:
   success_streak: 50         # stop after this many consecutive successful decision-map episodes (paper: 50)
   max_episodes: 1500         # the paper's cap of 1 500 iterations, read as decision-map episodes
   max_frames: null           # optional cap on env steps (tests and smoke runs)
+  max_minutes: null          # optional cap on wall time (benchmarks/time_to_solve.py)
   updates_per_batch: 8       # gradient updates after each collected batch (update-to-data ratio = this / frames)
   warmup_frames: 64          # updates start once the replay holds this many transitions
   checkpoint_every: 25       # batches between checkpoints (one is also written at the end)

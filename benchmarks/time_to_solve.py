@@ -1,0 +1,59 @@
+"""Time to the paper's criterion (50 consecutive successful decision maps) for the main recipe's defaults.
+
+Runs the training loop of `recipes/eddqn_forest.py` (no mission) with a wall-time cap and prints wall time, env
+steps and updates to the criterion (or how far it got), and where the time went: the env's and the learner's
+share, per env step and per update.
+
+    python benchmarks/time_to_solve.py                       # EDDQN, defaults, 20 minute cap
+    python benchmarks/time_to_solve.py --minutes 5 algo=ddqn train.updates_per_batch=4
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import tempfile
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+
+from pipeline.train import train
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--minutes", type=float, default=20.0, help="wall-time cap (the issue's goal: 20)")
+    parser.add_argument("overrides", nargs="*", help="hydra overrides for the recipe, e.g. algo=ddqn")
+    args = parser.parse_args()
+    run_dir = Path(tempfile.mkdtemp(prefix="time-to-solve-")) / "run"
+    with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
+        cfg = compose("eddqn_forest", overrides=["logger=none", f"train.max_minutes={args.minutes}",
+                                                 f"run.dir={run_dir}", *args.overrides])
+    t = train(cfg)
+    s = json.loads(t.run.summary_json.read_text())
+    with open(t.run.metrics_csv) as f:
+        rows = list(csv.DictReader(f))
+    last = rows[-50:]
+    collect, learn = s["collect_time_s"], s["learn_time_s"]
+    print(f"algo {s['algo']}: criterion {'REACHED' if s['reached_criterion'] else 'not reached'} "
+          f"(best streak {s['best_streak']} of {s['success_streak_target']})")
+    print(f"wall time {s['time_s'] / 60:.1f} min, env steps {s['env_steps']}, updates {s['updates']}, "
+          f"episodes {s['episodes']}")
+    if s["reached_criterion"]:
+        print(f"to the criterion: {s['env_steps_to_criterion']} env steps, {s['updates_to_criterion']} updates")
+    print(f"time: collection (env + acting policy) {collect:.0f} s = {collect / max(s['time_s'], 1e-9):.0%}, "
+          f"learning {learn:.0f} s = {learn / max(s['time_s'], 1e-9):.0%}")
+    print(f"per env step {1e3 * collect / max(s['env_steps'], 1):.1f} ms, per update "
+          f"{1e3 * learn / max(s['updates'], 1):.0f} ms")
+    if last:
+        print(f"last {len(last)} episodes: success {sum(int(r['success']) for r in last) / len(last):.0%}, "
+              f"steps avg {sum(int(r['steps']) for r in last) / len(last):.1f}, "
+              f"reward avg {sum(float(r['reward']) for r in last) / len(last):.2f}")
+    print(f"run directory: {t.run.path}")
+
+
+if __name__ == "__main__":
+    main()
