@@ -7,7 +7,19 @@ from dataclasses import dataclass, field
 from torchrl.envs import InitTracker, RewardSum, StepCounter, Transform, TransformedEnv
 
 from envs import EnvConfig, ForestEnv, default_transforms
-from envs.weather import weather_from_name
+from envs.weather import Weather, weather_from_name
+
+
+class WeatherSeededEnv(TransformedEnv):
+    """`TransformedEnv.set_seed` seeds only the base env; here the weather's particles follow the same seed, so
+    that every collector worker (TorchRL seeds worker i from the run's seed) draws its own particle fields."""
+
+    def set_seed(self, seed: int | None = None, static_seed: bool = False) -> int | None:
+        if seed is not None:
+            for transform in self.transform:
+                if isinstance(transform, Weather):
+                    transform.set_seed(int(seed))
+        return super().set_seed(seed, static_seed=static_seed)
 
 
 @dataclass(frozen=True)
@@ -15,9 +27,9 @@ class EnvFactory:
     """`EnvFactory(env=EnvConfig(...))()` builds ForestEnv + the paper's image transforms + episode counters.
 
     `weather` (snow15, snow30, dust15, dust30, fog15, fog30 or none) goes first, on the RGB frame before
-    grey-scale; its particles are seeded from `weather_seed`. `extra_transforms` go last (e.g. a DRQN*
-    primer); they are cloned for each env built, so one factory can serve many workers. `ForestEnv` connects
-    to pybullet lazily, on its first render, in the worker itself.
+    grey-scale; its particles are seeded from `weather_seed`, and again by `env.set_seed` (per worker).
+    `extra_transforms` go last (e.g. a DRQN* primer); they are cloned for each env built, so one factory can
+    serve many workers. `ForestEnv` connects to pybullet lazily, on its first render, in the worker itself.
     """
 
     env: EnvConfig = field(default_factory=EnvConfig)
@@ -29,7 +41,7 @@ class EnvFactory:
         weather_from_name(self.weather)  # an unknown name fails here, in the main process, with the allowed ones
 
     def __call__(self) -> TransformedEnv:
-        env = TransformedEnv(ForestEnv(self.env))
+        env = WeatherSeededEnv(ForestEnv(self.env))
         if self.weather != "none":
             env.append_transform(weather_from_name(self.weather, seed=self.weather_seed))
         for transform in default_transforms():
