@@ -52,7 +52,6 @@ class Sim:
         self._movers: dict[tuple[int, int], int] = {}  # (group, body) of moving bodies now in the scene -> body id
         self._texture = -1
         self._projection = None
-        self._texture_dir: tempfile.TemporaryDirectory | None = None
 
     # --- client life ----------------------------------------------------------------------------------------
     @property
@@ -66,10 +65,11 @@ class Sim:
 
         self._pb = pybullet
         self._client = pybullet.connect(pybullet.DIRECT)
-        self._texture_dir = tempfile.TemporaryDirectory(prefix="canopy-tex-")
-        path = os.path.join(self._texture_dir.name, "atlas.png")
-        _write_png(path, self.world.atlas())
-        self._texture = pybullet.loadTexture(path, physicsClientId=self._client)
+        # pybullet reads textures from files only; the file can go as soon as the texture is loaded.
+        with tempfile.TemporaryDirectory(prefix="canopy-tex-") as tmp:
+            path = os.path.join(tmp, "atlas.png")
+            _write_png(path, self.world.atlas())
+            self._texture = pybullet.loadTexture(path, physicsClientId=self._client)
         cam = self.camera
         self._projection = pybullet.computeProjectionMatrixFOV(cam.fov, cam.width / cam.height, cam.near, cam.far)
 
@@ -84,9 +84,6 @@ class Sim:
         self._bodies.clear()
         self._mover_shapes.clear()
         self._movers.clear()
-        if self._texture_dir is not None:
-            self._texture_dir.cleanup()
-            self._texture_dir = None
 
     def __del__(self) -> None:
         self.close()
@@ -95,7 +92,7 @@ class Sim:
         # A pickled Sim travels without its client; the copy connects on first use.
         state = self.__dict__.copy()
         state.update(_client=None, _pb=None, _shapes={}, _bodies={}, _mover_shapes={}, _movers={}, _texture=-1,
-                     _projection=None, _texture_dir=None)
+                     _projection=None)
         return state
 
     # --- scenery streaming ----------------------------------------------------------------------------------
