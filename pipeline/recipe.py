@@ -8,6 +8,7 @@ import sys
 from omegaconf import DictConfig
 
 from modules import make_policy
+from pipeline.collector_guard import CollectorError
 from pipeline.mission import run_mission
 from pipeline.plots import route_map, training_curves, write_gif
 from pipeline.train import train
@@ -26,6 +27,10 @@ def run_training_recipe(cfg: DictConfig) -> int:
     except ValueError as err:  # configuration and checkpoint problems: one line, no traceback
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
+    except CollectorError as err:  # a collector worker died or hung; its workers are already torn down
+        print(f"error: {err} (the last checkpoint is untouched: continue with resume=<run directory>)",
+              file=sys.stderr)
+        sys.exit(3)
     run, summary = t.run, t.run.read_summary()
     training_curves(t.run.read_metrics(), run.path / "training_curves.png")
 

@@ -1,0 +1,319 @@
+"""Collection on many machines: TorchRL's `DistributedCollector` (torch.distributed; local processes or Slurm jobs)
+and `RayCollector` (a Ray cluster or a local Ray), each behind `GuardedCollector` (pipeline/collector_guard.py).
+
+The learner, the replay buffer and checkpoints stay in the main process; workers hold one env each (built by a
+`WorkerEnvFactory`, seeded from the run's seed) and a copy of the acting policy that receives the learner's weights.
+See docs/distributed.md for the commands.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+import os
+import socket
+import tempfile
+import threading
+import time
+import uuid
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from torchrl.collectors import Collector
+
+from pipeline.collector_guard import (
+    Backend,
+    _remove,
+    construct,
+    shutdown_schemes,
+    worker_factories,
+    worker_failure,
+)
+from pipeline.worker_env import one_line, read_report
+
+# TorchRL's distributed and Ray collectors stop when `frames < total_frames`, so -1 ("endless" elsewhere) yields
+# nothing; an unreachable count makes them endless too.
+ENDLESS = 2**62
+LAUNCHERS = ("mp", "submitit")
+BACKENDS = ("gloo", "mpi", "nccl", "ucc")
+SLURM_CHECK_S = 10.0  # how often a Slurm job's state is queried while waiting
+
+
+def has_ray() -> bool:
+    return importlib.util.find_spec("ray") is not None
+
+
+def has_submitit() -> bool:
+    return importlib.util.find_spec("submitit") is not None
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("", 0))
+        return int(s.getsockname()[1])
+
+
+class DistributedBackend(Backend):
+    """`torchrl.collectors.distributed.DistributedCollector`: one torch.distributed rank per worker (rank 0 is here).
+
+    `launcher="mp"` starts the ranks as processes on this machine, talking over loopback; `"submitit"` submits one
+    Slurm job per worker (the ranks connect back to this machine's address, so run the main process on a node the
+    jobs can reach). `sync=True` stacks one slice from every worker per batch (lock-step, reproducible for a seed);
+    `sync=False` hands over whichever worker's batch is ready first.
+    """
+
+    kind = "distributed"
+
+    def __init__(self, env_factory: Callable, policy: TensorDictModuleBase, *, frames_per_batch: int, workers: int,
+                 seed: int, sync: bool, launcher: str, backend: str, tcp_port: int | None,
+                 slurm: dict[str, Any]) -> None:
+        self.launcher = launcher
+        if launcher == "mp":
+            self.report_dir = tempfile.mkdtemp(prefix="canopy-workers-")
+        else:  # Slurm jobs write next to TorchRL's submitit logs (./log_test), on the shared file system
+            path = Path("log_test") / f"canopy-workers-{uuid.uuid4().hex[:8]}"
+            path.mkdir(parents=True, exist_ok=True)
+            self.report_dir = str(path.resolve())
+        self.factories = worker_factories(env_factory, workers, seed, self.report_dir)
+        self.policy = policy
+        self.kwargs = dict(frames_per_batch=frames_per_batch, total_frames=ENDLESS, sync=sync, launcher=launcher,
+                           backend=backend, slurm_kwargs=dict(slurm),
+                           collector_kwargs=dict(device="cpu", storing_device="cpu"))
+        self.tcp_port = tcp_port
+        self._job_states: dict[int, str] = {}
+        self._checked_at = 0.0
+
+    def start(self) -> None:
+        from torchrl.collectors.distributed import DistributedCollector
+
+        port = self.tcp_port if self.tcp_port is not None else free_port()
+        self.collector, init = construct(DistributedCollector, self.factories, self.policy, tcp_port=port,
+                                         **self.kwargs)
+        init()
+
+    def _jobs(self) -> list:
+        return list(getattr(self.collector, "jobs", None) or [])
+
+    def failures(self) -> list[str]:
+        if self.launcher == "mp":
+            return [worker_failure(i, self.report_dir, job.exitcode) for i, job in enumerate(self._jobs())
+                    if job.exitcode is not None]
+        now = time.monotonic()
+        if now - self._checked_at >= SLURM_CHECK_S:  # each query goes to the Slurm controller
+            self._checked_at = now
+            for i, job in enumerate(self._jobs()):
+                if i not in self._job_states and job.done():
+                    self._job_states[i] = self._slurm_cause(i, job)
+        return [self._job_states[i] for i in sorted(self._job_states)]
+
+    def _slurm_cause(self, worker: int, job: Any) -> str:
+        report = read_report(self.report_dir, worker)
+        if report is not None:
+            return f"worker {worker} (Slurm job {job.job_id}) failed: its env raised {report}"
+        try:
+            err = job.exception()
+        except Exception as query_error:  # noqa: BLE001
+            err = query_error
+        cause = one_line(err) if err is not None else f"the job ended ({job.state})"
+        return f"worker {worker} (Slurm job {job.job_id}) died: {cause}"
+
+    def close(self) -> None:
+        try:
+            self.collector.shutdown()
+        finally:
+            shutdown_schemes(self.collector)
+            _remove(self.report_dir)
+
+    def kill(self) -> None:
+        jobs = self._jobs()
+        for job in jobs:
+            try:
+                if self.launcher == "mp":
+                    if job.exitcode is None:
+                        job.kill()
+                else:
+                    job.cancel(check=False)
+            except Exception:  # noqa: BLE001
+                pass
+        if self.launcher == "mp":
+            for job in jobs:
+                job.join(5.0)
+        if not self.kwargs["sync"]:
+            _bounded(lambda: self._release_waiters(len(jobs)), 2.0)
+        shutdown_schemes(self.collector)
+        _bounded(torch.distributed.destroy_process_group if torch.distributed.is_initialized() else None, 5.0)
+        _remove(self.report_dir)
+
+    def _release_waiters(self, workers: int) -> None:
+        """The async loop polls each rank's status in the store until one says "done"; dead ranks never will."""
+        store = getattr(self.collector, "_store", None)
+        if store is None:
+            return
+        for rank in range(1, workers + 1):
+            try:
+                store.set(f"NODE_{rank}_status", b"done")
+            except Exception:  # noqa: BLE001
+                pass
+
+
+def _bounded(fn: Callable[[], Any] | None, timeout: float) -> None:
+    if fn is None:
+        return
+    thread = threading.Thread(target=lambda: _quietly(fn), daemon=True)
+    thread.start()
+    thread.join(timeout)
+
+
+def _quietly(fn: Callable[[], Any]) -> None:
+    try:
+        fn()
+    except Exception:  # noqa: BLE001
+        pass
+
+
+class RayWorkerCollector(Collector):
+    """TorchRL's `Collector`, as each Ray actor runs it, that is always truthy.
+
+    An endless collector's `__len__` is infinite (a float), so `bool()` of one raises; Ray tests the actor's truth
+    while it stores a failed task's exception, and that TypeError kills the actor and loses the cause.
+    """
+
+    def __bool__(self) -> bool:
+        return True
+
+
+class RayBackend(Backend):
+    """`torchrl.collectors.distributed.RayCollector`: one Ray actor per worker, on a cluster or a local Ray.
+
+    RayCollector builds the actors and carries the weights (its Ray weight-sync scheme); batches are gathered here,
+    from the actors' `next()`, so that a failed call is known by the worker it came from.
+    """
+
+    kind = "ray"
+
+    def __init__(self, env_factory: Callable, policy: TensorDictModuleBase, *, frames_per_batch: int, workers: int,
+                 seed: int, sync: bool, address: str | None, cpus_per_worker: float, log_to_driver: bool,
+                 working_dir: str | None) -> None:
+        self.factories = worker_factories(env_factory, workers, seed, report_dir=None)
+        self.policy = policy
+        self.sync = sync
+        self.frames_per_batch = frames_per_batch
+        self.workers = workers
+        self.cpus_per_worker = int(cpus_per_worker) if float(cpus_per_worker).is_integer() else float(cpus_per_worker)
+        init: dict[str, Any] = dict(address=address, include_dashboard=False, log_to_driver=log_to_driver,
+                                    ignore_reinit_error=True, logging_level="warning")
+        if address is None:  # a local Ray: enough CPUs for every worker even where it oversubscribes the machine
+            init["num_cpus"] = max(os.cpu_count() or 1, math.ceil(workers * cpus_per_worker))
+        if working_dir is not None:
+            init["runtime_env"] = {"working_dir": str(working_dir), "excludes": ["runs/", ".git/", ".venv/"]}
+        self.ray_init = init
+        self.owns_ray = False
+        self._failed: dict[int, str] = {}
+        self._stop = threading.Event()
+
+    def prepare(self) -> None:
+        """Connect to (or start) Ray from the main thread: a local Ray's daemons are started with a parent-death
+        signal tied to the calling thread, so a Ray started from the guard's short-lived helper thread would die
+        with it."""
+        import ray
+
+        if not ray.is_initialized():
+            ray.init(**self.ray_init)
+            self.owns_ray = True
+
+    def start(self) -> None:
+        from torchrl.collectors.distributed import RayCollector
+
+        self.collector, init = construct(
+            RayCollector, self.factories, self.policy, frames_per_batch=self.frames_per_batch, total_frames=ENDLESS,
+            sync=self.sync, ray_init_config=self.ray_init, remote_configs={"num_cpus": self.cpus_per_worker},
+            collector_class=RayWorkerCollector, collector_kwargs=dict(device="cpu", storing_device="cpu"))
+        init()
+        # RayCollector connects its weight-sync scheme on the first update; do it now, with the learner's weights.
+        self.collector.update_policy_weights_(TensorDict.from_module(self.policy).data)
+
+    def batches(self) -> Iterator[TensorDictBase]:
+        actors = self.collector.remote_collectors
+        if self.sync:
+            while not self._stop.is_set():
+                parts = self._gather({actor.next.remote(): i for i, actor in enumerate(actors)})
+                if parts is None:
+                    return
+                yield torch.stack([parts[i] for i in range(len(actors))])
+            return
+        pending = {actor.next.remote(): i for i, actor in enumerate(actors)}
+        while not self._stop.is_set():
+            ready = self._wait(pending)
+            if ready is None:
+                return
+            worker = pending.pop(ready)
+            batch = self._get(ready, worker)
+            yield batch
+            pending[actors[worker].next.remote()] = worker
+
+    def _wait(self, pending: dict) -> Any:
+        import ray
+
+        while not self._stop.is_set():
+            ready, _ = ray.wait(list(pending), num_returns=1, timeout=1.0)
+            if ready:
+                return ready[0]
+        return None
+
+    def _gather(self, pending: dict) -> dict[int, TensorDictBase] | None:
+        parts: dict[int, TensorDictBase] = {}
+        while pending:
+            ready = self._wait(pending)
+            if ready is None:
+                return None
+            worker = pending.pop(ready)
+            parts[worker] = self._get(ready, worker)
+        return parts
+
+    def _get(self, ref: Any, worker: int) -> TensorDictBase:
+        import ray
+        from ray.exceptions import RayActorError, RayTaskError
+
+        try:
+            return ray.get(ref)
+        except RayTaskError as err:
+            cause = err.cause if isinstance(getattr(err, "cause", None), BaseException) else err
+            self._failed[worker] = f"worker {worker} failed: {one_line(cause)}"
+            raise
+        except RayActorError as err:
+            self._failed[worker] = f"worker {worker} died: {one_line(err)}"
+            raise
+
+    def failures(self) -> list[str]:
+        return [self._failed[i] for i in sorted(self._failed)]
+
+    def close(self) -> None:
+        self._stop.set()
+        try:
+            self.collector.shutdown()
+        finally:
+            self._release_ray()
+
+    def _release_ray(self) -> None:
+        if self.owns_ray:
+            import ray
+
+            self.owns_ray = False
+            _quietly(ray.shutdown)
+
+    def kill(self) -> None:
+        self._stop.set()
+        collector = getattr(self, "collector", None)
+        if collector is None:
+            self._release_ray()
+            return
+        import ray
+
+        for actor in list(getattr(collector, "_remote_collectors", None) or []):
+            _quietly(lambda actor=actor: ray.kill(actor, no_restart=True))
+        _quietly(collector.shutdown)
+        self._release_ray()

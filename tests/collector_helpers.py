@@ -1,0 +1,95 @@
+"""Helpers for the collector tests: a small forest, a policy on the EDDQN network, and env factories that fail on
+purpose inside worker processes (the main process's probe envs, which TorchRL builds to learn the batch layout,
+are left alone)."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import time
+from dataclasses import dataclass, field
+
+import torch
+from torchrl.envs import Transform
+
+from envs import EnvConfig
+from modules import make_policy, make_q_network
+from pipeline.env_factory import EnvFactory
+from pipeline.worker_env import worker_seed
+
+SMALL = EnvConfig(mission_distance=30, view_distance=10, max_steps=8)
+
+
+def small_factory() -> EnvFactory:
+    return EnvFactory(SMALL)
+
+
+def q_policy(seed: int = 0):
+    """The EDDQN Q-network and its ε-greedy acting policy (training setting), with seeded initial weights."""
+    torch.manual_seed(seed)
+    net = make_q_network("eddqn")
+    return net, make_policy(net, epsilon=0.1)
+
+
+def mark_weights(net: torch.nn.Module, values=(1.0, 2.0, 3.0, 4.0)) -> torch.Tensor:
+    """Make every Q-value the constant `values` (zero head weights, bias = values): visible in `action_value`."""
+    head = net.module.head
+    with torch.no_grad():
+        head.weight.zero_()
+        head.bias.copy_(torch.tensor(values))
+    return torch.tensor(values)
+
+
+class FailAfter(Transform):
+    """Raises (or SIGKILLs its own process, or hangs) on the step after `steps` steps."""
+
+    def __init__(self, steps: int, kill: bool = False, hang: bool = False) -> None:
+        super().__init__()
+        self.steps, self.kill, self.hang, self.count = steps, kill, hang, 0
+
+    def _step(self, tensordict, next_tensordict):
+        self.count += 1
+        if self.count > self.steps:
+            if self.kill:
+                os.kill(os.getpid(), signal.SIGKILL)
+            if self.hang:
+                time.sleep(3600)
+            raise RuntimeError(f"simulated env failure after {self.steps} steps")
+        return next_tensordict
+
+
+def _here() -> tuple[str, int]:
+    return socket.gethostname(), os.getpid()
+
+
+@dataclass(frozen=True)
+class FailingFactory:
+    """`factory`'s env, which fails after `steps` steps in worker `worker` (of a run seeded with `seed`).
+
+    The worker is recognised by torch's seed, which `WorkerEnvFactory` sets to `worker_seed(seed, worker)` before it
+    calls the factory; envs built in this process (TorchRL's probes) never fail.
+    """
+
+    factory: EnvFactory
+    steps: int
+    kill: bool = False
+    hang: bool = False
+    worker: int = 1
+    seed: int = 0
+    home: tuple[str, int] = field(default_factory=_here)
+
+    def __call__(self):
+        env = self.factory()
+        if _here() != tuple(self.home) and torch.initial_seed() == worker_seed(self.seed, self.worker):
+            env.append_transform(FailAfter(self.steps, self.kill, self.hang))
+        return env
+
+    # EnvFactory's interface, so that it can stand in for one in the training loop
+    @property
+    def env(self):
+        return self.factory.env
+
+    def with_env(self, **changes):
+        return FailingFactory(self.factory.with_env(**changes), self.steps, self.kill, self.hang, self.worker,
+                              self.seed, self.home)

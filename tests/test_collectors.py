@@ -1,0 +1,335 @@
+"""Collection with workers: multi-process, torch.distributed (launcher mp, loopback) and Ray (local, when installed)
+on a small forest. Frames, per-worker seeds (different workers, different episodes; the same seed, the same data),
+weights that reach the workers, and faults that end with one line naming the worker instead of a hang."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+from pathlib import Path
+
+import pytest
+import torch
+from collector_helpers import FailingFactory, mark_weights, q_policy, small_factory
+from tensordict import TensorDict
+
+from pipeline.collector_guard import Backend, CollectorError, GuardedCollector
+from pipeline.collectors import collector_options, make_collector
+from pipeline.distributed import has_ray
+from pipeline.worker_env import WorkerEnvFactory, read_report, worker_seed
+
+ROOT = Path(__file__).resolve().parents[1]
+TESTS = Path(__file__).resolve().parent
+WORKERS, FRAMES, BATCHES, MARK_AT = 2, 32, 8, 3  # 8 batches of 32: 256 frames; new weights after batch 3
+needs_ray = pytest.mark.skipif(not has_ray(), reason="ray is not installed (pip install -e '.[ray]')")
+
+KINDS = [
+    pytest.param("multi_sync", {}, id="multi_sync"),
+    pytest.param("multi_async", {}, id="multi_async"),
+    pytest.param("distributed", {"sync": True}, id="distributed-sync"),
+    pytest.param("distributed", {"sync": False}, id="distributed-async"),
+    pytest.param("ray", {"sync": True}, id="ray-sync", marks=needs_ray),
+    pytest.param("ray", {"sync": False}, id="ray-async", marks=needs_ray),
+]
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """One local Ray for the module's Ray tests (collectors reuse a Ray that is already up, and leave it up)."""
+    if not has_ray():
+        yield None
+        return
+    import collector_helpers
+    import ray
+
+    paths = os.pathsep.join([str(ROOT), str(TESTS)])
+    ray.init(num_cpus=max(2, os.cpu_count() or 1), include_dashboard=False, log_to_driver=False,
+             logging_level="warning", runtime_env={"env_vars": {"PYTHONPATH": paths}})
+    ray.cloudpickle.register_pickle_by_value(collector_helpers)
+    yield ray
+    ray.shutdown()
+
+
+def collect(kind: str, options: dict, *, mark: bool = True, count: int = BATCHES) -> tuple[list, torch.Tensor]:
+    net, policy = q_policy(seed=0)
+    marked = torch.tensor([1.0, 2.0, 3.0, 4.0])
+    collector = make_collector(kind, small_factory(), policy, frames_per_batch=FRAMES, workers=WORKERS, seed=0,
+                               options=dict(options, timeout_s=120))
+    batches = []
+    try:
+        for batch in collector:
+            batches.append(batch.exclude("pixels", "depth", ("next", "pixels"), ("next", "depth")))
+            if mark and len(batches) == MARK_AT:
+                marked = mark_weights(net)
+                # the training loop passes the network's weights; the guard maps them onto the acting policy
+                assert collector.update_policy_weights_(TensorDict.from_module(net))
+            if len(batches) == count:
+                break
+    finally:
+        collector.shutdown()
+    return batches, marked
+
+
+def worker_slices(batch) -> list:
+    """[workers, time] batches as one slice per worker; [time] batches (async: one worker's) as themselves."""
+    return list(batch.unbind(0)) if batch.ndim == 2 else [batch]
+
+
+REFERENCE: dict[str, list] = {}  # per-worker first slices of the first sync run, shared by the kinds that follow
+
+
+@pytest.mark.parametrize("kind, options", KINDS)
+def test_workers_collect_seeded_episodes_and_receive_new_weights(kind, options, local_ray):
+    batches, marked = collect(kind, options)
+    sync = kind == "multi_sync" or options.get("sync")
+    assert sum(b.numel() for b in batches) == BATCHES * FRAMES
+    assert all(b.shape == ((WORKERS, FRAMES // WORKERS) if sync else (FRAMES,)) for b in batches)
+
+    # Seeds: worker i's stream is fixed by worker_seed(0, i), whatever the kind. Different workers start
+    # different episodes; the same seed gives the same data (sync kinds are compared slice by slice with the
+    # first sync run, which another kind made; async batches must each begin as one of those workers' streams).
+    first = worker_slices(batches[0])
+    if sync:
+        assert not torch.equal(first[0]["position"], first[1]["position"])
+        assert first[0]["position"][0].tolist() != first[1]["position"][0].tolist()
+        REFERENCE.setdefault("first", first)
+        for mine, ref in zip(first, REFERENCE["first"]):
+            for key in ("position", "action", ("next", "reward"), "action_value"):
+                assert torch.equal(mine[key], ref[key]), key
+    elif "first" in REFERENCE:
+        half = FRAMES // WORKERS
+        seen = set()
+        for batch in batches[:MARK_AT]:
+            for w, ref in enumerate(REFERENCE["first"]):
+                if torch.equal(batch["position"][:half], ref["position"]) and torch.equal(
+                        batch["action"][:half], ref["action"]):
+                    seen.add(w)
+        assert seen, "an async batch should start as one worker's seeded stream"
+
+    # Weights: after the sync every worker acts with the marked network (sync kinds from the next batch on; an
+    # async kind may hand over one batch per worker that was already being collected).
+    stale_allowed = 0 if sync else WORKERS
+    after = batches[MARK_AT + stale_allowed:]
+    assert after, "collect more batches"
+    for batch in after:
+        values = batch["action_value"].reshape(-1, 4)
+        assert torch.allclose(values, marked.expand_as(values)), "a worker acted with old weights"
+    for batch in batches[:MARK_AT]:
+        assert not torch.allclose(batch["action_value"].reshape(-1, 4)[0], marked)
+
+
+def test_same_seed_twice_gives_the_same_batches():
+    first, _ = collect("multi_sync", {}, mark=False, count=3)
+    second, _ = collect("multi_sync", {}, mark=False, count=3)
+    for a, b in zip(first, second):
+        for key in ("position", "action", ("next", "reward"), "action_value", ("next", "done")):
+            assert torch.equal(a[key], b[key]), key
+
+
+# --- faults -------------------------------------------------------------------------------------------------------
+FAULT_SCRIPT = textwrap.dedent("""
+    import sys, time
+    sys.path.insert(0, {tests!r})
+    from collector_helpers import FailingFactory, q_policy, small_factory
+    from pipeline.collectors import CollectorError, make_collector
+    net, policy = q_policy()
+    factory = FailingFactory(small_factory(), steps=40, kill={kill!r}, hang={hang!r}, worker=1, seed=0)
+    collector = make_collector({kind!r}, factory, policy, frames_per_batch=32, workers=2, seed=0,
+                               options={options!r})
+    started = time.monotonic()
+    try:
+        for batch in collector:
+            collector.update_policy_weights_(net)
+    except CollectorError as err:
+        print("error:", err, flush=True)
+        print("seconds:", round(time.monotonic() - started, 1), flush=True)
+        sys.exit(3)
+""")
+
+
+@pytest.mark.parametrize("kind, options, kill, hang, expected", [
+    ("distributed", {"sync": False}, False, False,
+     "worker 1 failed: its env raised RuntimeError: simulated env failure after 40 steps"),
+    ("distributed", {"sync": True}, True, False, "worker 1 died: killed by signal SIGKILL"),
+    ("multi_async", {}, False, False,
+     "worker 1 failed: its env raised RuntimeError: simulated env failure after 40 steps"),
+    ("distributed", {"sync": True, "timeout_s": 8}, False, True, "took longer than collector.timeout_s=8 s"),
+], ids=["distributed-raise", "distributed-kill", "multi_async-raise", "distributed-hang"])
+def test_failing_worker_ends_the_process_with_one_line_and_no_hang(kind, options, kill, hang, expected):
+    script = FAULT_SCRIPT.format(tests=str(TESTS), kill=kill, hang=hang, kind=kind,
+                                 options=dict({"timeout_s": 60}, **options))
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=os.pathsep.join([str(ROOT), str(TESTS)]))
+    started = time.monotonic()
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=150, cwd=ROOT,
+                          env=env)
+    elapsed = time.monotonic() - started
+    lines = [line for line in proc.stdout.splitlines() if line.startswith("error:")]
+    assert proc.returncode == 3, proc.stdout[-2000:] + proc.stderr[-3000:]
+    assert len(lines) == 1 and lines[0].startswith(f"error: collector={kind}: "), lines
+    assert expected in lines[0], lines[0]
+    assert elapsed < 100, f"took {elapsed:.0f} s to end"
+
+
+def test_collector_failure_ends_training_with_one_line_and_keeps_the_last_checkpoint(tmp_path, monkeypatch, capsys):
+    from hydra import compose, initialize_config_dir
+
+    import pipeline.agent
+    from pipeline.agent import load_agent
+    from pipeline.recipe import run_training_recipe
+
+    real = pipeline.agent.env_factory
+    monkeypatch.setattr(pipeline.agent, "env_factory",
+                        lambda cfg, extra=(): FailingFactory(real(cfg, extra), steps=120, worker=1, seed=0))
+    run_dir = tmp_path / "run"
+    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
+        cfg = compose("eddqn_forest", overrides=[
+            "collector=multi_async", "collector.frames_per_batch=16", "collector.timeout_s=60",
+            "env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "train.updates_per_batch=1",
+            "train.warmup_frames=32", "train.checkpoint_every=1", "train.max_frames=100000", "logger=none",
+            "run.progress=false", f"run.dir={run_dir}"])
+    with pytest.raises(SystemExit) as exit_info:
+        run_training_recipe(cfg)
+    assert exit_info.value.code == 3
+    [line] = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
+    assert line.startswith("error: collector=multi_async: worker 1 failed: its env raised RuntimeError: "
+                           "simulated env failure after 120 steps"), line
+    # the last good checkpoint is whole and loads; nothing half-written lies next to it; no summary was written
+    assert sorted(p.name for p in run_dir.iterdir() if p.name.startswith("checkpoint")) == ["checkpoint"]
+    assert not (run_dir / "summary.json").exists()
+    _, agent = load_agent(run_dir)
+    assert len(agent.replay) > 0
+
+
+@needs_ray
+def test_ray_worker_whose_env_raises_is_named_with_its_cause(local_ray):
+    net, policy = q_policy()
+    factory = FailingFactory(small_factory(), steps=40, worker=1, seed=0)
+    collector = make_collector("ray", factory, policy, frames_per_batch=32, workers=2, seed=0,
+                               options={"timeout_s": 60})
+    with pytest.raises(CollectorError) as info:
+        for _ in collector:
+            pass
+    assert str(info.value) == "collector=ray: worker 1 failed: RuntimeError: simulated env failure after 40 steps"
+
+
+# --- the guard itself, on a backend without processes -----------------------------------------------------------
+class FakeBackend(Backend):
+    kind = "fake"
+
+    def __init__(self, hang_after: int | None = None, die_after: int | None = None) -> None:
+        self.hang_after, self.die_after = hang_after, die_after
+        self.sent: list = []
+        self.produced = 0
+        self.killed = threading.Event()
+
+    def batches(self):
+        while True:
+            if self.hang_after is not None and self.produced >= self.hang_after:
+                self.killed.wait(60)
+                return
+            self.produced += 1
+            yield TensorDict({"x": torch.full((4,), float(self.produced))}, [4])
+
+    def send_weights(self, weights):
+        self.sent.append(weights.clone())
+
+    def failures(self):
+        if self.die_after is not None and self.produced > self.die_after:
+            return ["worker 0 died: killed by signal SIGKILL"]
+        return []
+
+    def close(self):
+        pass
+
+    def kill(self):
+        self.killed.set()
+
+
+def test_guard_sends_weights_every_sync_every_batches_as_policy_weights():
+    net, policy = q_policy()
+    backend = FakeBackend()
+    guard = GuardedCollector(backend, policy, sync_every=3, timeout_s=10)
+    assert guard.update_policy_weights_(net)  # before the first batch: always (initial / resumed weights)
+    sent = []
+    for i, _ in enumerate(guard):
+        sent.append(guard.update_policy_weights_(TensorDict.from_module(net)))
+        if i == 8:
+            break
+    assert sent == [False, False, True, False, False, True, False, False, True]
+    policy_keys = set(TensorDict.from_module(policy).keys(True, True))
+    assert all(set(w.keys(True, True)) == policy_keys for w in backend.sent)
+    guard.shutdown()
+
+
+def test_guard_times_out_on_a_stuck_batch_and_names_a_dead_worker():
+    _, policy = q_policy()
+    guard = GuardedCollector(FakeBackend(hang_after=2), policy, timeout_s=1.0)
+    started = time.monotonic()
+    with pytest.raises(CollectorError, match=r"collector=fake: waiting for a batch took longer than "
+                                             r"collector.timeout_s=1 s"):
+        for _ in guard:
+            pass
+    assert time.monotonic() - started < 10
+    with pytest.raises(CollectorError):  # a failed collector stays failed
+        guard.update_policy_weights_()
+    guard.shutdown()
+
+    guard = GuardedCollector(FakeBackend(die_after=1), policy, timeout_s=5.0)
+    with pytest.raises(CollectorError, match="collector=fake: worker 0 died: killed by signal SIGKILL"):
+        for _ in guard:
+            time.sleep(0.5)
+
+
+# --- seeds, options, reports ------------------------------------------------------------------------------------
+def test_worker_seeds_are_distinct_stable_and_independent_of_the_worker_count():
+    seeds = [worker_seed(7, i) for i in range(8)]
+    assert len(set(seeds)) == 8
+    assert seeds == [worker_seed(7, i) for i in range(8)]
+    assert worker_seed(7, 0) != worker_seed(8, 0)
+
+
+def test_worker_env_factory_writes_the_env_error_where_the_main_process_reads_it(tmp_path):
+    factory = WorkerEnvFactory(small_factory(), worker=3, seed=worker_seed(0, 3), report_dir=str(tmp_path),
+                               torch_threads=None, home=("elsewhere", -1))  # as if built in a worker
+    env = factory()
+    env.rollout(2)
+
+    def boom(tensordict):
+        raise RuntimeError("the sim lost its client\nsecond line")
+
+    env.base_env._step = boom
+    with pytest.raises(RuntimeError):
+        env.rollout(2)
+    env.close()
+    assert read_report(tmp_path, 3) == "RuntimeError: the sim lost its client"
+    assert read_report(tmp_path, 0) is None
+
+
+@pytest.mark.parametrize("kind, options, message", [
+    ("distributed", {"launcher": "slurm"}, "collector.launcher must be one of mp, submitit; got 'slurm'"),
+    ("distributed", {"workerz": 3}, "unknown collector option(s) workerz for collector=distributed; allowed:"),
+    ("multi_sync", {"sync_every": 0}, "collector.sync_every must be a positive int; got 0"),
+    ("ray", {"timeout_s": -1}, "collector.timeout_s must be a positive number; got -1"),
+])
+def test_bad_collector_options_fail_with_one_line(kind, options, message, monkeypatch):
+    monkeypatch.setattr("pipeline.collectors.has_ray", lambda: True)
+    with pytest.raises(ValueError) as info:
+        collector_options(kind, options)
+    assert str(info.value).startswith(message), str(info.value)
+
+
+def test_ray_missing_is_one_clear_line(monkeypatch):
+    monkeypatch.setattr("pipeline.collectors.has_ray", lambda: False)
+    with pytest.raises(ValueError, match=r'^collector=ray needs Ray, an optional extra: pip install -e "\.\[ray\]"$'):
+        collector_options("ray", {})
+
+
+def test_sync_batches_need_frames_divisible_by_workers():
+    _, policy = q_policy()
+    with pytest.raises(ValueError, match=r"collector.frames_per_batch \(33\) must be a multiple of collector.workers"):
+        make_collector("distributed", small_factory(), policy, frames_per_batch=33, workers=2,
+                       options={"sync": True})
