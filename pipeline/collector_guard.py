@@ -14,6 +14,7 @@ are copied into the acting policy first).
 
 from __future__ import annotations
 
+import os
 import signal
 import tempfile
 import threading
@@ -55,9 +56,19 @@ def worker_failure(worker: int, report_dir: str | None, exitcode: int | None) ->
     return f"worker {worker} died: {exit_cause(exitcode)}"
 
 
+def local_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return os.cpu_count() or 1
+
+
 def worker_factories(env_factory: Callable, workers: int, seed: int, report_dir: str | None,
-                     torch_threads: int | None = 1) -> list[WorkerEnvFactory]:
-    return [WorkerEnvFactory(env_factory, i, worker_seed(seed, i), report_dir, torch_threads) for i in range(workers)]
+                     torch_threads: int | None = None) -> list[WorkerEnvFactory]:
+    """One `WorkerEnvFactory` per worker; torch in each worker gets `torch_threads` threads (default: this
+    machine's cores shared out among the workers, at least one each)."""
+    threads = max(1, local_cores() // workers) if torch_threads is None else torch_threads
+    return [WorkerEnvFactory(env_factory, i, worker_seed(seed, i), report_dir, threads) for i in range(workers)]
 
 
 def construct(cls: type, *args, **kwargs) -> Any:

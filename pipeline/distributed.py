@@ -78,7 +78,9 @@ class DistributedBackend(Backend):
             path = Path("log_test") / f"canopy-workers-{uuid.uuid4().hex[:8]}"
             path.mkdir(parents=True, exist_ok=True)
             self.report_dir = str(path.resolve())
-        self.factories = worker_factories(env_factory, workers, seed, self.report_dir)
+        # a Slurm job has its own cores: torch gets the job's CPUs; local ranks share this machine's
+        threads = max(1, int(slurm.get("slurm_cpus_per_task", 1))) if launcher != "mp" else None
+        self.factories = worker_factories(env_factory, workers, seed, self.report_dir, threads)
         self.policy = policy
         self.kwargs = dict(frames_per_batch=frames_per_batch, total_frames=ENDLESS, sync=sync, launcher=launcher,
                            backend=backend, slurm_kwargs=dict(slurm),
@@ -94,6 +96,8 @@ class DistributedBackend(Backend):
         self.collector, init = construct(DistributedCollector, self.factories, self.policy, tcp_port=port,
                                          **self.kwargs)
         init()
+        if not self.kwargs["sync"]:
+            self.collector._store = PoliteStore(self.collector._store)
 
     def _jobs(self) -> list:
         return list(getattr(self.collector, "jobs", None) or [])
@@ -160,6 +164,23 @@ class DistributedBackend(Backend):
                 pass
 
 
+class PoliteStore:
+    """The collector's TCPStore, seen by its async loop: that loop asks every rank "done yet?" back to back until
+    one is, which keeps a core of the learner's machine busy; a "not yet" here costs half a millisecond of sleep."""
+
+    def __init__(self, store: Any) -> None:
+        self._store = store
+
+    def get(self, key: str) -> bytes:
+        value = self._store.get(key)
+        if key.endswith("_status") and value != b"done":
+            time.sleep(0.0005)
+        return value
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._store, name)
+
+
 def _bounded(fn: Callable[[], Any] | None, timeout: float) -> None:
     if fn is None:
         return
@@ -198,7 +219,8 @@ class RayBackend(Backend):
     def __init__(self, env_factory: Callable, policy: TensorDictModuleBase, *, frames_per_batch: int, workers: int,
                  seed: int, sync: bool, address: str | None, cpus_per_worker: float, log_to_driver: bool,
                  working_dir: str | None) -> None:
-        self.factories = worker_factories(env_factory, workers, seed, report_dir=None)
+        self.factories = worker_factories(env_factory, workers, seed, report_dir=None,
+                                          torch_threads=max(1, int(cpus_per_worker)))
         self.policy = policy
         self.sync = sync
         self.frames_per_batch = frames_per_batch

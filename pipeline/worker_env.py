@@ -58,9 +58,10 @@ def one_line(err: BaseException, limit: int = 300) -> str:
 class WorkerEnvFactory:
     """Builds worker `worker`'s env from `factory` and seeds it with `seed` (see `worker_seed`).
 
-    In a worker process it also seeds torch's generator (the ε-draws) and sets torch's thread count, as TorchRL's
-    multiprocess collectors do on `set_seed`; in the process that created the factory (where TorchRL builds a probe
-    env to learn the batch layout) neither is touched, so the learner's random stream stays the run's.
+    In a worker process it also seeds torch's generator (the ε-draws), as TorchRL's multiprocess collectors do on
+    `set_seed`, and sets torch's thread count to `torch_threads`; in the process that created the factory (where
+    TorchRL builds a probe env to learn the batch layout) neither is touched, so the learner's random stream stays
+    the run's.
     With `report_dir`, an exception raised by the env's step or reset is written to `worker-<i>.txt` there before it
     propagates, so the main process can name the cause when the worker dies.
     """

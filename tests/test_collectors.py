@@ -98,8 +98,10 @@ def test_workers_collect_seeded_episodes_and_receive_new_weights(kind, options, 
         assert first[0]["position"][0].tolist() != first[1]["position"][0].tolist()
         REFERENCE.setdefault("first", first)
         for mine, ref in zip(first, REFERENCE["first"]):
-            for key in ("position", "action", ("next", "reward"), "action_value"):
+            for key in ("position", "action", ("next", "reward")):
                 assert torch.equal(mine[key], ref[key]), key
+            # kinds may give torch different thread counts per worker: the same values up to summation order
+            assert torch.allclose(mine["action_value"], ref["action_value"], atol=1e-5)
     elif "first" in REFERENCE:
         half = FRAMES // WORKERS
         seen = set()
