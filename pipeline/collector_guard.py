@@ -30,7 +30,7 @@ from torch import nn
 from pipeline.worker_env import WorkerEnvFactory, one_line, read_report, worker_seed
 
 POLL_S = 0.2  # how often the main thread looks at the workers while it waits
-GRACE_S = 3.0  # after a call failed, how long to wait for a dying worker's exit code to show
+GRACE_S = 3.0  # after a call failed, how long to wait for a dying worker's exit code to show (local processes)
 
 
 class CollectorError(RuntimeError):
@@ -86,6 +86,8 @@ class Backend:
 
     kind: str = "?"
     collector: Any = None
+    grace_s: float = GRACE_S  # after a failed call, how long a worker's death may take to become visible
+    grace_poll_s: float = POLL_S
 
     def prepare(self) -> None:
         """Anything that must happen in the main thread, before `start` (which runs in a helper thread)."""
@@ -99,8 +101,9 @@ class Backend:
     def send_weights(self, weights: TensorDictBase) -> None:
         self.collector.update_policy_weights_(weights)
 
-    def failures(self) -> list[str]:
-        """One entry per worker known to have died, each naming the worker and the cause."""
+    def failures(self, fresh: bool = False) -> list[str]:
+        """One entry per worker known to have died, each naming the worker and the cause (`fresh`: do not rely on
+        a recent answer, where asking is rate-limited)."""
         return []
 
     def close(self) -> None:
@@ -228,11 +231,11 @@ class GuardedCollector:
                 self._fail("; ".join(dead))
         if "error" in box:
             err = box["error"]
-            dead = self.backend.failures()
-            until = time.monotonic() + GRACE_S
+            dead = self.backend.failures(fresh=True)
+            until = time.monotonic() + self.backend.grace_s
             while not dead and time.monotonic() < until:
-                time.sleep(POLL_S)
-                dead = self.backend.failures()
+                time.sleep(self.backend.grace_poll_s)
+                dead = self.backend.failures(fresh=True)
             self._fail("; ".join(dead) if dead else f"{what} failed: {one_line(err)}", cause=err)
         return box.get("value")
 
@@ -286,7 +289,7 @@ class MultiProcessBackend(Backend):
     def _procs(self) -> list:
         return list(getattr(self.collector, "procs", None) or [])
 
-    def failures(self) -> list[str]:
+    def failures(self, fresh: bool = False) -> list[str]:
         return [worker_failure(i, self.report_dir, p.exitcode) for i, p in enumerate(self._procs())
                 if p.exitcode is not None]
 

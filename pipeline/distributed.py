@@ -86,6 +86,8 @@ class DistributedBackend(Backend):
                            backend=backend, slurm_kwargs=dict(slurm),
                            collector_kwargs=dict(device="cpu", storing_device="cpu"))
         self.tcp_port = tcp_port
+        if launcher != "mp":  # Slurm's accounting can take a while to report a job that ended
+            self.grace_s, self.grace_poll_s = 30.0, 2.0
         self._job_states: dict[int, str] = {}
         self._checked_at = 0.0
 
@@ -102,12 +104,12 @@ class DistributedBackend(Backend):
     def _jobs(self) -> list:
         return list(getattr(self.collector, "jobs", None) or [])
 
-    def failures(self) -> list[str]:
+    def failures(self, fresh: bool = False) -> list[str]:
         if self.launcher == "mp":
             return [worker_failure(i, self.report_dir, job.exitcode) for i, job in enumerate(self._jobs())
                     if job.exitcode is not None]
         now = time.monotonic()
-        if now - self._checked_at >= SLURM_CHECK_S:  # each query goes to the Slurm controller
+        if fresh or now - self._checked_at >= SLURM_CHECK_S:  # each query goes to the Slurm controller
             self._checked_at = now
             for i, job in enumerate(self._jobs()):
                 if i not in self._job_states and job.done():
@@ -122,7 +124,12 @@ class DistributedBackend(Backend):
             err = job.exception()
         except Exception as query_error:  # noqa: BLE001
             err = query_error
-        cause = one_line(err) if err is not None else f"the job ended ({job.state})"
+        text = "" if err is None else str(err)
+        if err is None or "has not produced any output" in text:  # killed, cancelled, timed out, node lost
+            cause = f"the job ended without a result (Slurm state {_quietly_get(lambda: job.state)})"
+        else:  # submitit's FailedJobError carries the job's traceback: its last line is the job's own exception
+            lines = [line.strip() for line in text.strip().splitlines() if line.strip()]
+            cause = lines[-1][:300] if len(lines) > 1 else one_line(err)
         return f"worker {worker} (Slurm job {job.job_id}) died: {cause}"
 
     def close(self) -> None:
@@ -187,6 +194,13 @@ def _bounded(fn: Callable[[], Any] | None, timeout: float) -> None:
     thread = threading.Thread(target=lambda: _quietly(fn), daemon=True)
     thread.start()
     thread.join(timeout)
+
+
+def _quietly_get(fn: Callable[[], Any]) -> Any:
+    try:
+        return fn()
+    except Exception as err:  # noqa: BLE001
+        return f"unknown: {one_line(err)}"
 
 
 def _quietly(fn: Callable[[], Any]) -> None:
@@ -310,7 +324,7 @@ class RayBackend(Backend):
             self._failed[worker] = f"worker {worker} died: {one_line(err)}"
             raise
 
-    def failures(self) -> list[str]:
+    def failures(self, fresh: bool = False) -> list[str]:
         return [self._failed[i] for i in sorted(self._failed)]
 
     def close(self) -> None:

@@ -4,7 +4,9 @@ weights that reach the workers, and faults that end with one line naming the wor
 
 from __future__ import annotations
 
+import importlib.util
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -206,6 +208,25 @@ def test_collector_failure_ends_training_with_one_line_and_keeps_the_last_checkp
     assert len(agent.replay) > 0
 
 
+@pytest.mark.skipif(importlib.util.find_spec("submitit") is None, reason="submitit is not installed (.[slurm])")
+def test_submitit_launcher_collects_and_names_a_failing_job(tmp_path, monkeypatch):
+    """launcher=submitit through submitit's local executor (what AutoExecutor picks where there is no Slurm)."""
+    monkeypatch.chdir(tmp_path)  # submitit's job folder, ./log_test, lands here
+    monkeypatch.setenv("PYTHONPATH", os.pathsep.join([str(ROOT), str(TESTS)]))  # the jobs import the test helpers
+    net, policy = q_policy()
+    factory = FailingFactory(small_factory(), steps=40, worker=1, seed=0)
+    collector = make_collector("distributed", factory, policy, frames_per_batch=32, workers=2, seed=0,
+                               options={"launcher": "submitit", "timeout_s": 60, "slurm": {"timeout_min": 5}})
+    batches = 0
+    with pytest.raises(CollectorError) as info:
+        for _ in collector:
+            batches += 1
+            collector.update_policy_weights_(net)
+    assert batches >= 1
+    assert re.fullmatch(r"collector=distributed: worker 1 \(Slurm job \d+\) failed: its env raised RuntimeError: "
+                        r"simulated env failure after 40 steps", str(info.value)), str(info.value)
+
+
 @needs_ray
 def test_ray_worker_whose_env_raises_is_named_with_its_cause(local_ray):
     net, policy = q_policy()
@@ -239,7 +260,7 @@ class FakeBackend(Backend):
     def send_weights(self, weights):
         self.sent.append(weights.clone())
 
-    def failures(self):
+    def failures(self, fresh=False):
         if self.die_after is not None and self.produced > self.die_after:
             return ["worker 0 died: killed by signal SIGKILL"]
         return []
