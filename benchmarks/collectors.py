@@ -83,7 +83,7 @@ def main() -> None:
     env = EnvConfig(mission_distance=30, view_distance=10, max_steps=8) if args.small else EnvConfig()
 
     print(f"{os.cpu_count()} CPUs, torch {torch.__version__}, {args.batches} x {args.frames_per_batch} frames "
-          f"timed per measurement, best of {args.repeats}, env {'small' if args.small else 'default'} forest")
+          f"timed per measurement, median of {args.repeats}, env {'small' if args.small else 'default'} forest")
     print(f"load average (1/5/15 min) at start: {load()}")
     single = statistics.median(measure("single", {}, 1, frames_per_batch=args.frames_per_batch,
                                        batches=args.batches, warmup=args.warmup, env=env)

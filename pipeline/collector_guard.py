@@ -14,11 +14,14 @@ are copied into the acting policy first).
 
 from __future__ import annotations
 
+import atexit
+import multiprocessing.util  # noqa: F401 - its exit handler (joining child processes) must be registered before ours
 import os
 import signal
 import tempfile
 import threading
 import time
+import weakref
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -35,6 +38,19 @@ GRACE_S = 3.0  # after a call failed, how long to wait for a dying worker's exit
 
 class CollectorError(RuntimeError):
     """A collector worker failed or stopped answering; the message is one line for the user."""
+
+
+_LIVE: weakref.WeakSet = weakref.WeakSet()  # guards not shut down yet
+
+
+@atexit.register
+def _tear_down_at_exit() -> None:
+    """A run that ends on an exception elsewhere (the learner's, a KeyboardInterrupt) never shuts its collector
+    down; multiprocessing's exit handler would then wait for the torch.distributed ranks forever (they are not
+    daemonic), and a weight-sync scheme's `__del__` can block. atexit runs this first (handlers run last-in,
+    first-out)."""
+    for guard in list(_LIVE):
+        guard._abandon()
 
 
 def exit_cause(exitcode: int | None) -> str:
@@ -130,6 +146,7 @@ class GuardedCollector:
         self._error: CollectorError | None = None
         self._closed = False
         self._iterator: Iterator[TensorDictBase] | None = None
+        _LIVE.add(self)
         backend.prepare()
         self._call(backend.start, "starting the workers")
 
@@ -166,6 +183,7 @@ class GuardedCollector:
         if self._closed:
             return
         self._closed = True
+        _LIVE.discard(self)
         if self._error is not None:
             return  # torn down when the error was raised
         try:
@@ -231,8 +249,8 @@ class GuardedCollector:
                 self._fail("; ".join(dead))
         if "error" in box:
             err = box["error"]
-            dead = self.backend.failures(fresh=True)
-            until = time.monotonic() + self.backend.grace_s
+            dead = self.backend.failures(fresh=True) if watch else []
+            until = time.monotonic() + (self.backend.grace_s if watch else 0.0)
             while not dead and time.monotonic() < until:
                 time.sleep(self.backend.grace_poll_s)
                 dead = self.backend.failures(fresh=True)
@@ -242,11 +260,16 @@ class GuardedCollector:
     def _fail(self, message: str, cause: BaseException | None = None) -> None:
         error = CollectorError(f"collector={self.kind}: {message}".replace("\n", " "))
         self._error = error
+        self._abandon()
+        raise error from cause
+
+    def _abandon(self) -> None:
+        """Kill the workers (bounded) and mark the collector closed."""
         self._closed = True
+        _LIVE.discard(self)
         killer = threading.Thread(target=self._kill_quietly, daemon=True)
         killer.start()
         killer.join(30.0)
-        raise error from cause
 
     def _kill_quietly(self) -> None:
         try:
@@ -298,7 +321,7 @@ class MultiProcessBackend(Backend):
             self.collector.shutdown()
         finally:
             shutdown_schemes(self.collector)
-            _remove(self.report_dir)
+            remove_dir(self.report_dir)
 
     def kill(self) -> None:
         for proc in self._procs():
@@ -311,10 +334,10 @@ class MultiProcessBackend(Backend):
         except Exception:  # noqa: BLE001
             pass
         shutdown_schemes(self.collector)
-        _remove(self.report_dir)
+        remove_dir(self.report_dir)
 
 
-def _remove(path: str | None) -> None:
+def remove_dir(path: str | None) -> None:
     if path is None:
         return
     for child in Path(path).glob("*"):

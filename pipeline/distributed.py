@@ -27,8 +27,8 @@ from torchrl.collectors import Collector
 
 from pipeline.collector_guard import (
     Backend,
-    _remove,
     construct,
+    remove_dir,
     shutdown_schemes,
     worker_factories,
     worker_failure,
@@ -137,7 +137,7 @@ class DistributedBackend(Backend):
             self.collector.shutdown()
         finally:
             shutdown_schemes(self.collector)
-            _remove(self.report_dir)
+            remove_dir(self.report_dir)
 
     def kill(self) -> None:
         jobs = self._jobs()
@@ -157,7 +157,7 @@ class DistributedBackend(Backend):
             _bounded(lambda: self._release_waiters(len(jobs)), 2.0)
         shutdown_schemes(self.collector)
         _bounded(torch.distributed.destroy_process_group if torch.distributed.is_initialized() else None, 5.0)
-        _remove(self.report_dir)
+        remove_dir(self.report_dir)
 
     def _release_waiters(self, workers: int) -> None:
         """The async loop polls each rank's status in the store until one says "done"; dead ranks never will."""

@@ -26,7 +26,7 @@ from pipeline.worker_env import WorkerEnvFactory, read_report, worker_seed
 
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent
-WORKERS, FRAMES, BATCHES, MARK_AT = 2, 32, 8, 3  # 8 batches of 32: 256 frames; new weights after batch 3
+WORKERS, FRAMES, BATCHES, MARK_AT = 2, 32, 10, 3  # 10 batches of 32: 320 frames; new weights after batch 3
 needs_ray = pytest.mark.skipif(not has_ray(), reason="ray is not installed (pip install -e '.[ray]')")
 
 KINDS = [
@@ -115,8 +115,8 @@ def test_workers_collect_seeded_episodes_and_receive_new_weights(kind, options, 
         assert seen, "an async batch should start as one worker's seeded stream"
 
     # Weights: after the sync every worker acts with the marked network (sync kinds from the next batch on; an
-    # async kind may hand over one batch per worker that was already being collected).
-    stale_allowed = 0 if sync else WORKERS
+    # async worker may still hand over a batch it had finished, queued, and the one it was collecting).
+    stale_allowed = 0 if sync else 2 * WORKERS
     after = batches[MARK_AT + stale_allowed:]
     assert after, "collect more batches"
     for batch in after:
@@ -206,6 +206,26 @@ def test_collector_failure_ends_training_with_one_line_and_keeps_the_last_checkp
     assert not (run_dir / "summary.json").exists()
     _, agent = load_agent(run_dir)
     assert len(agent.replay) > 0
+
+
+def test_process_that_crashes_elsewhere_still_exits():
+    """An exception in the learner's loop never reaches collector.shutdown(); the process must still end (TorchRL's
+    torch.distributed ranks are not daemonic: multiprocessing would wait for them at exit)."""
+    script = textwrap.dedent(f"""
+        import sys
+        sys.path.insert(0, {str(TESTS)!r})
+        from collector_helpers import q_policy, small_factory
+        from pipeline.collectors import make_collector
+        net, policy = q_policy()
+        collector = make_collector("distributed", small_factory(), policy, frames_per_batch=32, workers=2, seed=0)
+        for i, batch in enumerate(collector):
+            if i == 2:
+                raise RuntimeError("the learner crashed")
+    """)
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=os.pathsep.join([str(ROOT), str(TESTS)]))
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120, cwd=ROOT,
+                          env=env)
+    assert proc.returncode == 1 and "RuntimeError: the learner crashed" in proc.stderr, proc.stderr[-2000:]
 
 
 @pytest.mark.skipif(importlib.util.find_spec("submitit") is None, reason="submitit is not installed (.[slurm])")
