@@ -104,6 +104,7 @@ class Backend:
     collector: Any = None
     grace_s: float = GRACE_S  # after a failed call, how long a worker's death may take to become visible
     grace_poll_s: float = POLL_S
+    report_dir: str | None = None  # where the workers leave a note on why they died (removed at close)
 
     def prepare(self) -> None:
         """Anything that must happen in the main thread, before `start` (which runs in a helper thread)."""
@@ -124,7 +125,11 @@ class Backend:
 
     def close(self) -> None:
         """Graceful shutdown (the guard bounds it and falls back to `kill`)."""
-        self.collector.shutdown()
+        try:
+            self.collector.shutdown()
+        finally:
+            shutdown_schemes(self.collector)
+            remove_dir(self.report_dir)
 
     def kill(self) -> None:
         """Forced teardown of every worker; must return promptly."""
@@ -315,13 +320,6 @@ class MultiProcessBackend(Backend):
     def failures(self, fresh: bool = False) -> list[str]:
         return [worker_failure(i, self.report_dir, p.exitcode) for i, p in enumerate(self._procs())
                 if p.exitcode is not None]
-
-    def close(self) -> None:
-        try:
-            self.collector.shutdown()
-        finally:
-            shutdown_schemes(self.collector)
-            remove_dir(self.report_dir)
 
     def kill(self) -> None:
         for proc in self._procs():

@@ -112,9 +112,12 @@ class DistributedBackend(Backend):
         if fresh or now - self._checked_at >= SLURM_CHECK_S:  # each query goes to the Slurm controller
             self._checked_at = now
             for i, job in enumerate(self._jobs()):
-                if i not in self._job_states and job.done():
+                # a note on disk names a dying worker before its job is seen done (the note is written first)
+                if i not in self._job_states and (job.done() or read_report(self.report_dir, i) is not None):
                     self._job_states[i] = self._slurm_cause(i, job)
-        return [self._job_states[i] for i in sorted(self._job_states)]
+        # a worker whose env raised is the cause; the others' jobs may end because of it (their peer left the
+        # process group), so the causes come first
+        return sorted((self._job_states[i] for i in sorted(self._job_states)), key=lambda s: " failed: " not in s)
 
     def _slurm_cause(self, worker: int, job: Any) -> str:
         report = read_report(self.report_dir, worker)
@@ -131,13 +134,6 @@ class DistributedBackend(Backend):
             lines = [line.strip() for line in text.strip().splitlines() if line.strip()]
             cause = lines[-1][:300] if len(lines) > 1 else one_line(err)
         return f"worker {worker} (Slurm job {job.job_id}) died: {cause}"
-
-    def close(self) -> None:
-        try:
-            self.collector.shutdown()
-        finally:
-            shutdown_schemes(self.collector)
-            remove_dir(self.report_dir)
 
     def kill(self) -> None:
         jobs = self._jobs()

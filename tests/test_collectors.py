@@ -243,8 +243,11 @@ def test_submitit_launcher_collects_and_names_a_failing_job(tmp_path, monkeypatc
             batches += 1
             collector.update_policy_weights_(net)
     assert batches >= 1
+    # worker 0's job may end too once its peer left the process group: named after the cause, never before it
     assert re.fullmatch(r"collector=distributed: worker 1 \(Slurm job \d+\) failed: its env raised RuntimeError: "
-                        r"simulated env failure after 40 steps", str(info.value)), str(info.value)
+                        r"simulated env failure after 40 steps"
+                        r"(; worker 0 \(Slurm job \d+\) died: the job ended without a result \(Slurm state \w+\))?",
+                        str(info.value)), str(info.value)
 
 
 @needs_ray

@@ -14,13 +14,6 @@ from envs import EnvConfig, ForestEnv, Outcome, ResizeImage, default_transforms
 SMALL = dict(mission_distance=30.0, view_distance=15.0)
 
 
-@pytest.fixture(scope="module")
-def env():
-    e = ForestEnv(**SMALL)
-    yield e
-    e.close()
-
-
 def test_check_env_specs_raw_and_transformed(env):
     check_env_specs(env, seed=0)
     tenv = TransformedEnv(ForestEnv(**SMALL), default_transforms())

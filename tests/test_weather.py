@@ -17,13 +17,6 @@ from envs.weather import KINDS, scatter, visibility
 SMALL = dict(mission_distance=30.0, view_distance=15.0)
 
 
-@pytest.fixture(scope="module")
-def env():
-    e = ForestEnv(**SMALL)
-    yield e
-    e.close()
-
-
 def _frame(env, seed=0):
     env.set_seed(seed)
     return env.reset()
