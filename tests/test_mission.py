@@ -12,22 +12,6 @@ import pytest
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
-TINY = ["env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "collector.frames_per_batch=16",
-        "train.updates_per_batch=1", "train.warmup_frames=16", "train.max_frames=32", "logger=none",
-        "evaluation.max_decision_maps=1", "evaluation.video=false", "run.progress=false"]
-
-
-@pytest.fixture(scope="module")
-def trained_run(tmp_path_factory) -> Path:
-    from hydra import compose, initialize_config_dir
-
-    from pipeline.train import train
-
-    run_dir = tmp_path_factory.mktemp("trained") / "run"
-    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
-        cfg = compose("eddqn_forest", overrides=[*TINY, f"run.dir={run_dir}"])
-    train(cfg)
-    return run_dir
 
 
 def test_mission_learns_online_and_its_counters_add_up(trained_run):

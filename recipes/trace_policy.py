@@ -1,0 +1,41 @@
+"""What a trained agent does, step by step: cell, T_cell, the Q-value of each move, the move, its outcome.
+
+    python recipes/trace_policy.py checkpoint=runs/<date>-eddqn-0
+    python recipes/trace_policy.py checkpoint=runs/<date>-ddqn-0 epsilon=0 episodes=5 csv=trace.csv
+
+Each episode ends with a summary line (outcome counts, the most-visited cell, greedy vs random moves, how far
+apart the valid moves' Q-values are); docs/results.md shows what such a trace told us about a run that did not
+reach the criterion.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
+
+from pipeline.agent import load_agent  # noqa: E402
+from pipeline.policy_trace import format_trace, trace_episodes, write_trace_csv  # noqa: E402
+
+
+@hydra.main(config_path="config", config_name="trace_policy", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    try:
+        _, agent = load_agent(cfg.checkpoint)
+        traces = trace_episodes(agent, episodes=int(cfg.episodes), epsilon=cfg.epsilon,
+                                correction=bool(cfg.correction), seed=int(cfg.seed), max_steps=cfg.max_steps)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
+    print(format_trace(traces))
+    if cfg.csv:
+        write_trace_csv(traces, Path(cfg.csv))
+        print(f"trace written to {cfg.csv}")
+
+
+if __name__ == "__main__":
+    main()
