@@ -81,7 +81,7 @@ def build_agent(cfg: DictConfig, device: torch.device | str = "cpu") -> Agent:
 
 def load_agent(run_dir: str | Path) -> tuple[RunDirectory, Agent]:
     """The agent saved in `run_dir/checkpoint` (a training run or a mission directory), on the CPU."""
-    run = RunDirectory.existing(run_dir)
+    run = RunDirectory.existing(run_dir, key="checkpoint")
     agent = build_agent(OmegaConf.load(run.path / "config.yaml"))
     agent.checkpoint(run.checkpoint_dir).load(components=AGENT_COMPONENTS)
     return run, agent

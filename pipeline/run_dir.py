@@ -36,10 +36,11 @@ class RunDirectory:
         return cls(path)
 
     @classmethod
-    def existing(cls, path: str | os.PathLike) -> RunDirectory:
+    def existing(cls, path: str | os.PathLike, key: str = "resume") -> RunDirectory:
+        """An earlier run directory; `key` is the config key that named it, for the error."""
         run = cls(path)
         if not (run.path / "config.yaml").is_file():
-            raise ValueError(f"resume={str(path)!r} is not a canopy run directory (no config.yaml in it)")
+            raise ValueError(f"{key}={str(path)!r} is not a canopy run directory (no config.yaml in it)")
         return run
 
     # --- files ----------------------------------------------------------------------------------------------

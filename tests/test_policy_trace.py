@@ -80,3 +80,9 @@ def test_trace_recipe_prints_steps_and_writes_the_csv(trained_run, tmp_path):
     bad = subprocess.run([sys.executable, recipe, f"checkpoint={trained_run}", "episodes=0"],
                          capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert bad.returncode == 2 and "error: episodes must be >= 1; got 0" in bad.stderr.splitlines()
+    empty = tmp_path / "not-a-run"
+    empty.mkdir()
+    foreign = subprocess.run([sys.executable, recipe, f"checkpoint={empty}"], capture_output=True, text=True,
+                             timeout=300, cwd=ROOT)
+    assert foreign.returncode == 2
+    assert f"error: checkpoint='{empty}' is not a canopy run directory (no config.yaml in it)" in foreign.stderr
