@@ -17,13 +17,13 @@ from __future__ import annotations
 import atexit
 import multiprocessing.util  # noqa: F401 - its exit handler (joining child processes) must be registered before ours
 import os
+import shutil
 import signal
 import tempfile
 import threading
 import time
 import weakref
 from collections.abc import Callable, Iterator
-from pathlib import Path
 from typing import Any
 
 from tensordict import TensorDict, TensorDictBase
@@ -129,7 +129,8 @@ class Backend:
             self.collector.shutdown()
         finally:
             shutdown_schemes(self.collector)
-            remove_dir(self.report_dir)
+            if self.report_dir is not None:
+                shutil.rmtree(self.report_dir, ignore_errors=True)
 
     def kill(self) -> None:
         """Forced teardown of every worker; must return promptly."""
@@ -332,18 +333,7 @@ class MultiProcessBackend(Backend):
         except Exception:  # noqa: BLE001
             pass
         shutdown_schemes(self.collector)
-        remove_dir(self.report_dir)
-
-
-def remove_dir(path: str | None) -> None:
-    if path is None:
-        return
-    for child in Path(path).glob("*"):
-        child.unlink(missing_ok=True)
-    try:
-        Path(path).rmdir()
-    except OSError:
-        pass
+        shutil.rmtree(self.report_dir, ignore_errors=True)
 
 
 __all__ = ["Backend", "CollectorError", "GuardedCollector", "MultiProcessBackend"]

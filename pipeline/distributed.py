@@ -11,6 +11,7 @@ from __future__ import annotations
 import importlib.util
 import math
 import os
+import shutil
 import socket
 import tempfile
 import threading
@@ -28,7 +29,6 @@ from torchrl.collectors import Collector
 from pipeline.collector_guard import (
     Backend,
     construct,
-    remove_dir,
     shutdown_schemes,
     worker_factories,
     worker_failure,
@@ -88,7 +88,7 @@ class DistributedBackend(Backend):
         self.tcp_port = tcp_port
         if launcher != "mp":  # Slurm's accounting can take a while to report a job that ended
             self.grace_s, self.grace_poll_s = 30.0, 2.0
-        self._job_states: dict[int, str] = {}
+        self._job_states: dict[int, tuple[bool, str]] = {}  # worker: (its env raised, what to say)
         self._checked_at = 0.0
 
     def start(self) -> None:
@@ -112,17 +112,21 @@ class DistributedBackend(Backend):
         if fresh or now - self._checked_at >= SLURM_CHECK_S:  # each query goes to the Slurm controller
             self._checked_at = now
             for i, job in enumerate(self._jobs()):
+                if i in self._job_states:
+                    continue
                 # a note on disk names a dying worker before its job is seen done (the note is written first)
-                if i not in self._job_states and (job.done() or read_report(self.report_dir, i) is not None):
-                    self._job_states[i] = self._slurm_cause(i, job)
+                report = read_report(self.report_dir, i)
+                if report is not None:
+                    self._job_states[i] = (True, f"worker {i} (Slurm job {job.job_id}) failed: its env raised {report}")
+                elif job.done():
+                    self._job_states[i] = (False, self._slurm_cause(i, job))
         # a worker whose env raised is the cause; the others' jobs may end because of it (their peer left the
         # process group), so the causes come first
-        return sorted((self._job_states[i] for i in sorted(self._job_states)), key=lambda s: " failed: " not in s)
+        order = sorted(self._job_states, key=lambda i: (not self._job_states[i][0], i))
+        return [self._job_states[i][1] for i in order]
 
     def _slurm_cause(self, worker: int, job: Any) -> str:
-        report = read_report(self.report_dir, worker)
-        if report is not None:
-            return f"worker {worker} (Slurm job {job.job_id}) failed: its env raised {report}"
+        """Why a finished job without a failure note ended: submitit's exception, or the Slurm state."""
         try:
             err = job.exception()
         except Exception as query_error:  # noqa: BLE001
@@ -153,7 +157,7 @@ class DistributedBackend(Backend):
             _bounded(lambda: self._release_waiters(len(jobs)), 2.0)
         shutdown_schemes(self.collector)
         _bounded(torch.distributed.destroy_process_group if torch.distributed.is_initialized() else None, 5.0)
-        remove_dir(self.report_dir)
+        shutil.rmtree(self.report_dir, ignore_errors=True)
 
     def _release_waiters(self, workers: int) -> None:
         """The async loop polls each rank's status in the store until one says "done"; dead ranks never will."""
