@@ -4,7 +4,6 @@ weights that reach the workers, and faults that end with one line naming the wor
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import re
 import subprocess
@@ -21,7 +20,7 @@ from tensordict import TensorDict
 
 from pipeline.collector_guard import Backend, CollectorError, GuardedCollector
 from pipeline.collectors import collector_options, make_collector
-from pipeline.distributed import has_ray
+from pipeline.distributed import has_ray, has_submitit
 from pipeline.worker_env import WorkerEnvFactory, read_report, worker_seed
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -228,7 +227,7 @@ def test_process_that_crashes_elsewhere_still_exits():
     assert proc.returncode == 1 and "RuntimeError: the learner crashed" in proc.stderr, proc.stderr[-2000:]
 
 
-@pytest.mark.skipif(importlib.util.find_spec("submitit") is None, reason="submitit is not installed (.[slurm])")
+@pytest.mark.skipif(not has_submitit(), reason="submitit is not installed (.[slurm])")
 def test_submitit_launcher_collects_and_names_a_failing_job(tmp_path, monkeypatch):
     """launcher=submitit through submitit's local executor (what AutoExecutor picks where there is no Slurm)."""
     monkeypatch.chdir(tmp_path)  # submitit's job folder, ./log_test, lands here
