@@ -1,13 +1,21 @@
-"""Learner throughput: EDDQN updates/s at batch 32, TorchRL loss + optimiser versus a plain PyTorch loop.
+"""Learner throughput: EDDQN updates/s at batch 32, TorchRL loss + optimiser versus a plain PyTorch loop, then
+fp32 versus bf16 autocast (with and without channels_last conv weights) for the update and for acting.
 
 Both paths train the same network (Table network_structure, identical initial weights) on the same batch
 with the same update: dropout on for Q(s, a), off for the target passes, the online argmax over the next
 state's valid moves, y = r − γ·(1 − terminated)·Q̂(s', a*), MSE, Adam, a hard target copy every C = 10
 updates. The TorchRL path is ``modules.make_learner("eddqn").update`` (``DQNLoss`` + ``QTargetEstimator`` +
 ``HardUpdate``); the plain path is the hand-written equivalent. The paths alternate in short rounds so that
-machine noise hits both. Goal: ratio (TorchRL / plain) >= 0.9.
+machine noise hits both. Goal: ratio (TorchRL / plain) >= 0.9. That comparison is fp32 on both sides.
 
-    python benchmarks/learner.py [--batch-size 32] [--rounds 4] [--updates 5] [--threads N]
+The precision part (issue 12) builds ``make_learner("eddqn", config=LearnerConfig(precision=...))`` three times
+from the same initial network: fp32, bf16 with contiguous conv weights, and bf16 with channels_last ones (what
+``precision=bf16`` / ``auto`` on a bf16 machine gives), and times their updates in alternating rounds; then it
+times one-frame acting forwards (batch 1, eval, no grad) of the network in fp32 / bf16, each with and without
+channels_last.
+
+    python benchmarks/learner.py [--batch-size 32] [--rounds 4] [--updates 5] [--frames 50] [--threads N]
+        [--part all|torchrl|precision]
 """
 
 from __future__ import annotations
@@ -22,6 +30,7 @@ import torch.nn.functional as F
 from tensordict import TensorDict
 
 from modules import LearnerConfig, make_learner, make_q_network
+from modules.precision import autocast, use_channels_last
 from modules.q_network import DualBranchNet
 
 
@@ -94,23 +103,84 @@ def timed(update: Callable[[TensorDict], torch.Tensor], batch: TensorDict, n: in
     return time.perf_counter() - start
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--batch-size", type=int, default=32)
-    parser.add_argument("--rounds", type=int, default=4)
-    parser.add_argument("--updates", type=int, default=5, help="updates per path per round")
-    parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args()
-    if args.threads:
-        torch.set_num_threads(args.threads)
-    torch.manual_seed(args.seed)
-    config = LearnerConfig(batch_size=args.batch_size)
+def alternate(candidates: dict[str, Callable[[], float]], rounds: int, unit: str, per_call: int) -> dict[str, float]:
+    """Run each candidate once per round, in turn, and print ms per ``unit``; returns the mean ms per unit."""
+    totals = dict.fromkeys(candidates, 0.0)
+    for r in range(rounds):
+        figures = []
+        for name, run in candidates.items():
+            seconds = run()
+            totals[name] += seconds
+            figures.append(f"{name} {1e3 * seconds / per_call:6.2f}")
+        print(f"  round {r}: " + ", ".join(figures) + f" ms/{unit}")
+    return {name: 1e3 * total / (rounds * per_call) for name, total in totals.items()}
 
-    net = make_q_network("eddqn")
+
+def compare_precisions(net: torch.nn.Module, batch: TensorDict, args: argparse.Namespace) -> None:
+    """ms/update of fp32, bf16 and bf16 + channels_last learners from one initial network, alternating rounds."""
+    variants = {"fp32": ("fp32", False), "bf16": ("bf16", False), "bf16+cl": ("bf16", True)}
+    learners = {
+        name: make_learner(
+            "eddqn",
+            copy.deepcopy(net),
+            config=LearnerConfig(batch_size=args.batch_size, precision=precision),
+            channels_last=channels_last,
+        )
+        for name, (precision, channels_last) in variants.items()
+    }
+
+    def runner(learner) -> Callable[[], float]:
+        return lambda: timed(lambda b: learner.update(b.clone(False)), batch, args.updates)
+
+    for learner in learners.values():
+        runner(learner)()  # warm-up: oneDNN kernels, Adam state
+    print(
+        f"\nupdate, batch {args.batch_size}, {torch.get_num_threads()} threads, {args.rounds} rounds x "
+        f"{args.updates} updates"
+    )
+    ms = alternate({name: runner(learner) for name, learner in learners.items()}, args.rounds, "update", args.updates)
+    for name, value in ms.items():
+        print(f"{name:8s} {value:7.1f} ms/update  speed-up over fp32 x{ms['fp32'] / value:.2f}")
+
+
+def compare_acting(net: torch.nn.Module, args: argparse.Namespace) -> None:
+    """ms per one-frame forward (batch 1, eval, no grad), fp32 / bf16, each with and without channels_last."""
+    frame = synthetic_batch(1, args.seed).exclude("next")
+    nets = {}
+    for name, precision, channels_last in (
+        ("fp32", "fp32", False),
+        ("fp32+cl", "fp32", True),
+        ("bf16", "bf16", False),
+        ("bf16+cl", "bf16", True),
+    ):
+        copy_ = copy.deepcopy(net).eval()
+        nets[name] = (use_channels_last(copy_) if channels_last else copy_, precision)
+
+    def runner(module: torch.nn.Module, precision: str) -> Callable[[], float]:
+        def run() -> float:
+            start = time.perf_counter()
+            with torch.no_grad(), autocast(precision, "cpu"):
+                for _ in range(args.frames):
+                    module(frame.clone(False))
+            return time.perf_counter() - start
+
+        return run
+
+    runners = {name: runner(*v) for name, v in nets.items()}
+    for run in runners.values():
+        run()  # warm-up
+    print(f"\nacting, one frame, {torch.get_num_threads()} threads, {args.rounds} rounds x {args.frames} frames")
+    ms = alternate(runners, args.rounds, "frame", args.frames)
+    for name, value in ms.items():
+        print(f"{name:8s} {value:7.2f} ms/frame   speed-up over fp32 x{ms['fp32'] / value:.2f}")
+
+
+def compare_torchrl_and_plain(
+    net: torch.nn.Module, batch: TensorDict, config: LearnerConfig, args: argparse.Namespace
+) -> None:
+    """updates/s of ``make_learner("eddqn").update`` against :class:`PlainEDDQN`, alternating rounds."""
     plain = PlainEDDQN(copy.deepcopy(net.module), config)
     learner = make_learner("eddqn", net, config=config)
-    batch = synthetic_batch(args.batch_size, args.seed)
 
     # Same network, same target: without dropout both paths give the same loss on the same batch.
     learner.loss.eval()
@@ -143,6 +213,30 @@ def main() -> None:
     print(f"torchrl loss+optimizer: {rate['torchrl']:.2f} updates/s")
     print(f"plain pytorch loop:     {rate['plain']:.2f} updates/s")
     print(f"ratio torchrl / plain:  {rate['torchrl'] / rate['plain']:.3f} (goal >= 0.9)")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--batch-size", type=int, default=32)
+    parser.add_argument("--rounds", type=int, default=4)
+    parser.add_argument("--updates", type=int, default=5, help="updates per path per round")
+    parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
+    parser.add_argument("--frames", type=int, default=50, help="acting forwards per variant per round")
+    parser.add_argument("--part", choices=("all", "torchrl", "precision"), default="all")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    torch.manual_seed(args.seed)
+    config = LearnerConfig(batch_size=args.batch_size, precision="fp32")  # the plain loop is fp32
+
+    net = make_q_network("eddqn")
+    batch = synthetic_batch(args.batch_size, args.seed)
+    if args.part in ("all", "torchrl"):
+        compare_torchrl_and_plain(copy.deepcopy(net), batch, config, args)
+    if args.part in ("all", "precision"):
+        compare_precisions(net, batch, args)
+        compare_acting(net, args)
 
 
 if __name__ == "__main__":

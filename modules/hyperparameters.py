@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from modules.precision import PRECISIONS
+
 
 @dataclass(frozen=True)
 class LearnerConfig:
@@ -31,6 +33,8 @@ class LearnerConfig:
     """DRQN* slice length sampled from the replay memory; not given in the paper."""
     loss_function: str = "l2"
     """Value loss; the paper minimises the MSE."""
+    precision: str = "auto"
+    """Network passes of the update: ``auto`` (bf16 where the device runs it natively), ``fp32`` or ``bf16``."""
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.gamma <= 1.0:
@@ -42,3 +46,5 @@ class LearnerConfig:
         for name in ("batch_size", "buffer_size", "target_update_interval", "sequence_length"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be a positive integer; got {getattr(self, name)}")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"learner.precision must be one of {', '.join(PRECISIONS)}; got {self.precision!r}")

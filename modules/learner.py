@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
 
 import torch
@@ -10,22 +11,39 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.data import TensorSpec
 from torchrl.objectives import HardUpdate
 
-from modules.algorithms import make_loss
+from modules.algorithms import make_loss, make_q_network
 from modules.hyperparameters import LearnerConfig
 from modules.losses import DQNStarLoss
+from modules.precision import autocast, float_outputs, resolve_precision, use_channels_last
 
 
 @dataclass
 class Learner:
-    """The loss, its Adam optimiser and its target updater, stepped together by :meth:`update`."""
+    """The loss, its Adam optimiser and its target updater, stepped together by :meth:`update`.
+
+    ``precision`` is the resolved one (``"fp32"`` or ``"bf16"``, see :mod:`modules.precision`) and
+    ``device_type`` the device kind the loss lives on (``"cpu"``, ``"cuda"``), which autocast needs.
+    """
 
     loss: DQNStarLoss
     optimizer: torch.optim.Optimizer
     target_updater: HardUpdate
+    precision: str = "fp32"
+    device_type: str = "cpu"
+
+    def autocast(self) -> AbstractContextManager:
+        """The context the network passes of :meth:`update` run in: bf16 autocast, or nothing for fp32."""
+        return autocast(self.precision, self.device_type)
 
     def update(self, batch: TensorDictBase) -> torch.Tensor:
-        """Algorithm 1: "Calculate the loss", "Train and update θ", "Every C step, copy θ to θ̂"."""
-        loss = self.loss(batch)["loss"]
+        """Algorithm 1: "Calculate the loss", "Train and update θ", "Every C step, copy θ to θ̂".
+
+        Under bf16 only the forward passes (Q(s, a) and the two next-state passes of the target) are autocast;
+        the network's outputs come back fp32, so the target, the MSE, backward's parameter gradients and Adam
+        are fp32.
+        """
+        with self.autocast():
+            loss = self.loss(batch)["loss"]
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         self.optimizer.step()
@@ -39,10 +57,28 @@ def make_learner(
     *,
     config: LearnerConfig | None = None,
     action_spec: TensorSpec | None = None,
+    device: torch.device | str | None = None,
+    channels_last: bool | None = None,
 ) -> Learner:
-    """Loss of ``algo``, Adam(lr, betas) on the online parameters, ``HardUpdate`` every C updates."""
+    """Loss of ``algo``, Adam(lr, betas) on the online parameters, ``HardUpdate`` every C updates.
+
+    ``device``: where the loss (online and target networks) lives; it is moved there, and ``config.precision``
+    ``auto`` is resolved for it (default: the device of ``q_network``'s parameters). Move the learner elsewhere
+    later and its autocast no longer matches: pass the final device here. With bf16 the network's conv weights
+    are stored channels_last (``channels_last=None``; ``True`` / ``False`` force it either way) and its outputs
+    are cast to fp32 (a forward hook); ``q_network`` is shared with the policy, so acting gets both too.
+    """
     config = LearnerConfig() if config is None else config
-    loss = make_loss(algo, q_network, config=config, action_spec=action_spec)
+    q_network = make_q_network(algo) if q_network is None else q_network
+    if device is None:
+        device = next(q_network.parameters(), torch.empty(0)).device
+    device = torch.device(device)
+    precision = resolve_precision(config.precision, device)
+    if precision == "bf16":
+        float_outputs(q_network)
+    if precision == "bf16" if channels_last is None else channels_last:
+        use_channels_last(q_network)  # before the loss clones θ̂, so that the target copy is channels_last too
+    loss = make_loss(algo, q_network, config=config, action_spec=action_spec).to(device)
     optimizer = torch.optim.Adam(loss.parameters(), lr=config.lr, betas=config.betas)
     updater = HardUpdate(loss, value_network_update_interval=config.target_update_interval)
-    return Learner(loss, optimizer, updater)
+    return Learner(loss, optimizer, updater, precision=precision, device_type=device.type)

@@ -36,6 +36,7 @@ learner:                     # Table hyper-parameters; see modules.LearnerConfig
   mask_next_action: true
   sequence_length: 8
   loss_function: l2
+  precision: auto            # network passes: auto (bf16 where the CPU/GPU has native bf16), fp32 or bf16
 
 evaluation:
   mission_distance: 100.0    # F100
