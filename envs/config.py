@@ -30,6 +30,9 @@ class EnvConfig:
     start: tuple[int, int] | None = None  # fixed start cell ŝ (with random_start=False); None: the SW corner
     goal: tuple[int, int] | None = None  # fixed goal cell ĝ; None: d away from ŝ along the NE diagonal
     max_steps: int = 100  # step limit per decision map; running out ends the episode as a failure (truncated)
+    reachable_target: bool = True  # T_cell among cells reachable through truly free cells (False: the paper's rule)
+    sense_neighbours: bool = True  # on arrival, blocked neighbour cells are recorded in M (False: only bumped ones)
+    render: bool = True  # False: grid-only, no pybullet; pixels are a constant black frame (a map-only ablation)
     width: int = 84  # native camera width (px)
     height: int = 84  # native camera height (px)
     fov: float = 90.0  # vertical field of view (degrees)
@@ -46,6 +49,9 @@ class EnvConfig:
             raise ValueError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
         if isinstance(self.seed, bool) or not isinstance(self.seed, Integral):
             raise ValueError(f"seed must be an int; got {self.seed!r}")
+        for name in ("random_start", "reachable_target", "sense_neighbours", "render"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false; got {getattr(self, name)!r}")
         _positive("mission_distance", self.mission_distance)
         if self.mission_distance < 2:
             raise ValueError(f"mission_distance must be at least 2 m; got {self.mission_distance!r}")

@@ -53,6 +53,9 @@ class NavigationCore:
                                 step_seconds=STEP_SECONDS)
         self.sim = self.mover.sim
         self._free = self._reachable_free_cells()
+        # Grid-only mode (render=False): a constant black frame at the far plane instead of a pybullet render.
+        self._blank = (np.zeros((cfg.height, cfg.width, 3), dtype=np.uint8),
+                       np.full((cfg.height, cfg.width), cfg.view_distance, dtype=np.float32))
         self.rng = np.random.default_rng(cfg.seed)
         self.navigator: Navigator | None = None
         self.missions = 0
@@ -103,6 +106,13 @@ class NavigationCore:
         return np.array([xs[k] + area.x0, ys[k] + area.y0], dtype=np.int64)
 
     # --- missions -------------------------------------------------------------------------------------------
+    def _navigator(self, start: np.ndarray, goal: np.ndarray, area: SearchArea) -> Navigator:
+        """A navigator for one mission; with `reachable_target` it is told the true occupancy (for T_cell only)."""
+        cfg = self.config
+        return Navigator(tuple(start), tuple(goal), self.probe, cfg.rewards, cfg.max_steps, area,
+                         free=~self.blocked if cfg.reachable_target else None,
+                         sense_neighbours=cfg.sense_neighbours)
+
     def _new_mission(self) -> None:
         cfg, size = self.config, self.world.size
         side = cfg.square_side - 1  # cells from ŝ to ĝ along each axis
@@ -121,9 +131,17 @@ class NavigationCore:
             area = SearchArea.from_diagonal(tuple(corner0), tuple(corner))
             inner = self._free[area.x0:area.x1 + 1, area.y0:area.y1 + 1]
             ix, iy = np.nonzero(inner)
-            k = int(self.rng.integers(len(ix)))
-            start = np.array([ix[k] + area.x0, iy[k] + area.y0], dtype=np.int64)
             goal = self._nearest_free(corner, area)
+            for _ in range(100):  # a start from which some T_cell can be reached (almost every free cell)
+                k = int(self.rng.integers(len(ix)))
+                start = np.array([ix[k] + area.x0, iy[k] + area.y0], dtype=np.int64)
+                if (start == goal).all():
+                    continue
+                navigator = self._navigator(start, goal, area)
+                if not cfg.reachable_target or not (navigator.target == navigator.position).all():
+                    break
+            else:
+                raise ValueError(f"no start with a reachable T_cell in search area {area} of world seed {cfg.seed}")
         else:
             start = np.array(cfg.start if cfg.start is not None else (cfg.margin, cfg.margin), dtype=np.int64)
             corner = np.array(cfg.goal if cfg.goal is not None else start + side, dtype=np.int64)
@@ -131,7 +149,8 @@ class NavigationCore:
                 raise ValueError(f"goal {tuple(corner)} lies outside the world [0, {size}) x [0, {size})")
             area = SearchArea.from_diagonal(tuple(start), tuple(corner))
             start, goal = self._nearest_free(start, area), self._nearest_free(corner, area)
-        self.navigator = Navigator(tuple(start), tuple(goal), self.probe, cfg.rewards, cfg.max_steps, area)
+            navigator = self._navigator(start, goal, area)
+        self.navigator = navigator
         self.missions += 1
         self._mission_over = False
         self.time += self.mover.start_mission(self.navigator.position, self.navigator.heading)  # take-off
@@ -161,11 +180,12 @@ class NavigationCore:
     # --- observation ------------------------------------------------------------------------------------------
     def observe(self, outcome: Outcome) -> dict[str, np.ndarray]:
         nav = self.navigator
-        pixels, depth = self.mover.render(nav, self.time)
+        pixels, depth = self.mover.render(nav, self.time) if self.config.render else self._blank
         return {
             "pixels": pixels,
             "depth": depth,
             "decision_map": nav.decision_map(),
+            "visits": nav.visit_map(),
             "action_mask": nav.action_mask(),
             "target_distance": nav.target_distance(),
             "position": nav.position.copy(),

@@ -12,8 +12,16 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
   (5 cells), row 9 the farthest behind (4 cells); column 0 is 4 cells to the left, column 9 is 5 to the right.
   The UAV starts m̂ at row 5, column 4, so it has at least four steps in every direction, as the paper asks.
 - T_cell is the cell of m̂, inside T_sa and not a known obstacle, closest to ĝ (ĝ itself when m̂ holds it).
+  With a `free` grid (the world's true occupancy, which only the generator knows) T_cell is chosen among the
+  cells *reachable* from the UAV through free cells of m̂ ∩ T_sa, so every decision map can be solved; without
+  it (the paper's literal rule) about a quarter of the forest's T_cells cannot be reached or are obstacles
+  (docs/results.md). The agent still learns of obstacles only through the probe.
   Reaching T_cell ends the decision-map episode; the next m̂ is generated around the new position. M (known
-  obstacles P_o and the route P_r) persists across decision maps for the whole mission.
+  obstacles P_o, the route P_r and how often each route cell was entered) persists across decision maps for
+  the whole mission.
+- Sensing: with `sense_neighbours` the probe is asked about the four neighbours of each cell the UAV arrives
+  at, and the blocked ones are recorded in M ("observed obstacles are initially recorded in m̂"; "any object
+  detected within a distance of less than 1 m"); without it only a cell the UAV bumps into is recorded.
 - Constraints: a move outside T_sa or outside m̂ is *invalid* and a move into an obstacle (a known P_o cell, or
   one the probe finds within 1 m) is *blocked*; both are hard constraints (the move is voided) with rewards
   -0.75 and -1.5. Revisiting a route cell is a soft constraint (-0.25). A free cell costs -0.04; T_cell pays +1.
@@ -26,6 +34,7 @@ from dataclasses import dataclass, fields
 from enum import IntEnum
 
 import numpy as np
+from scipy import ndimage
 
 MAP_SIZE = 10
 AHEAD, LEFT_SPAN = 5, 4  # m̂ spans forward offsets -4..+5 and right offsets -4..+5
@@ -132,7 +141,8 @@ class Navigator:
     """Global map, decision maps and rewards for one mission from `start` to `goal`."""
 
     def __init__(self, start: tuple[int, int], goal: tuple[int, int], probe: Callable[[np.ndarray], bool],
-                 rewards: RewardTable | None = None, max_steps: int = 100, area: SearchArea | None = None) -> None:
+                 rewards: RewardTable | None = None, max_steps: int = 100, area: SearchArea | None = None, *,
+                 free: np.ndarray | None = None, sense_neighbours: bool = False) -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be a positive int; got {max_steps!r}")
         self.start = np.asarray(start, dtype=np.int64)
@@ -144,11 +154,14 @@ class Navigator:
         self.probe = probe
         self.rewards = rewards or RewardTable()
         self.max_steps = max_steps
-        # Global map M over T_sa: known obstacles P_o and the route P_r.
+        self.free = None if free is None else np.asarray(free, dtype=bool)  # true occupancy, world [x, y]
+        self.sense_neighbours = bool(sense_neighbours)
+        # Global map M over T_sa: known obstacles P_o, the route P_r and visits per route cell.
         self.obstacles = np.zeros(self.area.shape, dtype=bool)
         self.route = np.zeros(self.area.shape, dtype=bool)
+        self.visits = np.zeros(self.area.shape, dtype=np.int64)
         self.position = self.start.copy()
-        self._mark_route(self.position)
+        self._arrive(self.position)
         self.decision_maps = 0
         self.new_decision_map()
 
@@ -156,8 +169,15 @@ class Navigator:
     def _index(self, cell: np.ndarray) -> tuple[int, int]:
         return int(cell[0] - self.area.x0), int(cell[1] - self.area.y0)
 
-    def _mark_route(self, cell: np.ndarray) -> None:
+    def _arrive(self, cell: np.ndarray) -> None:
+        """The UAV is at `cell`: it joins the route and, with `sense_neighbours`, its blocked neighbours join P_o."""
         self.route[self._index(cell)] = True
+        self.visits[self._index(cell)] += 1
+        if self.sense_neighbours:
+            for step in HEADING_VECTORS:
+                near = cell + step
+                if self.area.contains(near) and not self.is_known_obstacle(near) and self.probe(near):
+                    self.obstacles[self._index(near)] = True
 
     def is_known_obstacle(self, cell: np.ndarray) -> bool:
         return bool(self.obstacles[self._index(cell)])
@@ -197,10 +217,55 @@ class Navigator:
         iy = np.clip(cells[..., 1] - a.y0, 0, a.shape[1] - 1)
         return inside, inside & self.obstacles[ix, iy], inside & self.route[ix, iy]
 
+    def passable(self, free: np.ndarray | None = None) -> np.ndarray:
+        """(10, 10) cells of m̂ the UAV could enter: inside T_sa, not a known obstacle and, with a `free` grid
+        (default: the navigator's own), truly free."""
+        free = self.free if free is None else free
+        cells = self.window_cells()
+        inside, obstacle, _ = self._lookup(cells)
+        ok = inside & ~obstacle
+        if free is not None:
+            x, y = cells[..., 0], cells[..., 1]
+            on_world = (x >= 0) & (y >= 0) & (x < free.shape[0]) & (y < free.shape[1])
+            ok &= on_world & free[np.clip(x, 0, free.shape[0] - 1), np.clip(y, 0, free.shape[1] - 1)]
+        return ok
+
+    def reachable(self) -> np.ndarray:
+        """(10, 10) cells of m̂ connected to the UAV through `passable` cells (4-connected; the UAV's own included)."""
+        ok = self.passable()
+        here = self.map_index(self.position)
+        ok[here] = True
+        labels, _ = ndimage.label(ok)  # 4-connectivity is scipy's default structure in 2-D
+        return labels == labels[here]
+
+    def steps_to(self, cell: np.ndarray, free: np.ndarray | None = None) -> int | None:
+        """Fewest moves from the UAV to `cell` through `passable(free)` cells of m̂ (BFS), or None if it cannot be
+        reached. With the true `free` grid this is the optimum inside m̂ ∩ T_sa (the evaluation's reference)."""
+        ok = self.passable(free)
+        start, goal = self.map_index(self.position), self.map_index(cell)
+        if not (0 <= goal[0] < MAP_SIZE and 0 <= goal[1] < MAP_SIZE):
+            return None
+        ok[start] = True
+        dist = np.full((MAP_SIZE, MAP_SIZE), -1, dtype=np.int64)
+        dist[start] = 0
+        frontier = [start]
+        while frontier and dist[goal] < 0:
+            nxt = []
+            for r, c in frontier:
+                for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+                    rr, cc = r + dr, c + dc
+                    if 0 <= rr < MAP_SIZE and 0 <= cc < MAP_SIZE and ok[rr, cc] and dist[rr, cc] < 0:
+                        dist[rr, cc] = dist[r, c] + 1
+                        nxt.append((rr, cc))
+            frontier = nxt
+        return int(dist[goal]) if dist[goal] >= 0 else None
+
     def _choose_target(self) -> None:
         cells = self.window_cells().reshape(-1, 2)
         inside, obstacle, _ = self._lookup(cells)
         ok = inside & ~obstacle & ~(cells == self.position).all(1)
+        if self.free is not None:  # only cells the UAV can actually get to
+            ok &= self.reachable().reshape(-1)
         if not ok.any():  # boxed in: T_cell stays put and the step limit ends the episode
             self.target = self.position.copy()
             return
@@ -219,6 +284,15 @@ class Navigator:
         out[self.map_index(self.target)] = MAP_CODE["target"]
         out[self.map_index(self.position)] = MAP_CODE["current"]
         return out
+
+    def visit_map(self) -> np.ndarray:
+        """(10, 10) float32: how many times the UAV has entered each cell of m̂ in this mission (0 off T_sa)."""
+        inside, _, _ = self._lookup(self.window_cells())
+        cells = self.window_cells()
+        a = self.area
+        ix = np.clip(cells[..., 0] - a.x0, 0, a.shape[0] - 1)
+        iy = np.clip(cells[..., 1] - a.y0, 0, a.shape[1] - 1)
+        return np.where(inside, self.visits[ix, iy], 0).astype(np.float32)
 
     def map_index(self, cell: np.ndarray) -> tuple[int, int]:
         """(row, col) of a global cell inside m̂."""
@@ -260,7 +334,7 @@ class Navigator:
             outcome = Outcome.REACHED if (cell == self.target).all() else (
                 Outcome.REVISIT if self.is_route(cell) else Outcome.VALID)
             self.position = cell
-            self._mark_route(cell)
+            self._arrive(cell)
         self.steps += 1
         reached = outcome is Outcome.REACHED
         return StepResult(outcome=outcome, reward=self.rewards(outcome), reached_target=reached,

@@ -8,7 +8,7 @@ from modules.hyperparameters import LearnerConfig
 from modules.learner import Learner, make_learner
 from modules.losses import DDQNStarLoss, DQNStarLoss, EDDQNLoss
 from modules.policy import make_policy
-from modules.q_network import DualBranchEncoder, DualBranchNet, DualBranchQNet
+from modules.q_network import MAP_BRANCHES, DualBranchEncoder, DualBranchNet, DualBranchQNet, NetworkConfig
 from modules.q_targets import QTargetEstimator
 
 __all__ = [
@@ -22,6 +22,8 @@ __all__ = [
     "DualBranchQNet",
     "EDDQNLoss",
     "LearnerConfig",
+    "MAP_BRANCHES",
+    "NetworkConfig",
     "Learner",
     "QTargetEstimator",
     "ValidEGreedyModule",

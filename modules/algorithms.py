@@ -13,7 +13,7 @@ from torchrl.data import TensorSpec
 from modules.drqn import DRQNet
 from modules.hyperparameters import LearnerConfig
 from modules.losses import DDQNStarLoss, DQNStarLoss, EDDQNLoss
-from modules.q_network import DEFAULT_IN_KEYS, DualBranchQNet
+from modules.q_network import DualBranchQNet, NetworkConfig
 
 LOSSES: dict[str, type[DQNStarLoss]] = {
     "eddqn": EDDQNLoss,
@@ -37,13 +37,14 @@ def check_algo(algo: str) -> str:
 
 
 def make_q_network(
-    algo: str, *, in_keys: Sequence[str] = DEFAULT_IN_KEYS, image_size: int = 84
+    algo: str, *, in_keys: Sequence[str] | None = None, image_size: int = 84, network: NetworkConfig | None = None
 ) -> DualBranchQNet | DRQNet:
-    """The network of ``algo``: :class:`DRQNet` for drqn100/drqn1000, :class:`DualBranchQNet` otherwise."""
+    """The network of ``algo``: :class:`DRQNet` for drqn100/drqn1000, :class:`DualBranchQNet` otherwise, shaped
+    by ``network`` (map branch, image branch, visit plane; the defaults of :class:`NetworkConfig`)."""
     check_algo(algo)
     if algo in DRQN_HIDDEN:
-        return DRQNet(DRQN_HIDDEN[algo], in_keys, image_size=image_size)
-    return DualBranchQNet(in_keys, image_size=image_size)
+        return DRQNet(DRQN_HIDDEN[algo], in_keys, image_size=image_size, network=network)
+    return DualBranchQNet(in_keys, image_size=image_size, network=network)
 
 
 def make_loss(

@@ -21,7 +21,7 @@ from torch import nn
 from torchrl.envs.transforms import TensorDictPrimer
 from torchrl.modules import LSTMModule
 
-from modules.q_network import CONCAT_FEATURES, DEFAULT_IN_KEYS, NUM_ACTIONS, DualBranchEncoder
+from modules.q_network import NUM_ACTIONS, DualBranchEncoder, NetworkConfig
 
 DRQN_HIDDEN_SIZES = (100, 1000)
 """DRQN*100 and DRQN*1000: "Training and tests were performed using 100 and 1000 hiding states"."""
@@ -38,16 +38,20 @@ class DRQNet(TensorDictSequential):
     def __init__(
         self,
         hidden_size: int = 100,
-        in_keys: Sequence[str] = DEFAULT_IN_KEYS,
+        in_keys: Sequence[str] | None = None,
         out_key: str = "action_value",
         *,
         image_size: int = 84,
         dropout: float = 0.5,
         num_actions: int = NUM_ACTIONS,
+        network: NetworkConfig | None = None,
     ) -> None:
-        encoder = TensorDictModule(DualBranchEncoder(image_size, dropout), in_keys=list(in_keys), out_keys=["features"])
+        network = NetworkConfig() if network is None else network
+        in_keys = network.in_keys() if in_keys is None else tuple(in_keys)
+        encoder_net = DualBranchEncoder(image_size, dropout, network)
+        encoder = TensorDictModule(encoder_net, in_keys=list(in_keys), out_keys=["features"])
         lstm = LSTMModule(
-            input_size=CONCAT_FEATURES,
+            input_size=encoder_net.out_features,
             hidden_size=hidden_size,
             in_keys=["features", "recurrent_state_h", "recurrent_state_c"],
             out_keys=["lstm_features", ("next", "recurrent_state_h"), ("next", "recurrent_state_c")],

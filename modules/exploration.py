@@ -3,6 +3,10 @@
 Algorithm 1 explores when ``μ < ε`` ("select a random action a from PA", the possible actions in
 P_a ∪ P_r) and otherwise takes ``argmax_a q(s_t, m̂_t, a; θ)``. Eq. (epsilon) has the two cases swapped
 (argmax when ``μ ≤ ε``), which would explore 90 % of the time at ε = 0.1; Algorithm 1 is followed here.
+
+The paper keeps ε = 0.1 from the first step; by default training anneals it from 1.0 over the first frames
+(TorchRL's ``EGreedyModule`` schedule), because a fresh network's greedy moves fill the replay with the same
+few loops (docs/results.md).
 """
 
 from __future__ import annotations
@@ -18,8 +22,14 @@ _NOT_DRAWN = -1
 
 
 class ValidEGreedyModule(EGreedyModule):
-    """TorchRL's ``EGreedyModule`` at a constant ε, drawing random actions among the masked-valid ones,
-    that also writes ``explored_key`` (bool, the action's shape): the per-step "Random" counter.
+    """TorchRL's ``EGreedyModule`` drawing random actions among the masked-valid ones, that also writes
+    ``explored_key`` (bool, the action's shape): the per-step "Random" counter.
+
+    ε is constant (``epsilon``) unless ``anneal_frames > 0``: then it goes linearly from ``epsilon_start`` to
+    ``epsilon`` over the first ``anneal_frames`` frames *this module acts on*, counted in ``forward``. Counting
+    where the acting happens keeps the schedule right in every collector worker (each holds its own copy; give
+    each ``anneal_frames / workers``) without sending ε with the weights; ``eps`` is a buffer, so a resumed
+    policy can be put back with :meth:`step`.
 
     ``EGreedyModule`` does not expose which steps it replaced, and a random draw may equal the greedy
     action, so the greedy action is swapped for a sentinel before the draw and restored where the sentinel
@@ -35,18 +45,32 @@ class ValidEGreedyModule(EGreedyModule):
         action_key: NestedKey = "action",
         action_mask_key: NestedKey = "action_mask",
         explored_key: NestedKey = "explored",
+        epsilon_start: float | None = None,
+        anneal_frames: int = 0,
     ) -> None:
+        start = epsilon if epsilon_start is None or anneal_frames == 0 else epsilon_start
+        if start < epsilon:
+            raise ValueError(f"epsilon_start ({start}) must be >= epsilon ({epsilon}): ε only decreases")
         super().__init__(
             spec.clone(),
-            eps_init=epsilon,
-            eps_end=epsilon,
+            eps_init=float(start),
+            eps_end=float(epsilon),
+            annealing_num_steps=max(int(anneal_frames), 1),
             action_key=action_key,
             action_mask_key=action_mask_key,
         )
+        self.anneal = anneal_frames > 0
         self.explored_key = explored_key
         self.out_keys = [action_key, explored_key]
 
+    def step(self, frames: int = 1) -> None:
+        """Advance the schedule by ``frames`` (closed form of ``EGreedyModule.step``'s per-frame loop)."""
+        decrement = (self.eps_init - self.eps_end) * frames / self.annealing_num_steps
+        self.eps.data.copy_(torch.maximum(self.eps_end, self.eps - decrement))
+
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        if self.anneal:
+            self.step(tensordict.numel())
         greedy = tensordict.get(self.action_key)
         tensordict.set(self.action_key, torch.full_like(greedy, _NOT_DRAWN))
         super().forward(tensordict)

@@ -9,7 +9,8 @@ from modules.precision import PRECISIONS
 
 @dataclass(frozen=True)
 class LearnerConfig:
-    """Learning and exploration settings; defaults are the paper's (Table hyper-parameters)."""
+    """Learning and exploration settings. The defaults are the settings that learn (docs/results.md); where one
+    differs from Table hyper-parameters its line names the paper's value, and :meth:`paper` returns them all."""
 
     gamma: float = 0.95
     """Discount factor γ."""
@@ -19,14 +20,20 @@ class LearnerConfig:
     """Adam (β1, β2), "the default parameters following those provided in the original papers"."""
     batch_size: int = 32
     """Mini-batch size (for DRQN*: transitions per batch, i.e. num_slices · sequence_length)."""
-    buffer_size: int = 800
-    """Replay memory size N."""
-    target_update_interval: int = 10
-    """C: the target network θ̂ is a hard copy of θ every C updates (Algorithm 1, last line)."""
+    buffer_size: int = 20_000
+    """Replay memory size N (the paper: 800, about 30 decision maps: the replay then forgets all but the last few)."""
+    target_update_interval: int = 100
+    """C: θ̂ is a hard copy of θ every C updates (Algorithm 1, last line; the paper: 10)."""
     epsilon_train: float = 0.1
     """ε while training (computer-vision mode)."""
     epsilon_mission: float = 0.05
     """ε in missions (multirotor mode), "reduced exploration rate"."""
+    epsilon_start: float = 1.0
+    """ε at the first training frame, annealed linearly to ``epsilon_train`` (the paper: a constant 0.1)."""
+    epsilon_anneal_frames: int = 10_000
+    """Training frames over which ε goes from ``epsilon_start`` to ``epsilon_train``; 0 keeps ε constant."""
+    greedy_masked: bool = True
+    """The greedy action is the best *valid* move (the paper: argmax over all four, invalid ones punished)."""
     mask_next_action: bool = True
     """The next-state argmax of the TD target only considers the next state's valid moves."""
     sequence_length: int = 8
@@ -36,13 +43,25 @@ class LearnerConfig:
     precision: str = "auto"
     """Network passes of the update: ``auto`` (bf16 where the device runs it natively), ``fp32`` or ``bf16``."""
 
+    @classmethod
+    def paper(cls, **changes) -> LearnerConfig:
+        """Table hyper-parameters as written: N = 800, C = 10, a constant ε = 0.1, an argmax over all four moves."""
+        values = dict(buffer_size=800, target_update_interval=10, epsilon_start=0.1, epsilon_anneal_frames=0,
+                      greedy_masked=False)
+        return cls(**{**values, **changes})
+
     def __post_init__(self) -> None:
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1]; got {self.gamma}")
-        for name in ("epsilon_train", "epsilon_mission"):
+        for name in ("epsilon_train", "epsilon_mission", "epsilon_start"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1]; got {value}")
+        if isinstance(self.epsilon_anneal_frames, bool) or not isinstance(self.epsilon_anneal_frames, int) \
+                or self.epsilon_anneal_frames < 0:
+            raise ValueError(f"epsilon_anneal_frames must be an int >= 0; got {self.epsilon_anneal_frames!r}")
+        if not isinstance(self.greedy_masked, bool):
+            raise ValueError(f"greedy_masked must be true or false; got {self.greedy_masked!r}")
         for name in ("batch_size", "buffer_size", "target_update_interval", "sequence_length"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be a positive integer; got {getattr(self, name)}")

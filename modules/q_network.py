@@ -14,6 +14,7 @@ has 100 parameters. Weight initialisation is left at PyTorch's defaults (the pap
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import torch
 from tensordict.nn import TensorDictModule
@@ -26,7 +27,7 @@ IMAGE_FEATURES = 10
 """Output of branch I: "a feature map of size 10" (cluttered / non-cluttered features)."""
 
 MAP_FEATURES = 100
-"""Output of branch M: the decision map keeps its size, 10×10 = 100."""
+"""Output of branch M: 100 features (the table's dense layer; the text: the decision map keeps its size)."""
 
 CONCAT_FEATURES = IMAGE_FEATURES + MAP_FEATURES
 """Concatenated[I, M], 110 in both tables."""
@@ -68,46 +69,139 @@ class ImageBranch(nn.Sequential):
         )
 
 
-class MapBranch(nn.Sequential):
-    """Branch M of Table network_structure: the 100 decision-map values → dense 100 → PReLU.
+MAP_BRANCHES = ("conv", "dense")
+"""Two readings of branch M: "preserves the original size through multiple convolutions and uses PReLU"
+(the text, ``conv``: the default, it generalises) and a dense layer of 100 units (the table, ``dense``)."""
 
-    Expects ``(N, 100)``; ``nn.PReLU(100)`` reads dimension 1 as the unit axis, which is why the
-    encoder flattens every leading dimension first.
+MAP_SIZE = 10
+"""m̂ is 10 × 10 cells."""
+
+MAP_CODES = tuple(v / 127.5 - 1.0 for v in (0, 40, 90, 150, 200, 255))
+"""The cell codes of m̂ (obstacle, outside T_sa, UAV, route, T_cell, available: the grey levels of the paper's
+Fig. map_m scaled to [-1, 1]); the env writes them (``envs.navigation.MAP_CODE``, checked equal in the tests;
+modules do not import envs)."""
+
+VISIT_CAP = 8
+"""Visit counts are clipped here and scaled to [0, 1] for the visit plane."""
+
+
+@dataclass(frozen=True)
+class NetworkConfig:
+    """The Q-network's shape; ``map_branch="dense", image_branch=True, visit_plane=False`` is the paper's table."""
+
+    map_branch: str = "conv"
+    """``conv``: size-preserving 3×3 convolutions over one plane per cell kind; ``dense``: Dense(100) on the codes."""
+    image_branch: bool = True
+    """Branch I on the camera frame; ``False`` is the map-only ablation (grid-only runs need no frame)."""
+    visit_plane: bool = False
+    """An extra input plane with how often each m̂ cell was entered (a departure from the paper: breaks loops)."""
+
+    def __post_init__(self) -> None:
+        if self.map_branch not in MAP_BRANCHES:
+            raise ValueError(f"algo.map_branch must be one of {', '.join(MAP_BRANCHES)}; got {self.map_branch!r}")
+        for name in ("image_branch", "visit_plane"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"algo.{name} must be true or false; got {getattr(self, name)!r}")
+
+    def in_keys(self) -> tuple[str, ...]:
+        """The TensorDict keys the network reads, in its forward's order."""
+        return (("image",) if self.image_branch else ()) + ("decision_map",) + (("visits",) if self.visit_plane else ())
+
+
+class MapBranch(nn.Sequential):
+    """Branch M as Table network_structure lists it: the 100 decision-map values → dense 100 → PReLU.
+
+    Expects ``(N, 10, 10)`` codes; ``nn.PReLU(100)`` reads dimension 1 as the unit axis.
     """
 
     def __init__(self, map_cells: int = MAP_FEATURES) -> None:
-        super().__init__(nn.Linear(map_cells, MAP_FEATURES), nn.PReLU(MAP_FEATURES))
+        super().__init__(nn.Flatten(), nn.Linear(map_cells, MAP_FEATURES), nn.PReLU(MAP_FEATURES))
+
+
+class MapPlanes(nn.Module):
+    """Decision-map codes ``(N, 10, 10)`` → one plane per cell kind ``(N, 6, 10, 10)`` (+ the visit plane).
+
+    The grey codes are categories, not intensities (route is not "between" obstacle and target), so a linear
+    layer over them mixes kinds; one-hot planes let a convolution ask "is my neighbour an obstacle" directly.
+    """
+
+    def __init__(self, visit_plane: bool = False) -> None:
+        super().__init__()
+        self.register_buffer("codes", torch.tensor(MAP_CODES, dtype=torch.float32).view(1, -1, 1, 1),
+                             persistent=False)
+        self.visit_plane = visit_plane
+        self.planes = len(MAP_CODES) + int(visit_plane)
+
+    def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None) -> torch.Tensor:
+        # Codes lie >= 0.3 apart (MAP_CODES), so a tolerance of 0.1 separates them.
+        planes = ((decision_map.unsqueeze(1) - self.codes).abs() < 0.1).to(decision_map.dtype)
+        if self.visit_plane:
+            planes = torch.cat([planes, (visits.clamp(0, VISIT_CAP) / VISIT_CAP).unsqueeze(1)], dim=1)
+        return planes
+
+
+class ConvMapBranch(nn.Module):
+    """Branch M as the text describes it: planes → 3×3 conv 32 → PReLU → 3×3 conv 64 → PReLU ('same' padding, so
+    the 10 × 10 size is preserved) → dense 100 → PReLU. Expects ``(N, 10, 10)`` codes (and visits)."""
+
+    def __init__(self, visit_plane: bool = False, channels: tuple[int, int] = (32, 64)) -> None:
+        super().__init__()
+        self.planes = MapPlanes(visit_plane)
+        c1, c2 = channels
+        self.convs = nn.Sequential(
+            nn.Conv2d(self.planes.planes, c1, kernel_size=3, padding=1), nn.PReLU(c1),
+            nn.Conv2d(c1, c2, kernel_size=3, padding=1), nn.PReLU(c2), nn.Flatten(),
+            nn.Linear(c2 * MAP_SIZE * MAP_SIZE, MAP_FEATURES), nn.PReLU(MAP_FEATURES),
+        )
+
+    def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None) -> torch.Tensor:
+        return self.convs(self.planes(decision_map, visits))
 
 
 class DualBranchEncoder(nn.Module):
     """Branches I and M and their concatenation: ``(…, 1, H, W), (…, 10, 10) → (…, 110)``.
 
-    Any number of leading dimensions is accepted (one step, a batch, or a ``[batch, time]`` slice for
-    DRQN*), which is what Keras' ``TimeDistributed`` wrapper does in Table drqn_structure.
+    Inputs come positionally in the order of ``NetworkConfig.in_keys()``: ``[image,] decision_map[, visits]``.
+    Any number of leading dimensions is accepted (one step, a batch, or a ``[batch, time]`` slice for DRQN*),
+    which is what Keras' ``TimeDistributed`` wrapper does in Table drqn_structure. Without branch I the output
+    is the map branch's 100 features.
     """
 
-    def __init__(self, image_size: int = 84, dropout: float = 0.5) -> None:
+    def __init__(self, image_size: int = 84, dropout: float = 0.5, network: NetworkConfig | None = None) -> None:
         super().__init__()
-        self.image_branch = ImageBranch(image_size, dropout)
-        self.map_branch = MapBranch()
+        self.network = network = NetworkConfig() if network is None else network
+        self.image_branch = ImageBranch(image_size, dropout) if network.image_branch else None
+        if network.map_branch == "conv":
+            self.map_branch = ConvMapBranch(network.visit_plane)
+        else:
+            if network.visit_plane:
+                raise ValueError("algo.visit_plane needs algo.map_branch=conv (the dense branch reads the codes only)")
+            self.map_branch = MapBranch()
+        self.out_features = MAP_FEATURES + (IMAGE_FEATURES if network.image_branch else 0)
 
-    def forward(self, image: torch.Tensor, decision_map: torch.Tensor) -> torch.Tensor:
-        lead = image.shape[:-3]
-        image_features = self.image_branch(image.reshape(-1, *image.shape[-3:]))
-        map_features = self.map_branch(decision_map.reshape(image_features.shape[0], -1))
-        return torch.cat([image_features, map_features], dim=-1).reshape(*lead, CONCAT_FEATURES)
+    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
+        inputs = list(inputs)
+        image = inputs.pop(0) if self.image_branch is not None else None
+        decision_map = inputs.pop(0)
+        lead = decision_map.shape[:-2]
+        maps = [t.reshape(-1, MAP_SIZE, MAP_SIZE) for t in [decision_map, *inputs]]
+        features = [self.map_branch(*maps)]
+        if image is not None:
+            features.insert(0, self.image_branch(image.reshape(-1, *image.shape[-3:])))
+        return torch.cat(features, dim=-1).reshape(*lead, self.out_features)
 
 
 class DualBranchNet(nn.Module):
     """The whole of Table network_structure: encoder, then a dense layer to the 4 Q-values (no activation)."""
 
-    def __init__(self, image_size: int = 84, dropout: float = 0.5, num_actions: int = NUM_ACTIONS) -> None:
+    def __init__(self, image_size: int = 84, dropout: float = 0.5, num_actions: int = NUM_ACTIONS,
+                 network: NetworkConfig | None = None) -> None:
         super().__init__()
-        self.encoder = DualBranchEncoder(image_size, dropout)
-        self.head = nn.Linear(CONCAT_FEATURES, num_actions)
+        self.encoder = DualBranchEncoder(image_size, dropout, network)
+        self.head = nn.Linear(self.encoder.out_features, num_actions)
 
-    def forward(self, image: torch.Tensor, decision_map: torch.Tensor) -> torch.Tensor:
-        return self.head(self.encoder(image, decision_map))
+    def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
+        return self.head(self.encoder(*inputs))
 
 
 class DualBranchQNet(TensorDictModule):
@@ -120,11 +214,18 @@ class DualBranchQNet(TensorDictModule):
 
     def __init__(
         self,
-        in_keys: Sequence[str] = DEFAULT_IN_KEYS,
+        in_keys: Sequence[str] | None = None,
         out_key: str = "action_value",
         *,
         image_size: int = 84,
         dropout: float = 0.5,
         num_actions: int = NUM_ACTIONS,
+        network: NetworkConfig | None = None,
     ) -> None:
-        super().__init__(DualBranchNet(image_size, dropout, num_actions), in_keys=list(in_keys), out_keys=[out_key])
+        network = NetworkConfig() if network is None else network
+        in_keys = network.in_keys() if in_keys is None else tuple(in_keys)
+        if len(in_keys) != len(network.in_keys()):
+            raise ValueError(f"in_keys must name {len(network.in_keys())} keys for {network} "
+                             f"({', '.join(network.in_keys())}); got {list(in_keys)}")
+        super().__init__(DualBranchNet(image_size, dropout, num_actions, network), in_keys=list(in_keys),
+                         out_keys=[out_key])

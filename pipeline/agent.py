@@ -11,10 +11,10 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from envs import EnvConfig
-from modules import Learner, LearnerConfig, check_algo, make_learner, make_q_network
+from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network
 from pipeline.checkpoint import ReplayState, TrainCheckpoint
 from pipeline.env_factory import EnvFactory
-from pipeline.replay import make_replay_buffer
+from pipeline.replay import NOT_REPLAYED, make_replay_buffer
 from pipeline.run_dir import RunDirectory
 
 AGENT_COMPONENTS = ("loss", "optimizer", "replay")
@@ -30,6 +30,24 @@ def learner_config(cfg: DictConfig) -> LearnerConfig:
     if "betas" in values:
         values["betas"] = tuple(values["betas"])
     return LearnerConfig(**values)
+
+
+NETWORK_KEYS = tuple(f.name for f in fields(NetworkConfig))  # algo.map_branch, algo.image_branch, algo.visit_plane
+
+
+def network_config(cfg: DictConfig) -> NetworkConfig:
+    """The network fields of the `algo:` node (map_branch, image_branch, visit_plane) as a NetworkConfig."""
+    algo = OmegaConf.to_container(cfg.algo, resolve=True) if "algo" in cfg else {}
+    return NetworkConfig(**{k: algo[k] for k in NETWORK_KEYS if k in algo})
+
+
+def not_replayed(q_net: torch.nn.Module) -> tuple:
+    """Keys the replay leaves out: the raw frames always, the processed frame too when the network has no image
+    branch (grid-only runs then keep 20 000 transitions in a few MB instead of a few GB)."""
+    keys = list(NOT_REPLAYED)
+    if "image" not in q_net.in_keys:
+        keys += ["image", ("next", "image")]
+    return tuple(keys)
 
 
 def env_config(cfg: DictConfig) -> EnvConfig:
@@ -67,13 +85,12 @@ def build_agent(cfg: DictConfig, device: torch.device | str = "cpu") -> Agent:
     algo = check_algo(str(cfg.algo.name))
     lcfg = learner_config(cfg)
     recurrent = bool(cfg.algo.recurrent)
-    q_net = make_q_network(algo)
+    q_net = make_q_network(algo, network=network_config(cfg))
     factory = env_factory(cfg, (q_net.make_tensordict_primer(),) if recurrent else ())
     proof = factory()
     action_spec = proof.action_spec
     proof.close()
-    learner = make_learner(algo, q_net, config=lcfg, action_spec=action_spec)
-    learner.loss.to(device)
+    learner = make_learner(algo, q_net, config=lcfg, action_spec=action_spec, device=device)
     sequence_length = lcfg.sequence_length if recurrent else None
     replay = make_replay_buffer(lcfg.buffer_size, lcfg.batch_size, sequence_length=sequence_length)
     return Agent(cfg, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)

@@ -26,7 +26,7 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
         changes["max_steps"] = int(max_steps)
     factory = agent.env_factory.with_env(weather=spec.weather, **changes)
     policy = make_policy(agent.q_net, epsilon=agent.learner_cfg.epsilon_mission, correction=correction,
-                         action_spec=agent.action_spec)
+                         greedy_masked=agent.learner_cfg.greedy_masked, action_spec=agent.action_spec)
     torch.manual_seed(seed)
     return run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
                        learner=agent.learner if learn else None, replay=agent.replay if learn else None,

@@ -76,7 +76,8 @@ def trace_episodes(agent: Agent, *, episodes: int = 3, epsilon: float | None = N
     if max_steps is not None:
         factory = factory.with_env(max_steps=int(max_steps))
     env = factory()
-    policy = make_policy(agent.q_net, epsilon=epsilon, correction=correction, action_spec=agent.action_spec)
+    policy = make_policy(agent.q_net, epsilon=epsilon, correction=correction,
+                         greedy_masked=agent.learner_cfg.greedy_masked, action_spec=agent.action_spec)
     torch.manual_seed(seed)
     env.set_seed(seed)
     traces = []

@@ -21,7 +21,20 @@ def command_line_overrides() -> list[str]:
     return list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
 
 
+WHY_DEFAULT = ("DDQN* is the default: EDDQN's negated bootstrap (Eq. eddqn) values every next state as an "
+               "opponent's move and does not learn to navigate (docs/results.md); algo=eddqn runs it as written")
+
+
+def first_line(cfg: DictConfig) -> str:
+    """What this run trains, with which settings, and why the default algorithm is what it is."""
+    name, setting = str(cfg.algo.name), str(cfg.get("setting", "tuned"))
+    why = f"; {WHY_DEFAULT}" if name == "ddqn" else ""
+    return f"canopy: training {name} with the {setting} settings{why}"
+
+
 def run_training_recipe(cfg: DictConfig) -> int:
+    if not cfg.get("resume"):
+        print(first_line(cfg), flush=True)
     try:
         t = train(cfg, command_line_overrides())
     except ValueError as err:  # configuration and checkpoint problems: one line, no traceback
@@ -35,9 +48,11 @@ def run_training_recipe(cfg: DictConfig) -> int:
     training_curves(t.run.read_metrics(), run.path / "training_curves.png")
 
     ev = t.cfg.evaluation
-    # The same network acting as in the paper's missions: ε = 0.05 and the action-control correction.
+    # The same network acting as in the paper's missions: ε = 0.05 and the action-control correction. A network
+    # trained with a masked greedy never fitted its invalid moves' Q-values, so it also acts masked here (and the
+    # correction then never fires); the paper's unmasked argmax comes with settings=paper.
     policy = make_policy(t.acting_net, epsilon=t.learner_cfg.epsilon_mission, correction=bool(ev.correction),
-                         action_spec=t.action_spec)
+                         greedy_masked=t.learner_cfg.greedy_masked, action_spec=t.action_spec)
     frames: list | None = [] if ev.video else None
     report = run_mission(t.env_factory, policy, distance=float(ev.mission_distance),
                          max_decision_maps=int(ev.max_decision_maps), seed=int(t.cfg.seed),
@@ -58,6 +73,12 @@ def run_training_recipe(cfg: DictConfig) -> int:
           f"{summary['updates']} updates, {summary['time_s']:.0f} s; criterion "
           f"({summary['success_streak_target']} in a row) {reached}"
           f" (best streak {summary['best_streak']})")
+    if summary.get("evaluation"):
+        e = summary["evaluation"]
+        ratio = "-" if e["path_ratio"] is None else f"{e['path_ratio']:.2f}"
+        print(f"evaluation (greedy, unseen forest seed {e['world_seed']}): success {e['success_rate']:.1%} over "
+              f"{e['episodes']} decision maps, {e['steps_mean']:.1f} steps vs {e['optimal_steps_mean']:.1f} optimal, "
+              f"path ratio {ratio}")
     print(f"mission F{report.distance:.0f}: {'success' if report.success else 'failed'} after "
           f"{report.decision_maps} decision maps, {report.steps} steps; obstacles {report.obstacles}, predictions "
           f"{report.predictions}, corrections {report.corrections}, random {report.random}")

@@ -23,13 +23,14 @@ from tqdm import tqdm
 
 from envs import EnvConfig
 from modules import LearnerConfig, check_algo, make_policy
-from pipeline.agent import build_agent, env_config, learner_config
+from pipeline.agent import build_agent, env_config, learner_config, network_config, not_replayed
 from pipeline.checkpoint import EnvRNG, TrainCheckpoint
 from pipeline.collectors import make_collector
 from pipeline.env_factory import EnvFactory
 from pipeline.episodes import EpisodeTracker, finished_episodes
+from pipeline.evaluation import evaluate_greedy
 from pipeline.loggers import RunLogger
-from pipeline.replay import NOT_REPLAYED, as_sequences
+from pipeline.replay import as_sequences
 from pipeline.run_dir import RunDirectory
 
 
@@ -99,6 +100,8 @@ class Training:
     tracker: EpisodeTracker
     device: torch.device
     sequence_length: int | None
+    not_replayed: tuple = ()  # keys the replay leaves out (pipeline.agent.not_replayed)
+    evaluation: object = None  # the greedy evaluation after training (pipeline.evaluation.Evaluation)
 
 
 def validate(cfg: DictConfig) -> tuple[str, EnvConfig, LearnerConfig, TrainSettings]:
@@ -107,7 +110,12 @@ def validate(cfg: DictConfig) -> tuple[str, EnvConfig, LearnerConfig, TrainSetti
     settings = TrainSettings(**_node(cfg, "train"))
     if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int):
         raise ValueError(f"seed must be an int; got {cfg.seed!r}")
-    return algo, env_config(cfg), learner_config(cfg), settings
+    network_config(cfg)  # algo.map_branch, algo.image_branch, algo.visit_plane
+    env = env_config(cfg)
+    episodes = cfg.get("evaluation", {}).get("episodes", 0)
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
+        raise ValueError(f"evaluation.episodes must be an int >= 0; got {episodes!r}")
+    return algo, env, learner_config(cfg), settings
 
 
 RESUMABLE_GROUPS = ("algo", "env", "collector", "logger")
@@ -142,7 +150,11 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
     sequence_length, action_spec = agent.sequence_length, agent.action_spec
     # Collection stays on the CPU; on a GPU box the policy is a CPU copy that receives the learner's weights.
     acting_net = q_net if device.type == "cpu" else copy.deepcopy(q_net).cpu()
-    policy = make_policy(acting_net, epsilon=learner_cfg.epsilon_train, correction=False, action_spec=action_spec)
+    workers = int(cfg.collector.workers)
+    # ε anneals in each worker over its share of the frames (modules/exploration.py).
+    policy = make_policy(acting_net, epsilon=learner_cfg.epsilon_train, correction=False, action_spec=action_spec,
+                         greedy_masked=learner_cfg.greedy_masked, epsilon_start=learner_cfg.epsilon_start,
+                         anneal_frames=-(-learner_cfg.epsilon_anneal_frames // max(workers, 1)))
     col = cfg.collector
     collector = make_collector(str(col.kind), env_factory, policy, frames_per_batch=int(col.frames_per_batch),
                                workers=int(col.workers), seed=int(cfg.seed), options=_node(cfg, "collector"))
@@ -159,14 +171,25 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
         extra["env_rng"] = EnvRNG(collector.env)
     checkpoint = agent.checkpoint(run.checkpoint_dir, **extra)
     training = Training(cfg, run, algo, settings, learner_cfg, env_factory, q_net, acting_net, action_spec, policy,
-                        learner, collector, replay, logger, checkpoint, state, tracker, device, sequence_length)
+                        learner, collector, replay, logger, checkpoint, state, tracker, device, sequence_length,
+                        not_replayed(q_net))
     if cfg.get("resume"):
         checkpoint.load()
         tracker.load_state_dict(state["tracker"])
         learner.target_updater.counter = int(state["target_counter"])
+        explorer(policy).step(int(state["frames"]) // max(workers, 1))  # ε where the killed run left it
         run.truncate_metrics(tracker.episodes)
         _sync_weights(training)
     return training
+
+
+def explorer(policy: torch.nn.Module):
+    """The policy's ε-greedy module (modules.make_policy puts it second)."""
+    return policy[1]
+
+
+def epsilon(t: Training) -> float:
+    return round(float(explorer(t.policy).eps), 6)
 
 
 def _sync_weights(t: Training) -> None:
@@ -185,6 +208,9 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
     """Run the loop until the success streak, the episode cap or the frame cap; then write summary.json."""
     t = build(cfg, overrides)
     s, state, tracker = t.settings, t.state, t.tracker
+    if t.cfg.run.progress:
+        print(f"learner: {t.algo} updates in {t.learner.precision} on {t.device.type} "
+              f"(learner.precision={t.learner_cfg.precision}); network {network_config(t.cfg)}", flush=True)
     progress = tqdm(total=s.max_episodes, initial=tracker.episodes, desc=f"train {t.algo}", unit="ep",
                     disable=not t.cfg.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state["wall_time"]
@@ -197,7 +223,7 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
         frames_before = state["frames"]
         state["frames"] += batch.numel()
         state["batches"] += 1
-        t.replay.extend(batch.exclude(*NOT_REPLAYED).reshape(-1))
+        t.replay.extend(batch.exclude(*t.not_replayed).reshape(-1))
 
         tick = time.perf_counter()
         losses = []
@@ -223,11 +249,11 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
             rows.append(dict(episode=tracker.episodes, frames=frames_before + (ep.t + 1) * width,
                              updates=state["updates"], steps=ep.steps, reward=round(ep.reward, 6),
                              success=int(ep.success), streak=tracker.streak, loss=state["loss"],
-                             q_mean=round(state["q_mean"], 6), epsilon=t.learner_cfg.epsilon_train,
+                             q_mean=round(state["q_mean"], 6), epsilon=epsilon(t),
                              wall_time=round(time.perf_counter() - started, 3)))
         t.run.append_metrics(rows)
         progress.update(len(rows))
-        progress.set_postfix(streak=tracker.streak, eps=t.learner_cfg.epsilon_train,
+        progress.set_postfix(streak=tracker.streak, eps=f"{epsilon(t):.2f}",
                              loss=f"{state['loss']:.4f}" if state["loss"] is not None else "-")
         _log_batch(t, batch, rows)
         state["wall_time"] = time.perf_counter() - started
@@ -245,14 +271,23 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
     state["wall_time"] = time.perf_counter() - started
     if not t.checkpoint.exists():
         _save(t)
-    t.run.write_summary(summarize(t))
+    summary = summarize(t)
+    ev = t.cfg.get("evaluation", {})
+    if int(ev.get("episodes", 0)) > 0:
+        world = ev.get("world_seed")
+        world = int(t.env_factory.env.seed) + 1000 if world is None else int(world)
+        t.evaluation = evaluate_greedy(t.env_factory, t.acting_net, world_seed=world, episodes=int(ev.episodes),
+                                       seed=int(t.cfg.seed), greedy_masked=t.learner_cfg.greedy_masked,
+                                       progress=bool(t.cfg.run.progress))
+        summary["evaluation"] = t.evaluation.to_dict()
+    t.run.write_summary(summary)
     return t
 
 
 def _log_batch(t: Training, batch, rows: list[dict]) -> None:
     step = t.state["frames"]
     scalars = {"train/loss": t.state["loss"], "train/q_mean": t.state["q_mean"],
-               "train/epsilon": t.learner_cfg.epsilon_train, "train/streak": t.tracker.streak,
+               "train/epsilon": epsilon(t), "train/streak": t.tracker.streak,
                "train/episodes": t.tracker.episodes, "train/updates": t.state["updates"]}
     if rows:
         scalars.update({"train/episode_reward": sum(r["reward"] for r in rows) / len(rows),
@@ -274,6 +309,8 @@ def summarize(t: Training) -> dict:
     state = t.state
     return {
         "algo": t.algo,
+        "setting": str(t.cfg.get("setting", "tuned")),
+        "precision": t.learner.precision,
         "seed": int(t.cfg.seed),
         "episodes": len(rows),
         "steps_avg": sum(steps) / len(steps) if steps else None,

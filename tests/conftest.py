@@ -12,6 +12,7 @@ SMALL_FOREST = dict(mission_distance=30.0, view_distance=15.0)  # a 30 m mission
 TINY_TRAINING = ["env.mission_distance=30", "env.view_distance=10", "env.max_steps=8",
                  "collector.frames_per_batch=16", "train.updates_per_batch=1", "train.warmup_frames=16",
                  "train.max_frames=32", "logger=none", "evaluation.max_decision_maps=1", "evaluation.video=false",
+                 "evaluation.episodes=2",
                  "run.progress=false"]
 
 
@@ -25,7 +26,7 @@ def env():
 
 @pytest.fixture(scope="session")
 def trained_run(tmp_path_factory) -> Path:
-    """A run directory of the main recipe after a tiny EDDQN training (config.yaml, checkpoint/, metrics)."""
+    """A run directory of the main recipe after a tiny training (config.yaml, checkpoint/, metrics)."""
     from hydra import compose, initialize_config_dir
 
     from pipeline.train import train

@@ -76,7 +76,7 @@ def test_gymnasium_face_passes_its_checker():
     env = gymnasium.make("UAVForest-v0", **SMALL)
     check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=0)
-    assert set(obs) == {"pixels", "depth", "decision_map", "action_mask", "target_distance"}
+    assert set(obs) == {"pixels", "depth", "decision_map", "visits", "action_mask", "target_distance"}
     assert {"position", "target_cell", "goal", "outcome"} <= set(info)
     obs, reward, terminated, truncated, info = env.step(int(np.flatnonzero(obs["action_mask"])[0]))
     assert reward in (-0.04, -0.25, -1.5, 1.0)
@@ -139,3 +139,36 @@ def test_resize_transform_from_a_larger_native_frame():
     r = ResizeImage(4, 4, in_keys=["x"])
     flat = torch.full((1, 8, 8), 0.5)
     assert torch.allclose(r._apply_transform(flat), torch.full((1, 4, 4), 0.5))
+
+
+# --- solvable decision maps and grid-only mode (issue: the agent learns to navigate) ---------------------------
+@pytest.mark.parametrize("domain", ["forest", "plain", "savanna"])
+def test_every_training_decision_map_has_a_path_to_t_cell(domain):
+    from envs import NavigationCore
+    from envs.config import EnvConfig
+
+    for seed in (0, 1):
+        core = NavigationCore(EnvConfig(domain=domain, seed=seed, render=False))
+        free = ~core.blocked
+        for _ in range(200):
+            core.reset()
+            nav = core.navigator
+            assert free[tuple(nav.target)], "T_cell is an obstacle"
+            assert nav.steps_to(nav.target, free) is not None, "no path from the start to T_cell"
+        # The paper's rule, for contrast: some T_cells cannot be reached (the forest: about a quarter).
+        if domain == "forest":
+            paper = NavigationCore(EnvConfig(domain=domain, seed=seed, render=False, reachable_target=False))
+            misses = 0
+            for _ in range(200):
+                paper.reset()
+                misses += paper.navigator.steps_to(paper.navigator.target, ~paper.blocked) is None
+            assert misses > 20
+
+
+def test_grid_only_mode_never_touches_pybullet():
+    e = ForestEnv(mission_distance=30.0, view_distance=15.0, render=False)
+    td = e.rollout(20)
+    assert not e.core.sim.connected
+    assert int(td["pixels"].max()) == 0 and td["depth"].unique().tolist() == [e.config.view_distance]
+    assert td["visits"].shape == (20, 10, 10)
+    e.close()

@@ -157,14 +157,19 @@ def test_hard_target_copy_every_c_updates():
     assert not torch.equal(target, online.detach())
 
 
-def test_config_defaults_are_the_paper_hyper_parameters():
-    config = LearnerConfig()
+def test_paper_preset_is_the_table_and_defaults_differ_only_where_measured():
+    config = LearnerConfig.paper()
     assert (config.gamma, config.lr, config.betas, config.batch_size) == (0.95, 1e-3, (0.9, 0.999), 32)
     assert (config.buffer_size, config.target_update_interval) == (800, 10)
     assert (config.epsilon_train, config.epsilon_mission, config.mask_next_action) == (0.1, 0.05, True)
+    assert (config.epsilon_start, config.epsilon_anneal_frames, config.greedy_masked) == (0.1, 0, False)
+    tuned = LearnerConfig()
+    differ = {f.name for f in dataclasses.fields(LearnerConfig) if getattr(tuned, f.name) != getattr(config, f.name)}
+    assert differ == {"buffer_size", "target_update_interval", "epsilon_start", "epsilon_anneal_frames",
+                      "greedy_masked"}
     with pytest.raises(ValueError, match="gamma must be in"):
         dataclasses.replace(config, gamma=1.5)
-    learner = make_learner("eddqn", make_q_network("eddqn"))
+    learner = make_learner("eddqn", make_q_network("eddqn"), config=config)
     assert learner.loss.value_estimator.gamma.item() == pytest.approx(0.95)
     assert learner.optimizer.defaults["lr"] == 1e-3 and learner.optimizer.defaults["betas"] == (0.9, 0.999)
     assert learner.target_updater.value_network_update_interval == 10

@@ -46,12 +46,12 @@ def test_mission_recipe_writes_a_report_and_an_updated_checkpoint(trained_run, t
                  "config.yaml", "checkpoint/manifest.json"):
         assert (out / name).exists(), name
     report = json.loads((out / "mission.json").read_text())
-    assert report["mission"] == "F100" and report["algo"] == "eddqn" and report["decision_maps"] == 2
+    assert report["mission"] == "F100" and report["algo"] == "ddqn" and report["decision_maps"] == 2
     # The mission directory seeds the next mission: it loads like a run directory.
     from pipeline.agent import load_agent
 
     _, agent = load_agent(out)
-    assert agent.algo == "eddqn"
+    assert agent.algo == "ddqn"  # the main recipe's default
 
 
 def test_unknown_mission_is_named(trained_run):

@@ -151,3 +151,57 @@ def test_a_boxed_in_uav_is_offered_every_move():
     assert nav.step(F).outcome == Outcome.BLOCKED and nav.step(L).outcome == Outcome.BLOCKED
     assert nav.action_mask().tolist() == [True, True, True, True]
     assert nav.step(R).outcome == Outcome.INVALID  # offered, and still punished
+
+
+# --- solvable decision maps, sensing on arrival, visit counts -----------------------------------------------------
+def _free_grid(obstacles, size=20):
+    free = np.ones((size, size), dtype=bool)
+    for c in obstacles:
+        free[tuple(c)] = False
+    return free
+
+
+def test_paper_rule_may_pick_an_unreachable_t_cell_the_reachable_rule_does_not():
+    # m̂ ∩ T_sa is x in [2, 7], y in [2, 6] (see test_layout_of_a_decision_map); the paper's T_cell is (7, 6).
+    # A wall on x = 5 (all of y in [2, 6]) cuts the window: nothing at x >= 5 can be reached from (2, 2).
+    wall = [(5, y) for y in range(2, 7)]
+    paper = make_nav(obstacles=wall)
+    assert paper.target.tolist() == [7, 6]
+    blocked = {tuple(c) for c in wall}
+    nav = Navigator((2, 2), (12, 12), probe=lambda c: tuple(int(v) for v in c) in blocked, free=_free_grid(wall))
+    # Reachable: x in [2, 4], y in [2, 6]; closest to (12, 12) is (4, 6) (distance sqrt(64 + 36) = 10).
+    assert nav.target.tolist() == [4, 6]
+    assert nav.steps_to(nav.target) == 2 + 4  # 2 along x, 4 along y
+    assert nav.steps_to(np.array([7, 6])) is None
+    assert paper.steps_to(np.array([7, 6]), _free_grid(wall)) is None  # the paper's T_cell: no path
+
+
+def test_sensing_on_arrival_records_blocked_neighbours():
+    obstacles = [(2, 3), (4, 1), (4, 3)]
+    blocked = {tuple(c) for c in obstacles}
+    probe = lambda c: tuple(int(v) for v in c) in blocked  # noqa: E731
+    bump_only = Navigator((2, 2), (12, 12), probe=probe)
+    assert not bump_only.obstacles.any()
+    nav = Navigator((2, 2), (12, 12), probe=probe, sense_neighbours=True)
+    assert nav.is_known_obstacle(np.array([2, 3]))  # sensed at the start
+    assert nav.action_mask().tolist() == [True, False, False, False]  # left is now P_o; backward leaves T_sa
+    nav.step(F)
+    nav.step(F)  # at (4, 2): (4, 3) is sensed; (4, 1) lies outside T_sa (y < 2) and is not recorded
+    assert nav.is_known_obstacle(np.array([4, 3]))
+    assert int(nav.obstacles.sum()) == 2
+
+
+def test_visit_counts_in_the_decision_map():
+    nav = make_nav()
+    for a in (F, B, F, B):  # (2, 2) <-> (3, 2) twice
+        nav.step(a)
+    visits = nav.visit_map()
+    assert visits[nav.map_index(np.array([2, 2]))] == 3  # the start, then two returns
+    assert visits[nav.map_index(np.array([3, 2]))] == 2
+    assert visits.sum() == 5 and visits.dtype == np.float32
+
+
+def test_env_config_rejects_non_boolean_switches():
+    for name in ("reachable_target", "sense_neighbours", "render"):
+        with pytest.raises(ValueError, match=f"{name} must be true or false; got 'maybe'"):
+            EnvConfig(**{name: "maybe"})

@@ -6,7 +6,10 @@ from tensordict import TensorDict
 from torchrl.envs.utils import step_mdp
 from torchrl.modules import set_recurrent_mode
 
-from modules import DRQNet, DualBranchQNet, make_q_network
+from modules import DRQNet, DualBranchQNet, NetworkConfig, make_q_network
+from modules.q_network import MAP_CODES, MapPlanes
+
+PAPER_TABLE = NetworkConfig(map_branch="dense")  # Table network_structure as listed
 
 
 def _obs(*batch: int, seed: int = 0) -> TensorDict:
@@ -37,9 +40,9 @@ def test_image_branch_layer_shapes_follow_keras_valid_padding():
 
 
 def test_map_branch_concatenation_and_output_shapes():
-    net = DualBranchQNet().module
+    net = DualBranchQNet(network=PAPER_TABLE).module
     obs = _obs(3)
-    assert net.encoder.map_branch(obs["decision_map"].reshape(3, 100)).shape == (3, 100)
+    assert net.encoder.map_branch(obs["decision_map"]).shape == (3, 100)
     assert net.encoder(obs["image"], obs["decision_map"]).shape == (3, 110)
     assert net(obs["image"], obs["decision_map"]).shape == (3, 4)
 
@@ -55,11 +58,70 @@ def test_parameter_count_matches_the_table_by_hand():
     output = 110 * 4 + 4  # 444
     expected = conv1 + conv2 + conv3 + dense256 + dense10 + map_dense + map_prelu + output
     assert expected == 888_126
-    assert sum(p.numel() for p in DualBranchQNet().parameters()) == expected
+    assert sum(p.numel() for p in DualBranchQNet(network=PAPER_TABLE).parameters()) == expected
+
+
+IMAGE_BRANCH = 2_080 + 32_832 + 36_928 + 803_072 + 2_570  # 877,482, as above
+
+
+def conv_map_branch(planes: int) -> int:
+    conv1 = 3 * 3 * planes * 32 + 32
+    conv2 = 3 * 3 * 32 * 64 + 64
+    dense = 64 * 10 * 10 * 100 + 100  # 'same' padding keeps 10 x 10, so 6,400 features
+    prelus = 32 + 64 + 100  # one slope per channel, then per unit
+    return conv1 + conv2 + dense + prelus
+
+
+def test_conv_map_branch_parameter_count_and_shapes_by_hand():
+    assert conv_map_branch(6) == 1_760 + 18_496 + 640_100 + 196 == 660_552
+    net = DualBranchQNet()  # the default: the text's size-preserving convolutions
+    assert sum(p.numel() for p in net.parameters()) == IMAGE_BRANCH + 660_552 + (110 * 4 + 4)
+    branch = net.module.encoder.map_branch
+    x = branch.planes(torch.zeros(2, 10, 10))
+    assert x.shape == (2, 6, 10, 10)
+    for layer in branch.convs[:4]:
+        x = layer(x)
+        assert x.shape[-2:] == (10, 10)  # size-preserving
+    assert branch(torch.zeros(2, 10, 10)).shape == (2, 100)
+    # Map-only with the visit plane: 7 planes, the head reads 100 features.
+    map_only = DualBranchQNet(network=NetworkConfig(image_branch=False, visit_plane=True))
+    assert map_only.in_keys == ["decision_map", "visits"]
+    assert sum(p.numel() for p in map_only.parameters()) == conv_map_branch(7) + (100 * 4 + 4) == 661_244
+
+
+def test_map_planes_are_one_hot_per_cell_kind():
+    import envs.navigation as nav
+
+    assert MAP_CODES == tuple(nav.MAP_CODE.values())  # the network reads the codes the env writes
+    m = torch.full((1, 10, 10), nav.MAP_CODE["available"])
+    m[0, 5, 4] = nav.MAP_CODE["current"]
+    m[0, 0, 0] = nav.MAP_CODE["target"]
+    m[0, 4, 4] = nav.MAP_CODE["obstacle"]
+    m[0, 6, 4] = nav.MAP_CODE["route"]
+    m[0, :, 9] = nav.MAP_CODE["outside"]
+    visits = torch.zeros(1, 10, 10)
+    visits[0, 6, 4] = 2
+    visits[0, 5, 4] = 20  # clipped at VISIT_CAP = 8
+    planes = MapPlanes(visit_plane=True)(m, visits)[0]
+    assert planes[:6].sum(0).eq(1).all()  # exactly one kind per cell
+    order = list(nav.MAP_CODE)  # obstacle, outside, current, route, target, available
+    assert planes[order.index("current"), 5, 4] == 1 and planes[order.index("target"), 0, 0] == 1
+    assert planes[order.index("obstacle"), 4, 4] == 1 and planes[order.index("route"), 6, 4] == 1
+    assert planes[order.index("outside"), :, 9].sum() == 10
+    assert planes[6, 6, 4] == 0.25 and planes[6, 5, 4] == 1.0 and planes[6].sum() == 1.25
+
+
+def test_bad_network_options_are_one_line_errors():
+    with pytest.raises(ValueError, match=r"algo.map_branch must be one of conv, dense; got 'foo'"):
+        NetworkConfig(map_branch="foo")
+    with pytest.raises(ValueError, match=r"algo.image_branch must be true or false; got 'maybe'"):
+        NetworkConfig(image_branch="maybe")
+    with pytest.raises(ValueError, match=r"visit_plane needs algo.map_branch=conv"):
+        DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=True))
 
 
 def test_drqn_parameter_count_by_hand():
-    encoder = 888_126 - (110 * 4 + 4)  # the same branches, without the dense output layer
+    encoder = IMAGE_BRANCH + 660_552  # the same branches (default conv map branch), without the output layer
     for hidden in (100, 1000):
         # nn.LSTM: 4 gates, each with input weights, recurrent weights and two bias vectors.
         lstm = 4 * (110 * hidden + hidden * hidden + 2 * hidden)

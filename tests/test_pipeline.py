@@ -19,7 +19,7 @@ RECIPE = ROOT / "recipes" / "eddqn_forest.py"
 # Small world and short decision maps so that episodes end often; a couple of updates per batch.
 TINY = ["env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "collector.frames_per_batch=16",
         "train.updates_per_batch=1", "train.warmup_frames=32", "evaluation.max_decision_maps=2",
-        "evaluation.video=false", "run.progress=false"]
+        "evaluation.video=false", "evaluation.episodes=5", "run.progress=false"]
 
 
 def run_recipe(*overrides: str, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -58,7 +58,12 @@ def test_recipe_writes_a_consistent_run_directory(tmp_path):
     assert summary["reward_avg"] == pytest.approx(sum(float(r["reward"]) for r in rows) / len(rows))
     assert [int(r["episode"]) for r in rows] == list(range(1, len(rows) + 1))
     assert summary["updates"] == 3  # updates start once 32 transitions are stored: after batches 2, 3, 4
-    assert summary["reached_criterion"] is False and summary["algo"] == "eddqn"
+    assert summary["reached_criterion"] is False and summary["algo"] == "ddqn" and summary["setting"] == "tuned"
+    assert summary["precision"] in ("fp32", "bf16")
+    evaluation = summary["evaluation"]
+    assert evaluation["episodes"] == 5 and evaluation["world_seed"] == 1000 and 0 <= evaluation["success_rate"] <= 1
+    first = proc.stdout.splitlines()[0]
+    assert first.startswith("canopy: training ddqn with the tuned settings; DDQN* is the default: EDDQN's"), first
     streak = 0
     for r in rows:  # the streak column follows the success column
         streak = streak + 1 if r["success"] == "1" else 0

@@ -138,3 +138,21 @@ def test_action_counts_add_up_to_the_steps():
     counts = action_counts(td)
     assert counts == {"predictions": 3, "corrections": 1, "random": 2}
     assert counts["predictions"] + counts["random"] == 5 and counts["corrections"] <= counts["predictions"]
+
+
+def test_epsilon_anneals_linearly_over_the_frames_it_acts_on():
+    # 1.0 -> 0.1 over 1 000 frames: after 250 frames ε = 1 - 0.9 * 250 / 1000 = 0.775; from 1 000 on, 0.1.
+    explorer = ValidEGreedyModule(Categorical(4), 0.1, epsilon_start=1.0, anneal_frames=1000)
+    td = TensorDict(action=torch.zeros(250, dtype=torch.int64), action_mask=torch.ones(250, 4, dtype=torch.bool),
+                    batch_size=[250])
+    explorer(td.clone())
+    assert abs(float(explorer.eps) - 0.775) < 1e-6
+    for _ in range(4):
+        explorer(td.clone())
+    assert abs(float(explorer.eps) - 0.1) < 1e-7  # clipped at the end value
+    constant = ValidEGreedyModule(Categorical(4), 0.1, epsilon_start=1.0, anneal_frames=0)  # the paper: 0.1
+    constant(td.clone())
+    assert abs(float(constant.eps) - 0.1) < 1e-7
+    resumed = ValidEGreedyModule(Categorical(4), 0.1, epsilon_start=1.0, anneal_frames=1000)
+    resumed.step(500)  # what a resume does with the frames already collected
+    assert abs(float(resumed.eps) - 0.55) < 1e-6

@@ -1,18 +1,27 @@
-# The main job: EDDQN trained in computer-vision mode on the default forest until 50 consecutive successful
-# decision maps (or 1 500 episodes), then one F100-style evaluation mission. Override anything on the command
-# line, e.g. `python recipes/eddqn_forest.py algo=ddqn env.seed=3 collector=multi_sync logger=csv`.
+# The main job: DDQN* trained in computer-vision mode on the default forest until 50 consecutive successful
+# decision maps (or 1 500 episodes), a greedy evaluation on an unseen forest, then one F100-style mission.
+# The default algorithm is DDQN*, not EDDQN: Eq. (eddqn)'s negated bootstrap cannot learn to navigate
+# (docs/results.md); `algo=eddqn` runs the paper's operator exactly. The defaults are the settings that learn;
+# `settings=paper` restores the paper's literal ones (Table hyper-parameters, the table's dense map branch, the
+# paper's T_cell rule). Override anything, e.g. `python recipes/eddqn_forest.py algo=eddqn env.seed=3 logger=csv`.
 defaults:
-  - algo: eddqn
+  - algo: ddqn
   - env: forest
   - collector: single
   - logger: wandb
   - _self_
+  - settings: tuned          # after _self_, so that settings=paper overrides the values below
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
 
 seed: 0                      # seeds torch, the collector's envs and the episode generator
 device: auto                 # auto: CUDA for the learner when present (collection stays on CPU), else cpu
 resume: null                 # a run directory to continue from its last checkpoint
+
+algo:                        # the network (modules.NetworkConfig); the algorithm's own file sets name/recurrent
+  map_branch: conv           # conv: one plane per cell kind, size-preserving 3x3 convs + PReLU (text) | dense (table)
+  image_branch: true         # branch I on the camera frame; false: the map-only ablation (with env.render=false)
+  visit_plane: true          # an input plane of visit counts per m̂ cell (a departure from the paper: breaks loops)
 
 train:
   success_streak: 50         # stop after this many consecutive successful decision-map episodes (paper: 50)
@@ -24,21 +33,26 @@ train:
   checkpoint_every: 25       # batches between checkpoints (one is also written at the end)
   log_images_every: 50       # batches between decision-map / camera frames sent to the logger
 
-learner:                     # Table hyper-parameters; see modules.LearnerConfig for each field
+learner:                     # see modules.LearnerConfig for each field; settings=paper puts back the table's values
   gamma: 0.95
   lr: 0.001
   betas: [0.9, 0.999]
   batch_size: 32
-  buffer_size: 800
-  target_update_interval: 10
+  buffer_size: 20000         # paper: 800
+  target_update_interval: 100  # C; paper: 10
   epsilon_train: 0.1
   epsilon_mission: 0.05
+  epsilon_start: 1.0         # ε annealed from here to epsilon_train over epsilon_anneal_frames (paper: constant 0.1)
+  epsilon_anneal_frames: 10000
+  greedy_masked: true        # greedy over the valid moves (paper: over all four, invalid ones punished)
   mask_next_action: true
   sequence_length: 8
   loss_function: l2
   precision: auto            # network passes: auto (bf16 where the CPU/GPU has native bf16), fp32 or bf16
 
 evaluation:
+  episodes: 200              # greedy (ε = 0) decision maps on an unseen forest after training; 0 skips it
+  world_seed: null           # the unseen forest; null: env.seed + 1000
   mission_distance: 100.0    # F100
   max_decision_maps: 60      # the mission fails when it needs more decision maps than this
   correction: true           # the action-control correction, as in the paper's missions

@@ -6,6 +6,9 @@ world_size: null
 mode: computer_vision
 random_start: true
 max_steps: 100
+reachable_target: true      # T_cell among cells reachable through free ones (false: the paper's rule, 27 % unsolvable)
+sense_neighbours: true      # blocked neighbour cells recorded in M on arrival (false: only cells bumped into)
+render: true                # false: grid-only, no pybullet (a constant black frame; pair with algo.image_branch=false)
 width: 84
 height: 84
 fov: 90.0

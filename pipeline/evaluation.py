@@ -1,0 +1,85 @@
+"""Evaluation after training: the greedy policy (ε = 0) on decision maps of a forest it has not seen.
+
+Training success counts ε-draws and a world the agent has learnt; this asks what the learnt policy does alone,
+elsewhere. Each episode is one decision map from a random start (as in training) on world `world_seed`; its
+optimum is the breadth-first shortest path on the *true* grid inside m̂ ∩ T_sa (`Navigator.steps_to`), so
+
+    path_ratio = Σ steps / Σ optimal steps, over the successful episodes
+
+is 1.0 for a policy that always takes a shortest path (voided moves count as steps: they cost a decision).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import torch
+from tensordict.nn import TensorDictModuleBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
+from tqdm import tqdm
+
+from modules import make_policy
+from pipeline.env_factory import EnvFactory
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """The `evaluation` entry of summary.json."""
+
+    world_seed: int
+    episodes: int
+    success_rate: float
+    steps_mean: float
+    optimal_steps_mean: float | None  # over the episodes whose T_cell can be reached at all
+    path_ratio: float | None  # Σ steps / Σ optimum over successful episodes; None without one
+    unreachable: int  # episodes whose T_cell no path reaches (only with env.reachable_target=false)
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase, *, world_seed: int,
+                    episodes: int = 200, seed: int = 0, greedy_masked: bool = True,
+                    progress: bool = False) -> Evaluation:
+    """Run `episodes` decision maps of world `world_seed` with the greedy policy of `q_network` (no correction)."""
+    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
+        raise ValueError(f"evaluation.episodes must be a positive int; got {episodes!r}")
+    env = env_factory.with_env(seed=int(world_seed), random_start=True)()
+    env.set_seed(seed)
+    core = env.base_env.core
+    free = ~core.blocked
+    policy = make_policy(q_network, epsilon=0.0, greedy_masked=greedy_masked)
+    successes, steps, optimal, success_steps, success_optimal, unreachable = 0, [], [], 0, 0, 0
+    bar = tqdm(total=episodes, desc="evaluate (greedy)", unit="map", disable=not progress, dynamic_ncols=True)
+    try:
+        with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
+            for _ in range(episodes):
+                td = env.reset()
+                nav = core.navigator
+                best = nav.steps_to(nav.target, free)
+                n = 0
+                while True:
+                    td = env.step(policy(td))
+                    n += 1
+                    nxt = td["next"]
+                    if bool(nxt["done"]):
+                        break
+                    td = step_mdp(td)
+                success = bool(nxt["terminated"])
+                steps.append(n)
+                if best is None:
+                    unreachable += 1
+                else:
+                    optimal.append(best)
+                    if success:
+                        success_steps += n
+                        success_optimal += best
+                successes += int(success)
+                bar.update(1)
+    finally:
+        bar.close()
+        env.close()
+    return Evaluation(
+        world_seed=int(world_seed), episodes=episodes, success_rate=successes / episodes,
+        steps_mean=sum(steps) / len(steps), optimal_steps_mean=sum(optimal) / len(optimal) if optimal else None,
+        path_ratio=success_steps / success_optimal if success_optimal else None, unreachable=unreachable)

@@ -1,0 +1,21 @@
+# @package _global_
+# The paper's literal settings (Table hyper-parameters, Table network_structure's dense map branch, T_cell as the
+# cell of m̂ ∩ T_sa closest to ĝ whether or not it can be reached, only bumped-into obstacles recorded, a constant
+# ε = 0.1 and an argmax over all four moves). Agents do not reach the criterion with them (docs/results.md).
+# `python recipes/eddqn_forest.py settings=paper algo=eddqn` is the paper's main job as written.
+setting: paper
+algo:
+  map_branch: dense
+  image_branch: true
+  visit_plane: false
+env:
+  reachable_target: false
+  sense_neighbours: false
+learner:
+  buffer_size: 800
+  target_update_interval: 10
+  epsilon_start: 0.1
+  epsilon_anneal_frames: 0
+  greedy_masked: false
+train:
+  updates_per_batch: 8

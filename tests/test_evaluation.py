@@ -1,0 +1,46 @@
+"""The greedy evaluation after training (pipeline/evaluation.py): success, steps and the BFS optimum."""
+
+import pytest
+from tensordict.nn import TensorDictModule
+from torch import nn
+
+from envs import EnvConfig
+from pipeline.env_factory import EnvFactory
+from pipeline.evaluation import evaluate_greedy
+
+SMALL = dict(mission_distance=30.0, view_distance=10.0, render=False)
+
+
+class TowardTarget(nn.Module):
+    """Q = -(distance to T_cell after the move): a greedy policy that heads straight for T_cell."""
+
+    def forward(self, target_distance):
+        return -target_distance
+
+
+HEURISTIC = TensorDictModule(TowardTarget(), in_keys=["target_distance"], out_keys=["action_value"])
+
+
+def test_straight_line_policy_is_optimal_where_nothing_is_in_the_way():
+    # The wind farm's turbines are sparse: every decision map's BFS optimum is the straight (Manhattan) route,
+    # which heading for T_cell takes, so each episode succeeds in exactly its optimal number of steps.
+    report = evaluate_greedy(EnvFactory(EnvConfig(domain="plain", **SMALL)), HEURISTIC, world_seed=5, episodes=60)
+    assert report.success_rate == 1.0 and report.unreachable == 0
+    assert report.steps_mean == report.optimal_steps_mean
+    assert report.path_ratio == 1.0
+    assert report.to_dict()["world_seed"] == 5
+
+
+def test_forest_detours_cost_steps_and_no_path_beats_the_optimum():
+    report = evaluate_greedy(EnvFactory(EnvConfig(**SMALL)), HEURISTIC, world_seed=5, episodes=60)
+    assert 0.5 < report.success_rate < 1.0  # trees box the straight line in: some episodes loop to the limit
+    assert report.path_ratio >= 1.0  # a path shorter than the BFS optimum would be a bug in one of them
+    assert report.steps_mean > report.optimal_steps_mean
+
+
+def test_paper_rule_counts_unreachable_targets_and_bad_episode_counts_fail():
+    factory = EnvFactory(EnvConfig(**SMALL, reachable_target=False))
+    report = evaluate_greedy(factory, HEURISTIC, world_seed=5, episodes=60)
+    assert report.unreachable > 0
+    with pytest.raises(ValueError, match="evaluation.episodes must be a positive int; got 0"):
+        evaluate_greedy(factory, HEURISTIC, world_seed=5, episodes=0)
