@@ -42,7 +42,7 @@ class TrainSettings:
     max_episodes: int = 1500
     max_frames: int | None = None
     max_minutes: float | None = None
-    updates_per_batch: int = 8
+    updates_per_batch: int = 4
     warmup_frames: int = 64
     checkpoint_every: int = 25
     log_images_every: int = 50

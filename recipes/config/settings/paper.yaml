@@ -17,5 +17,3 @@ learner:
   epsilon_start: 0.1
   epsilon_anneal_frames: 0
   greedy_masked: false
-train:
-  updates_per_batch: 8

@@ -1,0 +1,36 @@
+"""The agent learns to navigate: DDQN* in grid-only mode reaches the paper's criterion within a fixed budget.
+
+This is the project's learning regression test, the way Tianshou's tests train CartPole to a threshold: the main
+recipe's defaults (reachable T_cell, neighbour sensing, the conv map branch with the visit plane, annealed ε over
+valid moves, a 20 000-transition replay, C = 100) with the image branch off and no rendering, on the default
+forest. Measured on 2 cores (docs/results.md): seeds 0, 1, 2 reach 50 consecutive successful decision maps after
+18 675, 14 560 and 14 996 frames (about 75 s to 3 min), and their greedy policies then succeed on 97 % of an
+unseen forest's decision maps. A change that breaks learning anywhere on the path (env, network, loss, replay,
+collector, loop) fails here.
+"""
+
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+
+from pipeline.train import train
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
+
+GRID_ONLY = ["env.render=false", "algo.image_branch=false", "logger=none", "run.progress=false",
+             "evaluation.episodes=100", "evaluation.max_decision_maps=1", "evaluation.video=false"]
+FRAME_BUDGET = 25_000  # the slowest of three measured seeds needed 18 675
+
+
+def test_grid_only_ddqn_reaches_the_criterion_and_generalises(tmp_path):
+    with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
+        cfg = compose("eddqn_forest", overrides=[*GRID_ONLY, "seed=2", f"train.max_frames={FRAME_BUDGET}",
+                                                 f"run.dir={tmp_path / 'run'}"])
+    t = train(cfg)
+    summary = t.run.read_summary()
+    assert summary["algo"] == "ddqn"
+    assert summary["reached_criterion"], f"best streak {summary['best_streak']} in {summary['env_steps']} frames"
+    assert summary["env_steps_to_criterion"] <= FRAME_BUDGET
+    evaluation = summary["evaluation"]  # the greedy policy (ε = 0) on forest seed 1000, never trained on
+    assert evaluation["success_rate"] >= 0.9, evaluation
+    assert 1.0 <= evaluation["path_ratio"] <= 1.3, evaluation
