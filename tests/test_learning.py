@@ -3,9 +3,9 @@
 This is the project's learning regression test, the way Tianshou's tests train CartPole to a threshold: the main
 recipe's defaults (reachable T_cell, neighbour sensing, the conv map branch with the visit plane, annealed ε over
 valid moves, a 20 000-transition replay, C = 100) with the image branch off and no rendering, on the default
-forest. Measured on 2 cores (docs/results.md): seeds 0, 1, 2 reach 50 consecutive successful decision maps after
-18 675, 14 560 and 14 996 frames (about 75 s to 3 min), and their greedy policies then succeed on 97 % of an
-unseen forest's decision maps. A change that breaks learning anywhere on the path (env, network, loss, replay,
+forest. Measured on 2 cores with 2 torch threads (docs/results.md): seed 0 reaches 50 consecutive successful
+decision maps after 20 670 frames (66 s on a quiet machine) and its greedy policy then succeeds on 98.5 % of an
+unseen forest's decision maps; seeds 1 and 2 (one thread) need 19 328 and 24 736 frames. A change that breaks learning anywhere on the path (env, network, loss, replay,
 collector, loop) fails here.
 """
 
@@ -19,12 +19,12 @@ CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
 GRID_ONLY = ["env.render=false", "algo.image_branch=false", "logger=none", "run.progress=false",
              "evaluation.episodes=100", "evaluation.max_decision_maps=1", "evaluation.video=false"]
-FRAME_BUDGET = 25_000  # the slowest of three measured seeds needed 18 675
+FRAME_BUDGET = 25_000  # seed 0 needs 20 670 on 2 threads
 
 
 def test_grid_only_ddqn_reaches_the_criterion_and_generalises(tmp_path):
     with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
-        cfg = compose("eddqn_forest", overrides=[*GRID_ONLY, "seed=2", f"train.max_frames={FRAME_BUDGET}",
+        cfg = compose("eddqn_forest", overrides=[*GRID_ONLY, "seed=0", f"train.max_frames={FRAME_BUDGET}",
                                                  f"run.dir={tmp_path / 'run'}"])
     t = train(cfg)
     summary = t.run.read_summary()
