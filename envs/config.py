@@ -27,6 +27,7 @@ class EnvConfig:
     world_size: int | None = None  # side of the world (m); None fits T_sa plus a view margin on each side
     mode: str = "computer_vision"  # computer_vision: the UAV teleports from cell to cell; multirotor: it flies
     random_start: bool = True  # every episode is a fresh mission from a random free cell (CV training)
+    maps_per_mission: int = 1  # with random_start: decision maps chained from one random start before the next
     start: tuple[int, int] | None = None  # fixed start cell ŝ (with random_start=False); None: the SW corner
     goal: tuple[int, int] | None = None  # fixed goal cell ĝ; None: d away from ŝ along the NE diagonal
     max_steps: int = 100  # step limit per decision map; running out ends the episode as a failure (truncated)
@@ -55,7 +56,7 @@ class EnvConfig:
         _positive("mission_distance", self.mission_distance)
         if self.mission_distance < 2:
             raise ValueError(f"mission_distance must be at least 2 m; got {self.mission_distance!r}")
-        for name in ("max_steps", "width", "height"):
+        for name in ("max_steps", "width", "height", "maps_per_mission"):
             _positive_int(name, getattr(self, name))
         if self.world_size is not None:
             _positive_int("world_size", self.world_size)

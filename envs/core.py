@@ -156,7 +156,8 @@ class NavigationCore:
         self.time += self.mover.start_mission(self.navigator.position, self.navigator.heading)  # take-off
 
     def reset(self) -> dict[str, np.ndarray]:
-        if self.config.random_start or self._mission_over or self.navigator is None:
+        chained_out = self.navigator is not None and self.navigator.decision_maps >= self.config.maps_per_mission
+        if self._mission_over or self.navigator is None or (self.config.random_start and chained_out):
             self._new_mission()
         else:
             self.navigator.new_decision_map()

@@ -172,3 +172,25 @@ def test_grid_only_mode_never_touches_pybullet():
     assert int(td["pixels"].max()) == 0 and td["depth"].unique().tolist() == [e.config.view_distance]
     assert td["visits"].shape == (20, 10, 10)
     e.close()
+
+
+def test_random_starts_can_chain_decision_maps_into_one_mission():
+    from envs import NavigationCore
+    from envs.config import EnvConfig
+
+    core = NavigationCore(EnvConfig(render=False, maps_per_mission=3, max_steps=5))
+    starts = []
+    for _ in range(6):
+        core.reset()
+        starts.append((core.missions, core.navigator.decision_maps))
+        for a in range(5):  # run the decision map out (or reach T_cell)
+            if core.step(a % 4)[2] or core.navigator.steps >= 5:
+                break
+    # Three decision maps per random start (unless ĝ is reached first, which 5-step maps cannot do here).
+    assert starts == [(1, 1), (1, 2), (1, 3), (2, 1), (2, 2), (2, 3)]
+    paper = NavigationCore(EnvConfig(render=False))  # maps_per_mission=1: a fresh mission every episode
+    paper.reset()
+    paper.reset()
+    assert paper.missions == 2
+    with pytest.raises(ValueError, match="maps_per_mission must be a positive int; got 0"):
+        EnvConfig(maps_per_mission=0)
