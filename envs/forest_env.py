@@ -47,7 +47,7 @@ class ForestEnv(EnvBase):
             depth=Bounded(0.0, cfg.view_distance, shape=(cfg.height, cfg.width), dtype=torch.float32,
                           device=self.device),
             decision_map=Bounded(-1.0, 1.0, shape=(MAP_SIZE, MAP_SIZE), dtype=torch.float32, device=self.device),
-            # Entries into each m̂ cell in this mission (how often a route cell was visited; the visit plane).
+            # Entries into each m̂ cell in this decision map (how often a route cell was visited; the visit plane).
             visits=Unbounded(shape=(MAP_SIZE, MAP_SIZE), dtype=torch.float32, device=self.device),
             action_mask=Binary(n=len(Action), dtype=torch.bool, device=self.device),
             target_distance=Unbounded(shape=(len(Action),), dtype=torch.float32, device=self.device),

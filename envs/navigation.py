@@ -17,8 +17,8 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
   it (the paper's literal rule) about a quarter of the forest's T_cells cannot be reached or are obstacles
   (docs/results.md). The agent still learns of obstacles only through the probe.
   Reaching T_cell ends the decision-map episode; the next m̂ is generated around the new position. M (known
-  obstacles P_o, the route P_r and how often each route cell was entered) persists across decision maps for
-  the whole mission.
+  obstacles P_o and the route P_r) persists across decision maps for the whole mission; how often each cell was
+  entered (the visit plane's input) is counted per decision map.
 - Sensing: with `sense_neighbours` the probe is asked about the four neighbours of each cell the UAV arrives
   at, and the blocked ones are recorded in M ("observed obstacles are initially recorded in m̂"; "any object
   detected within a distance of less than 1 m"); without it only a cell the UAV bumps into is recorded.
@@ -195,6 +195,10 @@ class Navigator:
         self.forward = HEADING_VECTORS[self.heading]
         self.right = np.array([self.forward[1], -self.forward[0]], dtype=np.int64)  # clockwise from forward
         self.steps = 0
+        # Visit counts are the decision map's own (the route P_r stays in M): a mission's long history would
+        # saturate them into states a decision-map episode in training never shows.
+        self.visits[:] = 0
+        self.visits[self._index(self.position)] = 1
         self.decision_maps += 1
         self._choose_target()
 
@@ -286,7 +290,7 @@ class Navigator:
         return out
 
     def visit_map(self) -> np.ndarray:
-        """(10, 10) float32: how many times the UAV has entered each cell of m̂ in this mission (0 off T_sa)."""
+        """(10, 10) float32: how many times the UAV has entered each cell of m̂ in this decision map (0 off T_sa)."""
         inside, _, _ = self._lookup(self.window_cells())
         cells = self.window_cells()
         a = self.area

@@ -5,8 +5,8 @@ recipe's defaults (reachable T_cell, neighbour sensing, the conv map branch with
 valid moves, a 20 000-transition replay, C = 100) with the image branch off and no rendering, on the default
 forest. Measured on 2 cores with 2 torch threads (docs/results.md): seed 0 reaches 50 consecutive successful
 decision maps after 20 670 frames (66 s on a quiet machine) and its greedy policy then succeeds on 98.5 % of an
-unseen forest's decision maps; seeds 1 and 2 (one thread) need 19 328 and 24 736 frames. A change that breaks learning anywhere on the path (env, network, loss, replay,
-collector, loop) fails here.
+unseen forest's decision maps; seeds 1 and 2 (one thread) need 19 328 and 24 736 frames. A change that breaks
+learning anywhere on the path (env, network, loss, replay, collector, loop) fails here.
 """
 
 from pathlib import Path

@@ -205,3 +205,13 @@ def test_env_config_rejects_non_boolean_switches():
     for name in ("reachable_target", "sense_neighbours", "render"):
         with pytest.raises(ValueError, match=f"{name} must be true or false; got 'maybe'"):
             EnvConfig(**{name: "maybe"})
+
+
+def test_visit_counts_restart_with_each_decision_map_while_the_route_persists():
+    nav = make_nav()
+    for a in (F, B, F):  # (2, 2) -> (3, 2) -> (2, 2) -> (3, 2)
+        nav.step(a)
+    nav.new_decision_map()  # e.g. after T_cell: the next m̂ around (3, 2)
+    visits = nav.visit_map()
+    assert visits.sum() == 1 and visits[nav.map_index(nav.position)] == 1
+    assert nav.is_route(np.array([2, 2])) and nav.is_route(np.array([3, 2]))  # M keeps the route
