@@ -28,7 +28,7 @@ train:
   max_episodes: 1500         # the paper's cap of 1 500 iterations, read as decision-map episodes
   max_frames: null           # optional cap on env steps (tests and smoke runs)
   max_minutes: null          # optional cap on wall time (benchmarks/time_to_solve.py)
-  updates_per_batch: 4       # gradient updates after each collected batch (one per 8 frames; 8 measured no better)
+  updates_per_batch: 4       # gradient updates after each collected batch (one per 8 frames; 8: ~10 % fewer frames, 2x the learning time)
   warmup_frames: 64          # updates start once the replay holds this many transitions
   checkpoint_every: 25       # batches between checkpoints (one is also written at the end)
   log_images_every: 50       # batches between decision-map / camera frames sent to the logger
