@@ -25,6 +25,11 @@ WHY_DEFAULT = ("DDQN* is the default: EDDQN's negated bootstrap (Eq. eddqn) valu
                "opponent's move and does not learn to navigate (docs/results.md); algo=eddqn runs it as written")
 
 
+def _fmt(value, spec: str) -> str:
+    """A summary figure, or '-' when the run finished no episode (e.g. a tiny train.max_frames)."""
+    return "-" if value is None else format(value, spec)
+
+
 def first_line(cfg: DictConfig) -> str:
     """What this run trains, with which settings, and why the default algorithm is what it is."""
     name, setting = str(cfg.algo.name), str(cfg.get("setting", "tuned"))
@@ -69,7 +74,8 @@ def run_training_recipe(cfg: DictConfig) -> int:
     print(f"run directory: {run.path}")
     reached = "reached" if summary["reached_criterion"] else "not reached"
     print(f"training: {summary['episodes']} episodes, {summary['completed']} completed, steps avg "
-          f"{summary['steps_avg']:.2f}, reward avg {summary['reward_avg']:.3f}, {summary['env_steps']} env steps, "
+          f"{_fmt(summary['steps_avg'], '.2f')}, reward avg {_fmt(summary['reward_avg'], '.3f')}, "
+          f"{summary['env_steps']} env steps, "
           f"{summary['updates']} updates, {summary['time_s']:.0f} s; criterion "
           f"({summary['success_streak_target']} in a row) {reached}"
           f" (best streak {summary['best_streak']})")
@@ -77,7 +83,8 @@ def run_training_recipe(cfg: DictConfig) -> int:
         e = summary["evaluation"]
         ratio = "-" if e["path_ratio"] is None else f"{e['path_ratio']:.2f}"
         print(f"evaluation (greedy, unseen forest seed {e['world_seed']}): success {e['success_rate']:.1%} over "
-              f"{e['episodes']} decision maps, {e['steps_mean']:.1f} steps vs {e['optimal_steps_mean']:.1f} optimal, "
+              f"{e['episodes']} decision maps, {e['steps_mean']:.1f} steps vs {_fmt(e['optimal_steps_mean'], '.1f')} "
+              "optimal, "
               f"path ratio {ratio}")
     print(f"mission F{report.distance:.0f}: {'success' if report.success else 'failed'} after "
           f"{report.decision_maps} decision maps, {report.steps} steps; obstacles {report.obstacles}, predictions "

@@ -294,7 +294,7 @@ def _log_batch(t: Training, batch, rows: list[dict]) -> None:
                         "train/episode_steps": sum(r["steps"] for r in rows) / len(rows),
                         "train/success_rate": sum(r["success"] for r in rows) / len(rows)})
     t.logger.log_scalars(scalars, step)
-    if t.state["batches"] % t.settings.log_images_every == 1:
+    if (t.state["batches"] - 1) % t.settings.log_images_every == 0:  # the first batch, then every N
         last = batch.reshape(-1)[-1]
         t.logger.log_image("train/decision_map", last["decision_map"].repeat_interleave(8, 0)
                            .repeat_interleave(8, 1).numpy(), step)

@@ -162,3 +162,14 @@ def test_same_seed_gives_identical_metrics(tmp_path):
 
     first, second = metrics("a"), metrics("b")
     assert len(first) >= 6 and first == second
+
+
+def test_a_run_capped_before_any_episode_ends_still_writes_its_summary(tmp_path):
+    # 16 frames of 100-step decision maps: no episode finishes, so there is no average to print.
+    run_dir = tmp_path / "run"
+    proc = run_recipe(*TINY, "env.max_steps=100", "train.max_frames=16", "evaluation.episodes=0",
+                      "evaluation.max_decision_maps=1", "logger=none", f"run.dir={run_dir}")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = json.loads((run_dir / "summary.json").read_text())
+    assert summary["episodes"] == 0 and summary["steps_avg"] is None and "evaluation" not in summary
+    assert "steps avg -, reward avg -" in proc.stdout
