@@ -36,6 +36,8 @@ from enum import IntEnum
 import numpy as np
 from scipy import ndimage
 
+from envs.metrics import shortest_path
+
 MAP_SIZE = 10
 AHEAD, LEFT_SPAN = 5, 4  # m̂ spans forward offsets -4..+5 and right offsets -4..+5
 START_ROW, START_COL = AHEAD, LEFT_SPAN
@@ -213,12 +215,17 @@ class Navigator:
         f, r = int(rel @ self.forward), int(rel @ self.right)
         return -(MAP_SIZE - AHEAD - 1) <= f <= AHEAD and -LEFT_SPAN <= r <= MAP_SIZE - LEFT_SPAN - 1
 
-    def _lookup(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """For an array of cells (..., 2): inside T_sa, known obstacle, on the route."""
+    def _area_index(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For an array of cells (..., 2): inside T_sa, and their indices into M (clipped for cells outside)."""
         a = self.area
         inside = (cells[..., 0] >= a.x0) & (cells[..., 0] <= a.x1) & (cells[..., 1] >= a.y0) & (cells[..., 1] <= a.y1)
         ix = np.clip(cells[..., 0] - a.x0, 0, a.shape[0] - 1)
         iy = np.clip(cells[..., 1] - a.y0, 0, a.shape[1] - 1)
+        return inside, ix, iy
+
+    def _lookup(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For an array of cells (..., 2): inside T_sa, known obstacle, on the route."""
+        inside, ix, iy = self._area_index(cells)
         return inside, inside & self.obstacles[ix, iy], inside & self.route[ix, iy]
 
     def passable(self, free: np.ndarray | None = None) -> np.ndarray:
@@ -250,19 +257,9 @@ class Navigator:
         if not (0 <= goal[0] < MAP_SIZE and 0 <= goal[1] < MAP_SIZE):
             return None
         ok[start] = True
-        dist = np.full((MAP_SIZE, MAP_SIZE), -1, dtype=np.int64)
-        dist[start] = 0
-        frontier = [start]
-        while frontier and dist[goal] < 0:
-            nxt = []
-            for r, c in frontier:
-                for dr, dc in ((1, 0), (-1, 0), (0, 1), (0, -1)):
-                    rr, cc = r + dr, c + dc
-                    if 0 <= rr < MAP_SIZE and 0 <= cc < MAP_SIZE and ok[rr, cc] and dist[rr, cc] < 0:
-                        dist[rr, cc] = dist[r, c] + 1
-                        nxt.append((rr, cc))
-            frontier = nxt
-        return int(dist[goal]) if dist[goal] >= 0 else None
+        # m̂'s rows and columns are grid axes, so the mission metrics' 4-connected A* runs on m̂ as it is.
+        path = shortest_path(~ok, start, goal)
+        return None if path is None else len(path) - 1
 
     def _choose_target(self) -> None:
         cells = self.window_cells().reshape(-1, 2)
@@ -291,11 +288,7 @@ class Navigator:
 
     def visit_map(self) -> np.ndarray:
         """(10, 10) float32: how many times the UAV has entered each cell of m̂ in this decision map (0 off T_sa)."""
-        inside, _, _ = self._lookup(self.window_cells())
-        cells = self.window_cells()
-        a = self.area
-        ix = np.clip(cells[..., 0] - a.x0, 0, a.shape[0] - 1)
-        iy = np.clip(cells[..., 1] - a.y0, 0, a.shape[1] - 1)
+        inside, ix, iy = self._area_index(self.window_cells())
         return np.where(inside, self.visits[ix, iy], 0).astype(np.float32)
 
     def map_index(self, cell: np.ndarray) -> tuple[int, int]:

@@ -29,11 +29,6 @@ IMAGE_FEATURES = 10
 MAP_FEATURES = 100
 """Output of branch M: 100 features (the table's dense layer; the text: the decision map keeps its size)."""
 
-CONCAT_FEATURES = IMAGE_FEATURES + MAP_FEATURES
-"""Concatenated[I, M], 110 in both tables."""
-
-DEFAULT_IN_KEYS = ("image", "decision_map")
-"""The keys envs.default_transforms() writes (docs/architecture.md)."""
 
 
 class ImageBranch(nn.Sequential):

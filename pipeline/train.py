@@ -157,7 +157,7 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
                          anneal_frames=-(-learner_cfg.epsilon_anneal_frames // max(workers, 1)))
     col = cfg.collector
     collector = make_collector(str(col.kind), env_factory, policy, frames_per_batch=int(col.frames_per_batch),
-                               workers=int(col.workers), seed=int(cfg.seed), options=_node(cfg, "collector"))
+                               workers=workers, seed=int(cfg.seed), options=_node(cfg, "collector"))
     logger_cfg = _node(cfg, "logger")
     logger = RunLogger(logger_cfg.get("backend", "none"), run.path, exp_name=run.path.name,
                        config=OmegaConf.to_container(cfg, resolve=True), project=logger_cfg.get("project", "canopy"),

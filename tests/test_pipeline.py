@@ -173,3 +173,17 @@ def test_a_run_capped_before_any_episode_ends_still_writes_its_summary(tmp_path)
     summary = json.loads((run_dir / "summary.json").read_text())
     assert summary["episodes"] == 0 and summary["steps_avg"] is None and "evaluation" not in summary
     assert "steps avg -, reward avg -" in proc.stdout
+
+
+def test_settings_paper_is_learner_config_paper():
+    # The paper's learner values are written twice (hydra's settings/paper.yaml and LearnerConfig.paper());
+    # this keeps the two the same.
+    from hydra import compose, initialize_config_dir
+
+    from modules import LearnerConfig
+    from pipeline.agent import learner_config
+
+    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
+        cfg = compose("eddqn_forest", overrides=["settings=paper"])
+    assert learner_config(cfg) == LearnerConfig.paper()
+    assert cfg.setting == "paper" and cfg.algo.map_branch == "dense" and cfg.env.reachable_target is False
