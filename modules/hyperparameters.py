@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 from modules.precision import PRECISIONS
 
+LOSS_FUNCTIONS = ("l2", "l1", "smooth_l1")  # TorchRL's value losses
+
 
 @dataclass(frozen=True)
 class LearnerConfig:
@@ -67,3 +69,9 @@ class LearnerConfig:
                 raise ValueError(f"{name} must be a positive integer; got {getattr(self, name)}")
         if self.precision not in PRECISIONS:
             raise ValueError(f"learner.precision must be one of {', '.join(PRECISIONS)}; got {self.precision!r}")
+        if not self.lr > 0:  # Adam's own check says "Invalid learning rate" without naming the key
+            raise ValueError(f"lr must be a positive number; got {self.lr!r}")
+        if len(self.betas) != 2 or not all(0.0 <= b < 1.0 for b in self.betas):
+            raise ValueError(f"betas must be two numbers in [0, 1); got {list(self.betas)!r}")
+        if self.loss_function not in LOSS_FUNCTIONS:
+            raise ValueError(f"loss_function must be one of {', '.join(LOSS_FUNCTIONS)}; got {self.loss_function!r}")

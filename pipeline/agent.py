@@ -13,6 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 from envs import EnvConfig
 from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network
 from pipeline.checkpoint import ReplayState, TrainCheckpoint
+from pipeline.config_check import build, check_fields, prefixed
 from pipeline.env_factory import EnvFactory
 from pipeline.replay import NOT_REPLAYED, make_replay_buffer
 from pipeline.run_dir import RunDirectory
@@ -21,15 +22,12 @@ AGENT_COMPONENTS = ("loss", "optimizer", "replay")
 
 
 def learner_config(cfg: DictConfig) -> LearnerConfig:
-    """The `learner:` node as a LearnerConfig; unknown keys fail with the allowed ones named."""
+    """The `learner:` node as a LearnerConfig; unknown keys and wrong types fail with the key named."""
     values = OmegaConf.to_container(cfg.learner, resolve=True) if "learner" in cfg else {}
-    allowed = [f.name for f in fields(LearnerConfig)]
-    unknown = sorted(set(values) - set(allowed))
-    if unknown:
-        raise ValueError(f"unknown learner option(s) {', '.join(unknown)}; allowed: {', '.join(allowed)}")
+    check_fields(LearnerConfig, values, "learner")
     if "betas" in values:
         values["betas"] = tuple(values["betas"])
-    return LearnerConfig(**values)
+    return build(LearnerConfig, values, "learner")
 
 
 NETWORK_KEYS = tuple(f.name for f in fields(NetworkConfig))  # algo.map_branch, algo.image_branch, algo.visit_plane
@@ -38,7 +36,7 @@ NETWORK_KEYS = tuple(f.name for f in fields(NetworkConfig))  # algo.map_branch, 
 def network_config(cfg: DictConfig) -> NetworkConfig:
     """The network fields of the `algo:` node (map_branch, image_branch, visit_plane) as a NetworkConfig."""
     algo = OmegaConf.to_container(cfg.algo, resolve=True) if "algo" in cfg else {}
-    return NetworkConfig(**{k: algo[k] for k in NETWORK_KEYS if k in algo})
+    return build(NetworkConfig, {k: algo[k] for k in NETWORK_KEYS if k in algo}, "algo")
 
 
 def not_replayed(q_net: torch.nn.Module) -> tuple:
@@ -54,7 +52,11 @@ def env_config(cfg: DictConfig) -> EnvConfig:
     """The `env:` node as an EnvConfig (its `weather` key belongs to the transforms, see `env_factory`)."""
     values = OmegaConf.to_container(cfg.env, resolve=True) if "env" in cfg else {}
     values.pop("weather", None)
-    return EnvConfig.from_dict(values)
+    check_fields(EnvConfig, values, "env")
+    try:
+        return EnvConfig.from_dict(values)
+    except ValueError as err:
+        raise ValueError(prefixed(str(err), "env", [f.name for f in fields(EnvConfig)])) from None
 
 
 def env_factory(cfg: DictConfig, extra_transforms: tuple = ()) -> EnvFactory:
@@ -97,8 +99,11 @@ def build_agent(cfg: DictConfig, device: torch.device | str = "cpu") -> Agent:
 
 
 def load_agent(run_dir: str | Path) -> tuple[RunDirectory, Agent]:
-    """The agent saved in `run_dir/checkpoint` (a training run or a mission directory), on the CPU."""
+    """The agent saved in `run_dir/checkpoint` (a training run or a mission directory), on the CPU.
+
+    Read-only: the checkpoint is verified against its checksums and never written (a run still training may
+    hold the directory); checkpoints of an earlier canopy without checksums are read from a temporary copy."""
     run = RunDirectory.existing(run_dir, key="checkpoint")
     agent = build_agent(OmegaConf.load(run.path / "config.yaml"))
-    agent.checkpoint(run.checkpoint_dir).load(components=AGENT_COMPONENTS)
+    agent.checkpoint(run.checkpoint_dir).load(components=AGENT_COMPONENTS, allow_legacy=True)
     return run, agent

@@ -71,6 +71,25 @@ def collector_options(kind: str, options: Mapping[str, Any] | None) -> dict[str,
     return out
 
 
+def check_collector(kind: str, workers: int, frames_per_batch: int, options: Mapping[str, Any] | None = None,
+                    ) -> dict[str, Any]:
+    """Every collector setting checked (before a run directory is made); returns the kind's options."""
+    if kind not in COLLECTOR_KINDS:
+        raise ValueError(f"collector.kind must be one of {', '.join(COLLECTOR_KINDS)}; got {kind!r}")
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValueError(f"collector.workers must be a positive int; got {workers!r}")
+    if isinstance(frames_per_batch, bool) or not isinstance(frames_per_batch, int) or frames_per_batch < 1:
+        raise ValueError(f"collector.frames_per_batch must be a positive int; got {frames_per_batch!r}")
+    opts = collector_options(kind, options)
+    if kind == "single" and workers != 1:
+        raise ValueError(f"collector=single runs one env; got collector.workers={workers} "
+                         "(use collector=multi_sync or multi_async)")
+    if (kind in SYNC_KINDS or opts.get("sync")) and frames_per_batch % workers:
+        raise ValueError(f"collector.frames_per_batch ({frames_per_batch}) must be a multiple of collector.workers "
+                         f"({workers}) when every batch stacks all workers")
+    return opts
+
+
 def make_collector(kind: str, env_factory: Callable[[], EnvBase], policy: TensorDictModuleBase, *,
                    frames_per_batch: int, workers: int = 1, seed: int = 0,
                    options: Mapping[str, Any] | None = None):
@@ -80,25 +99,18 @@ def make_collector(kind: str, env_factory: Callable[[], EnvBase], policy: Tensor
     and seeds it (and torch's generator there) with `worker_seed(seed, i)`, so a run is reproducible for a given
     kind and worker count. `options` are the rest of the config's collector node (see `OPTIONS` and
     recipes/config/collector/*.yaml).
+
+    Resume is exact only for `single`: the checkpoint then holds its env's record and carrier
+    (pipeline/env_replay.py). Workers of the other kinds live in other processes; a resumed run starts them
+    afresh from the run's seed, so the learner continues exactly but the episodes in progress are dropped and
+    the data collected afterwards differs from an uninterrupted run's.
     """
-    if kind not in COLLECTOR_KINDS:
-        raise ValueError(f"collector.kind must be one of {', '.join(COLLECTOR_KINDS)}; got {kind!r}")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"collector.workers must be a positive int; got {workers!r}")
-    if isinstance(frames_per_batch, bool) or not isinstance(frames_per_batch, int) or frames_per_batch < 1:
-        raise ValueError(f"collector.frames_per_batch must be a positive int; got {frames_per_batch!r}")
-    opts = collector_options(kind, options)
+    opts = check_collector(kind, workers, frames_per_batch, options)
     if kind == "single":
-        if workers != 1:
-            raise ValueError(f"collector=single runs one env; got collector.workers={workers} "
-                             "(use collector=multi_sync or multi_async)")
         collector = Collector(env_factory, policy, frames_per_batch=frames_per_batch, total_frames=-1, device="cpu",
                               storing_device="cpu")
         collector.set_seed(seed)
         return collector
-    if (kind in SYNC_KINDS or opts.get("sync")) and frames_per_batch % workers:
-        raise ValueError(f"collector.frames_per_batch ({frames_per_batch}) must be a multiple of collector.workers "
-                         f"({workers}) when every batch stacks all workers")
     args = (env_factory, policy)
     sizes = dict(frames_per_batch=frames_per_batch, workers=workers, seed=seed)
     if kind in ("multi_sync", "multi_async"):
@@ -113,4 +125,4 @@ def make_collector(kind: str, env_factory: Callable[[], EnvBase], policy: Tensor
     return GuardedCollector(backend, policy, sync_every=opts["sync_every"], timeout_s=float(opts["timeout_s"]))
 
 
-__all__ = ["COLLECTOR_KINDS", "OPTIONS", "CollectorError", "collector_options", "make_collector"]
+__all__ = ["COLLECTOR_KINDS", "OPTIONS", "CollectorError", "check_collector", "collector_options", "make_collector"]

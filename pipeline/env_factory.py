@@ -4,15 +4,18 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from torchrl.envs import InitTracker, RewardSum, StepCounter, Transform, TransformedEnv
+from torchrl.envs import InitTracker, RewardSum, StepCounter, Transform
 
 from envs import EnvConfig, ForestEnv, default_transforms
 from envs.weather import Weather, weather_from_name
+from pipeline.env_replay import RecordedEnv
 
 
-class WeatherSeededEnv(TransformedEnv):
+class WeatherSeededEnv(RecordedEnv):
     """`TransformedEnv.set_seed` seeds only the base env; here the weather's particles follow the same seed, so
-    that every collector worker (TorchRL seeds worker i from the run's seed) draws its own particle fields."""
+    that every collector worker (TorchRL seeds worker i from the run's seed) draws its own particle fields.
+
+    It records the current mission for an exact resume (pipeline/env_replay.py)."""
 
     def set_seed(self, seed: int | None = None, static_seed: bool = False) -> int | None:
         if seed is not None:
@@ -40,7 +43,7 @@ class EnvFactory:
     def __post_init__(self) -> None:
         weather_from_name(self.weather)  # an unknown name fails here, in the main process, with the allowed ones
 
-    def __call__(self) -> TransformedEnv:
+    def __call__(self) -> WeatherSeededEnv:
         env = WeatherSeededEnv(ForestEnv(self.env))
         if self.weather != "none":
             env.append_transform(weather_from_name(self.weather, seed=self.weather_seed))

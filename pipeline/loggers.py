@@ -3,10 +3,17 @@
 wandb never blocks on a login here: `mode: offline` writes the run under `<run dir>/wandb`, to be uploaded later
 with `wandb sync <run dir>/wandb/offline-run-*`; `logger.mode=online` logs live where the network allows it.
 Images and videos go through the backend's own experiment object where TorchRL's loggers have no call for them.
+
+A resumed run continues its logger where its checkpoint was written (`resume_step`, the frames then): the same
+wandb run (`run_id`, kept in the checkpoint), the CSV logger's files cut back to that step before it appends
+again, tensorboard's events after it purged. What the killed run logged past its checkpoint is logged again,
+with the same values (a resume is exact, pipeline/env_replay.py); wandb, which cannot forget, shows those points
+twice.
 """
 
 from __future__ import annotations
 
+import csv
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -14,40 +21,57 @@ from pathlib import Path
 import numpy as np
 
 LOGGER_BACKENDS = ("wandb", "csv", "tensorboard", "none")
+LOGGER_MODES = ("offline", "online")
+LOGGER_OPTIONS = ("backend", "project", "mode")
+
+
+def check_logger(node: Mapping) -> None:
+    """The `logger:` node's keys and values (before a run directory is made)."""
+    unknown = sorted(set(node) - set(LOGGER_OPTIONS))
+    if unknown:
+        raise ValueError(f"unknown logger option(s) {', '.join(unknown)}; allowed: {', '.join(LOGGER_OPTIONS)}")
+    backend = node.get("backend", "none")
+    if backend not in LOGGER_BACKENDS:
+        raise ValueError(f"logger.backend must be one of {', '.join(LOGGER_BACKENDS)}; got {backend!r}")
+    if node.get("mode", "offline") not in LOGGER_MODES:
+        raise ValueError(f"logger.mode must be one of {', '.join(LOGGER_MODES)}; got {node.get('mode')!r}")
+    if not isinstance(node.get("project", "canopy"), str):
+        raise ValueError(f"logger.project must be a string; got {node.get('project')!r}")
+    if backend == "tensorboard":
+        try:
+            import tensorboard  # noqa: F401
+        except ImportError as err:
+            raise ValueError("logger=tensorboard needs the tensorboard package: pip install tensorboard") from err
 
 
 class RunLogger:
     """A TorchRL logger (or none) with the few calls the training loop needs."""
 
     def __init__(self, backend: str, run_dir: Path, exp_name: str, config: Mapping | None = None,
-                 project: str = "canopy", mode: str = "offline") -> None:
-        if backend not in LOGGER_BACKENDS:
-            raise ValueError(f"logger.backend must be one of {', '.join(LOGGER_BACKENDS)}; got {backend!r}")
+                 project: str = "canopy", mode: str = "offline", run_id: str | None = None,
+                 resume_step: int | None = None) -> None:
+        check_logger({"backend": backend, "project": project, "mode": mode})
         self.backend = backend
         self.run_dir = Path(run_dir)
         self.logger = None
         if backend == "wandb":
-            if mode not in ("offline", "online"):
-                raise ValueError(f"logger.mode must be one of offline, online; got {mode!r}")
             os.environ.setdefault("WANDB_SILENT", "true")
             if mode == "offline":
                 os.environ["WANDB_MODE"] = "offline"
             from torchrl.record.loggers import WandbLogger
 
-            self.logger = WandbLogger(exp_name, offline=mode == "offline", save_dir=str(self.run_dir),
+            # TorchRL opens it with resume="allow": the same id continues the same wandb run.
+            self.logger = WandbLogger(exp_name, offline=mode == "offline", save_dir=str(self.run_dir), id=run_id,
                                       project=project, config=dict(config or {}), log_env_packages=False)
         elif backend == "csv":
             from torchrl.record.loggers import CSVLogger
 
+            if resume_step is not None:
+                _cut_csv_logs(self.run_dir / "csv_logs" / exp_name / "scalars", resume_step)
             self.logger = CSVLogger(exp_name, log_dir=str(self.run_dir / "csv_logs"))
         elif backend == "tensorboard":
-            try:
-                import tensorboard  # noqa: F401
-            except ImportError as err:
-                raise ValueError("logger=tensorboard needs the tensorboard package: pip install tensorboard") from err
-            from torchrl.record.loggers import TensorboardLogger
-
-            self.logger = TensorboardLogger(exp_name, log_dir=str(self.run_dir / "tb_logs"))
+            self.logger = _tensorboard_logger(exp_name, str(self.run_dir / "tb_logs"),
+                                              None if resume_step is None else resume_step + 1)
 
     def log_scalars(self, values: Mapping[str, float], step: int) -> None:
         if self.logger is None:
@@ -78,6 +102,36 @@ class RunLogger:
     def finish(self) -> None:
         if self.backend == "wandb":
             self.logger.experiment.finish()
+
+
+def _cut_csv_logs(scalars: Path, step: int) -> None:
+    """Keep the rows of TorchRL's CSV logger files (`step,value`) up to `step`: a resume logs the rest again."""
+    for path in sorted(scalars.rglob("*.csv")) if scalars.is_dir() else ():
+        with open(path, newline="") as f:
+            rows = [r for r in csv.reader(f) if r and _step_of(r) <= step]
+        tmp = path.with_name(f".{path.name}.tmp")
+        with open(tmp, "w", newline="") as f:
+            f.writelines(",".join(r) + "\n" for r in rows)
+        os.replace(tmp, path)
+
+
+def _step_of(row: list[str]) -> float:
+    try:
+        return float(row[0])
+    except ValueError:
+        return float("inf")
+
+
+def _tensorboard_logger(exp_name: str, log_dir: str, purge_step: int | None):
+    """TorchRL's TensorboardLogger whose SummaryWriter purges the events from `purge_step` on (a resume)."""
+    from torch.utils.tensorboard import SummaryWriter
+    from torchrl.record.loggers import TensorboardLogger
+
+    class ResumedTensorboardLogger(TensorboardLogger):
+        def _create_experiment(self) -> SummaryWriter:
+            return SummaryWriter(log_dir=os.path.join(self.log_dir, self.exp_name), purge_step=purge_step)
+
+    return ResumedTensorboardLogger(exp_name, log_dir=log_dir)
 
 
 def _to_uint8(image: np.ndarray) -> np.ndarray:

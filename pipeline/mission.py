@@ -17,6 +17,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.envs import ExplorationType, set_exploration_type
+from tqdm import tqdm
 
 from envs import Outcome
 from envs.metrics import path_length, shortest_path_length, spl
@@ -108,11 +109,13 @@ class MissionReport:
 
 def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distance: float = 100.0,
                 max_decision_maps: int = 60, seed: int = 0, learner=None, replay=None,
-                sequence_length: int | None = None, frames: list | None = None) -> MissionReport:
+                sequence_length: int | None = None, frames: list | None = None, progress: bool = False,
+                label: str | None = None) -> MissionReport:
     """Fly one mission; `frames`, when a list, receives the camera frames for a video.
 
     With `learner` and `replay`, each finished decision map goes to the replay and one mini-batch update follows
-    (DRQN*: slices of `sequence_length`).
+    (DRQN*: slices of `sequence_length`). `progress` draws a bar over the decision maps (a 400 m multirotor
+    mission takes minutes), named `label` (default `mission F<distance>`).
     """
     if max_decision_maps < 1:
         raise ValueError(f"max_decision_maps must be a positive int; got {max_decision_maps!r}")
@@ -125,7 +128,9 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
     report.route.append(report.start)
     map_steps, map_reward = 0, 0.0
     episode: list[TensorDictBase] = []
-    with set_exploration_type(ExplorationType.RANDOM):
+    bar = tqdm(total=max_decision_maps, desc=label or f"mission F{distance:.0f}", unit="map",
+               disable=not progress, dynamic_ncols=True)
+    with bar, set_exploration_type(ExplorationType.RANDOM):
         while True:
             with torch.no_grad():
                 td = policy(td)
@@ -149,6 +154,8 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
             episode.append(out.exclude(*NOT_REPLAYED))
             if bool(nxt["done"]):
                 report.decision_maps += 1
+                bar.update(1)
+                bar.set_postfix(steps=report.steps, obstacles=report.obstacles)
                 report.steps_per_map.append(map_steps)
                 report.reward_per_map.append(map_reward)
                 map_steps, map_reward = 0, 0.0

@@ -8,10 +8,11 @@ import sys
 from omegaconf import DictConfig
 
 from modules import make_policy
+from pipeline.checkpoint import TrainingDiverged
 from pipeline.collector_guard import CollectorError
 from pipeline.mission import run_mission
 from pipeline.plots import route_map, training_curves, write_gif
-from pipeline.train import train
+from pipeline.train import Training, train
 
 
 def command_line_overrides() -> list[str]:
@@ -38,17 +39,28 @@ def first_line(cfg: DictConfig) -> str:
 
 
 def run_training_recipe(cfg: DictConfig) -> int:
+    """Train, then fly the evaluation mission and report; the run directory stays locked until the end."""
     if not cfg.get("resume"):
         print(first_line(cfg), flush=True)
     try:
         t = train(cfg, command_line_overrides())
-    except ValueError as err:  # configuration and checkpoint problems: one line, no traceback
+    except ValueError as err:  # configuration, checkpoint and run-directory problems: one line, no traceback
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
     except CollectorError as err:  # a collector worker died or hung; its workers are already torn down
         print(f"error: {err} (the last checkpoint is untouched: continue with resume=<run directory>)",
               file=sys.stderr)
         sys.exit(3)
+    except TrainingDiverged as err:  # NaN/inf loss or weights: the last good checkpoint was not overwritten
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(3)
+    try:
+        return _report(t)
+    finally:
+        t.close()
+
+
+def _report(t: Training) -> int:
     run, summary = t.run, t.run.read_summary()
     training_curves(t.run.read_metrics(), run.path / "training_curves.png")
 
@@ -62,7 +74,8 @@ def run_training_recipe(cfg: DictConfig) -> int:
     report = run_mission(t.env_factory, policy, distance=float(ev.mission_distance),
                          max_decision_maps=int(ev.max_decision_maps), seed=int(t.cfg.seed),
                          learner=t.learner if ev.learn else None, replay=t.replay if ev.learn else None,
-                         sequence_length=t.sequence_length, frames=frames)
+                         sequence_length=t.sequence_length, frames=frames, progress=bool(t.cfg.run.progress),
+                         label=f"evaluation mission F{float(ev.mission_distance):.0f}")
     route_map(report, report.truth, run.path / "mission_route.png")
     (run.path / "mission.json").write_text(json.dumps(report.to_dict(), indent=2) + "\n")
     if frames:
@@ -89,5 +102,6 @@ def run_training_recipe(cfg: DictConfig) -> int:
     print(f"mission F{report.distance:.0f}: {'success' if report.success else 'failed'} after "
           f"{report.decision_maps} decision maps, {report.steps} steps; obstacles {report.obstacles}, predictions "
           f"{report.predictions}, corrections {report.corrections}, random {report.random}")
-    print(f"files: {', '.join(sorted(p.name for p in run.path.iterdir()))}")
+    names = sorted(p.name for p in run.path.iterdir() if not p.name.startswith("."))  # not the lock file
+    print(f"files: {', '.join(names)}")
     return 0

@@ -1,14 +1,23 @@
 """A run directory: resolved config, metrics.csv (one row per decision-map episode), summary.json, checkpoints, plots.
 
 Reports read run directories, never live objects, so any run (local or distributed) can be tabulated again.
+
+A run directory has one writer: the process that created or resumed it holds an OS lock on `<run>/.lock`
+(`RunLock`, a POSIX record lock: the kernel drops it when the process exits, `kill -9` included, and tells a
+second writer the owner's pid). A second writer is refused with one line and writes nothing; readers (missions,
+traces, reports) never lock.
 """
 
 from __future__ import annotations
 
 import csv
 import datetime as dt
+import errno
+import fcntl
 import json
 import os
+import struct
+import sys
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 
@@ -17,31 +26,118 @@ METRIC_FIELDS = ("episode", "frames", "updates", "steps", "reward", "success", "
 """Columns of metrics.csv. Everything but `wall_time` is a function of the seed (see the determinism test)."""
 
 
+class RunDirectoryBusy(ValueError):
+    """Another live process writes into this run directory."""
+
+
+LOCK_NAME = ".lock"
+_HELD: dict[str, RunLock] = {}  # POSIX locks belong to the process: one RunLock per directory and process
+
+
+class RunLock:
+    """An exclusive lock on `<directory>/.lock`, held until `release` or the end of the process."""
+
+    def __init__(self, directory: Path, fd: int) -> None:
+        self.directory, self.fd = directory, fd
+
+    @classmethod
+    def acquire(cls, directory: Path, key: str) -> RunLock:
+        real = os.path.realpath(directory)
+        if real in _HELD:
+            raise RunDirectoryBusy(f"{key}={str(directory)!r} is already in use by this process (pid {os.getpid()})")
+        fd = os.open(directory / LOCK_NAME, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.lockf(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as err:
+            owner = _lock_owner(fd)
+            os.close(fd)
+            if err.errno not in (errno.EACCES, errno.EAGAIN):
+                raise
+            who = f"pid {owner}" if owner else "another process"
+            raise RunDirectoryBusy(f"{key}={str(directory)!r} is in use by {who}, which is writing into it; wait for "
+                                   "it to finish or stop it (nothing was changed)") from None
+        lock = _HELD[real] = cls(directory, fd)
+        return lock
+
+    def release(self) -> None:
+        if self.fd < 0:
+            return
+        try:
+            fcntl.lockf(self.fd, fcntl.LOCK_UN)
+        finally:
+            os.close(self.fd)
+            self.fd = -1
+            _HELD.pop(os.path.realpath(self.directory), None)
+
+
+def _lock_owner(fd: int) -> int | None:
+    """The pid holding a conflicting lock on `fd` (fcntl F_GETLK), where the platform's struct flock is known."""
+    if not sys.platform.startswith("linux"):
+        return None
+    layout = "hhqqi"  # struct flock: l_type, l_whence, l_start, l_len (64-bit off_t), l_pid
+    try:
+        reply = fcntl.fcntl(fd, fcntl.F_GETLK, struct.pack(layout + "4x", fcntl.F_WRLCK, os.SEEK_SET, 0, 0, 0))
+    except OSError:
+        return None
+    kind, _, _, _, pid = struct.unpack(layout, reply[:struct.calcsize(layout)])
+    return pid if kind != fcntl.F_UNLCK and pid > 0 else None
+
+
 class RunDirectory:
     def __init__(self, path: str | os.PathLike) -> None:
         self.path = Path(path)
+        self._lock: RunLock | None = None
 
     @classmethod
-    def create(cls, root: str | os.PathLike, algo: str, seed: int, explicit: str | None = None) -> RunDirectory:
+    def create(cls, root: str | os.PathLike, algo: str, seed: int, explicit: str | None = None,
+               key: str = "run.dir") -> RunDirectory:
+        """A new run directory, locked by this process; an explicit one must not hold a run already."""
         if explicit:
-            path = Path(explicit)
-        else:
-            stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-            path = Path(root) / f"{stamp}-{algo}-{seed}"
-            suffix = 1
-            while path.exists():  # two runs in the same second
-                path = Path(root) / f"{stamp}-{algo}-{seed}-{suffix}"
+            run = cls(explicit)
+            run.path.mkdir(parents=True, exist_ok=True)
+            run.lock(key)
+            if run.holds_run():
+                run.release()
+                raise ValueError(f"{key}={str(explicit)!r} already holds a run; continue it with resume={explicit} "
+                                 f"or choose another {key} (nothing was changed)")
+            return run
+        stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        Path(root).mkdir(parents=True, exist_ok=True)
+        suffix = 0
+        while True:  # mkdir without exist_ok: two runs started in the same second get two directories
+            path = Path(root) / (f"{stamp}-{algo}-{seed}" + (f"-{suffix}" if suffix else ""))
+            try:
+                path.mkdir()
+                break
+            except FileExistsError:
                 suffix += 1
-        path.mkdir(parents=True, exist_ok=True)
-        return cls(path)
+        run = cls(path)
+        run.lock(key)
+        return run
 
     @classmethod
-    def existing(cls, path: str | os.PathLike, key: str = "resume") -> RunDirectory:
-        """An earlier run directory; `key` is the config key that named it, for the error."""
+    def existing(cls, path: str | os.PathLike, key: str = "resume", lock: bool = False) -> RunDirectory:
+        """An earlier run directory; `key` is the config key that named it, for the error. With `lock`, this
+        process becomes its only writer (a resume)."""
         run = cls(path)
         if not (run.path / "config.yaml").is_file():
             raise ValueError(f"{key}={str(path)!r} is not a canopy run directory (no config.yaml in it)")
+        if lock:
+            run.lock(key)
         return run
+
+    def lock(self, key: str = "run.dir") -> None:
+        if self._lock is None:
+            self._lock = RunLock.acquire(self.path, key)
+
+    def release(self) -> None:
+        """Give up the lock (the process's exit does it too)."""
+        if self._lock is not None:
+            self._lock.release()
+            self._lock = None
+
+    def holds_run(self) -> bool:
+        return any((self.path / name).exists() for name in ("config.yaml", "metrics.csv", "checkpoint"))
 
     # --- files ----------------------------------------------------------------------------------------------
     @property

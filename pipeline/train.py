@@ -11,7 +11,10 @@ more plainly as ten lines of loop than as hooks registered at five points of a t
 from __future__ import annotations
 
 import copy
+import math
+import shutil
 import time
+import uuid
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 
@@ -22,14 +25,18 @@ from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
 from envs import EnvConfig
+from envs.weather import weather_from_name
 from modules import LearnerConfig, check_algo, make_policy
 from pipeline.agent import build_agent, env_config, learner_config, network_config, not_replayed
-from pipeline.checkpoint import EnvRNG, TrainCheckpoint
-from pipeline.collectors import make_collector
+from pipeline.checkpoint import TrainCheckpoint, TrainingDiverged
+from pipeline.collectors import check_collector, make_collector
+from pipeline.config_check import build as build_settings
+from pipeline.config_check import check_value, unknown_keys
 from pipeline.env_factory import EnvFactory
+from pipeline.env_replay import CollectorState
 from pipeline.episodes import EpisodeTracker, finished_episodes
 from pipeline.evaluation import evaluate_greedy
-from pipeline.loggers import RunLogger
+from pipeline.loggers import RunLogger, check_logger
 from pipeline.replay import as_sequences
 from pipeline.run_dir import RunDirectory
 
@@ -61,12 +68,47 @@ class TrainSettings:
                 raise ValueError(f"train.{f.name} must be an int >= {minimum}; got {value!r}")
 
 
+@dataclass(frozen=True)
+class EvaluationSettings:
+    """The `evaluation:` node: the greedy evaluation after training and the evaluation mission."""
+
+    episodes: int = 200
+    world_seed: int | None = None
+    mission_distance: float = 100.0
+    max_decision_maps: int = 60
+    correction: bool = True
+    learn: bool = False
+    video: bool = True
+
+    def __post_init__(self) -> None:
+        if self.episodes < 0:
+            raise ValueError(f"episodes must be an int >= 0; got {self.episodes!r}")
+        if self.mission_distance < 2:
+            raise ValueError(f"mission_distance must be a number of metres >= 2; got {self.mission_distance!r}")
+        if self.max_decision_maps < 1:
+            raise ValueError(f"max_decision_maps must be an int >= 1; got {self.max_decision_maps!r}")
+
+
+@dataclass(frozen=True)
+class RunSettings:
+    """The `run:` node: where run directories go, and whether progress bars are drawn."""
+
+    root: str = "runs"
+    dir: str | None = None
+    progress: bool = True
+
+
+TOP_LEVEL_KEYS = ("algo", "collector", "device", "env", "evaluation", "learner", "logger", "resume", "run", "seed",
+                  "setting", "train")
+ALGO_KEYS = ("name", "recurrent", "map_branch", "image_branch", "visit_plane")
+
+
 def resolve_device(name: str) -> torch.device:
     if name == "auto":
         return torch.device("cuda" if torch.cuda.is_available() else "cpu")
     try:
         device = torch.device(name)
-    except RuntimeError as err:
+    except (RuntimeError, TypeError) as err:
         raise ValueError(f"device must be auto, cpu, cuda or cuda:N; got {name!r}") from err
     if device.type == "cuda" and not torch.cuda.is_available():
         raise ValueError(f"device={name!r} but no CUDA device is available; use device=auto or cpu")
@@ -103,19 +145,42 @@ class Training:
     not_replayed: tuple = ()  # keys the replay leaves out (pipeline.agent.not_replayed)
     evaluation: object = None  # the greedy evaluation after training (pipeline.evaluation.Evaluation)
 
+    def close(self) -> None:
+        """Give up the run directory's lock once nothing more is written into it."""
+        self.run.release()
+
 
 def validate(cfg: DictConfig) -> tuple[str, EnvConfig, LearnerConfig, TrainSettings]:
-    """Check every value the run depends on before anything is built; errors name the value and the range."""
+    """Check every value the run depends on before anything is built or written: each error is one line naming
+    the key, the value and what is allowed (types as much as ranges, unknown keys, missing values)."""
+    missing = sorted(k for k in cfg if OmegaConf.is_missing(cfg, k))
+    if missing:
+        raise ValueError(f"{missing[0]} has no value: give it on the command line ({missing[0]}=...)")
+    unknown_keys("", cfg, TOP_LEVEL_KEYS)
+    for key, hint in (("seed", int), ("device", str), ("setting", str), ("resume", str | None)):
+        if key in cfg:
+            check_value(key, cfg[key], hint)
+    resolve_device(str(cfg.device))
+    unknown_keys("algo", _node(cfg, "algo"), ALGO_KEYS)
+    check_value("algo.name", cfg.algo.get("name"), str)
     algo = check_algo(str(cfg.algo.name))
-    settings = TrainSettings(**_node(cfg, "train"))
-    if isinstance(cfg.seed, bool) or not isinstance(cfg.seed, int):
-        raise ValueError(f"seed must be an int; got {cfg.seed!r}")
+    check_value("algo.recurrent", cfg.algo.get("recurrent", False), bool)
+    settings = build_settings(TrainSettings, _node(cfg, "train"), "train")
     network_config(cfg)  # algo.map_branch, algo.image_branch, algo.visit_plane
     env = env_config(cfg)
-    episodes = cfg.get("evaluation", {}).get("episodes", 0)
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 0:
-        raise ValueError(f"evaluation.episodes must be an int >= 0; got {episodes!r}")
-    return algo, env, learner_config(cfg), settings
+    weather = cfg.env.get("weather", "none") if "env" in cfg else "none"
+    check_value("env.weather", weather, str)
+    try:
+        weather_from_name(weather)
+    except ValueError as err:
+        raise ValueError(f"env.{err}") from None
+    learner = learner_config(cfg)
+    build_settings(EvaluationSettings, _node(cfg, "evaluation"), "evaluation")
+    build_settings(RunSettings, _node(cfg, "run"), "run")
+    col = _node(cfg, "collector")
+    check_collector(col.get("kind", "single"), col.get("workers", 1), col.get("frames_per_batch", 32), col)
+    check_logger(_node(cfg, "logger"))
+    return algo, env, learner, settings
 
 
 RESUMABLE_GROUPS = ("algo", "env", "collector", "logger")
@@ -134,17 +199,41 @@ def resumed_config(run: RunDirectory, overrides: Sequence[str] = ()) -> DictConf
 
 
 def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
-    """Everything from one config; with `resume`, the run's saved config plus the dotted `overrides`."""
-    if cfg.get("resume"):
-        run = RunDirectory.existing(cfg.resume)
-        cfg = resumed_config(run, overrides)
+    """Everything from one config; with `resume`, the run's saved config plus the dotted `overrides`.
+
+    Nothing is written before the whole config has been checked; a new run directory, or the resumed one, is
+    then locked by this process (pipeline/run_dir.py) until `Training.close` or the process ends."""
+    resume = cfg.get("resume") if "resume" in cfg and not OmegaConf.is_missing(cfg, "resume") else None
+    if resume:
+        check_value("resume", resume, str)
+        cfg = resumed_config(RunDirectory.existing(resume), overrides)
     algo, env_cfg, learner_cfg, settings = validate(cfg)
     device = resolve_device(str(cfg.device))
-    if not cfg.get("resume"):
+    if resume:
+        run = RunDirectory.existing(resume, lock=True)
+    else:
         run = RunDirectory.create(cfg.run.root, algo, int(cfg.seed), cfg.run.get("dir"))
-        run.write_config(OmegaConf.to_yaml(cfg, resolve=True))
-    torch.manual_seed(int(cfg.seed))
+    try:
+        if not resume:
+            run.write_config(OmegaConf.to_yaml(cfg, resolve=True))
+        return _build(cfg, run, algo, learner_cfg, settings, device, bool(resume))
+    except BaseException:
+        if not resume:
+            _discard(run)
+        run.release()
+        raise
 
+
+def _discard(run: RunDirectory) -> None:
+    """Remove a run directory this process just made and that holds nothing but its start (config, lock, logs)."""
+    scaffolding = {"config.yaml", ".lock", "wandb", "csv_logs", "tb_logs"}
+    if run.path.is_dir() and {p.name for p in run.path.iterdir()} <= scaffolding:
+        shutil.rmtree(run.path, ignore_errors=True)
+
+
+def _build(cfg: DictConfig, run: RunDirectory, algo: str, learner_cfg: LearnerConfig, settings: TrainSettings,
+           device: torch.device, resume: bool) -> Training:
+    torch.manual_seed(int(cfg.seed))
     agent = build_agent(cfg, device)
     q_net, learner, replay, env_factory = agent.q_net, agent.learner, agent.replay, agent.env_factory
     sequence_length, action_spec = agent.sequence_length, agent.action_spec
@@ -158,27 +247,38 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
     col = cfg.collector
     collector = make_collector(str(col.kind), env_factory, policy, frames_per_batch=int(col.frames_per_batch),
                                workers=workers, seed=int(cfg.seed), options=_node(cfg, "collector"))
-    logger_cfg = _node(cfg, "logger")
-    logger = RunLogger(logger_cfg.get("backend", "none"), run.path, exp_name=run.path.name,
-                       config=OmegaConf.to_container(cfg, resolve=True), project=logger_cfg.get("project", "canopy"),
-                       mode=logger_cfg.get("mode", "offline"))
     tracker = EpisodeTracker(settings.success_streak)
     state = {"frames": 0, "updates": 0, "batches": 0, "wall_time": 0.0, "collect_time": 0.0, "learn_time": 0.0,
              "solved_at_frames": None, "solved_at_updates": None, "target_counter": 0, "loss": None,
-             "q_mean": None, "tracker": tracker.state_dict()}
+             "q_mean": None, "tracker": tracker.state_dict(), "logger_run_id": uuid.uuid4().hex[:16]}
+    single = str(col.kind) == "single"
     extra = dict(trainer_state=state, rng=GlobalRNGState())
-    if str(col.kind) == "single":
-        extra["env_rng"] = EnvRNG(collector.env)
+    if single:  # the env, the episode in progress and the ε schedule: an exact resume (pipeline/env_replay.py)
+        extra.update(collector=CollectorState(collector), explorer=explorer(policy))
     checkpoint = agent.checkpoint(run.checkpoint_dir, **extra)
+    if resume:
+        checkpoint.repair()
+        try:
+            checkpoint.load()
+        except BaseException:
+            collector.shutdown()
+            raise
+        tracker.load_state_dict(state["tracker"])
+        learner.target_updater.counter = int(state["target_counter"])
+        if not single:
+            explorer(policy).step(int(state["frames"]) // max(workers, 1))  # ε where the killed run left it
+        if state["batches"] > 0:
+            policy.eval()  # as the loop leaves it after every batch
+        run.truncate_metrics(tracker.episodes)
+    logger_cfg = _node(cfg, "logger")
+    logger = RunLogger(logger_cfg.get("backend", "none"), run.path, exp_name=run.path.name,
+                       config=OmegaConf.to_container(cfg, resolve=True), project=logger_cfg.get("project", "canopy"),
+                       mode=logger_cfg.get("mode", "offline"), run_id=state.setdefault("logger_run_id", None),
+                       resume_step=int(state["frames"]) if resume else None)
     training = Training(cfg, run, algo, settings, learner_cfg, env_factory, q_net, acting_net, action_spec, policy,
                         learner, collector, replay, logger, checkpoint, state, tracker, device, sequence_length,
                         not_replayed(q_net))
-    if cfg.get("resume"):
-        checkpoint.load()
-        tracker.load_state_dict(state["tracker"])
-        learner.target_updater.counter = int(state["target_counter"])
-        explorer(policy).step(int(state["frames"]) // max(workers, 1))  # ε where the killed run left it
-        run.truncate_metrics(tracker.episodes)
+    if resume:
         _sync_weights(training)
     return training
 
@@ -205,8 +305,30 @@ def _save(t: Training) -> None:
 
 
 def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
-    """Run the loop until the success streak, the episode cap or the frame cap; then write summary.json."""
+    """Run the loop until the success streak, the episode cap or the frame cap; then write summary.json.
+
+    The run directory stays locked by this process until `Training.close` (or the process's end): the recipe
+    still writes its plots and mission into it. On an error the collector is shut down and the lock released."""
     t = build(cfg, overrides)
+    try:
+        _loop(t)
+    except BaseException:
+        try:
+            t.collector.shutdown()
+        finally:
+            t.close()
+        raise
+    return t
+
+
+def _finished(t: Training) -> bool:
+    s, state, tracker = t.settings, t.state, t.tracker
+    return (tracker.solved or tracker.episodes >= s.max_episodes
+            or (s.max_frames is not None and state["frames"] >= s.max_frames)
+            or (s.max_minutes is not None and state["wall_time"] >= 60 * s.max_minutes))
+
+
+def _loop(t: Training) -> None:
     s, state, tracker = t.settings, t.state, t.tracker
     if t.cfg.run.progress:
         print(f"learner: {t.algo} updates in {t.learner.precision} on {t.device.type} "
@@ -215,8 +337,7 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
                     disable=not t.cfg.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state["wall_time"]
     tick = time.perf_counter()
-    done = tracker.solved or tracker.episodes >= s.max_episodes
-    iterator = iter(t.collector) if not done else iter(())
+    iterator = iter(t.collector) if not _finished(t) else iter(())  # a resume of a finished run collects nothing
     for batch in iterator:
         now = time.perf_counter()
         state["collect_time"] += now - tick
@@ -237,6 +358,9 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
         state["learn_time"] += time.perf_counter() - tick
         if losses:
             state["loss"] = sum(losses) / len(losses)
+            if not math.isfinite(state["loss"]):
+                raise TrainingDiverged(f"training diverged: the loss became {state['loss']} at update "
+                                       f"{state['updates']}; the last good checkpoint in {t.checkpoint.path} was kept")
         state["q_mean"] = float(batch["chosen_action_value"].float().mean())
 
         rows = []
@@ -258,9 +382,7 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
         _log_batch(t, batch, rows)
         state["wall_time"] = time.perf_counter() - started
 
-        finished = (tracker.solved or tracker.episodes >= s.max_episodes
-                    or (s.max_frames is not None and state["frames"] >= s.max_frames)
-                    or (s.max_minutes is not None and state["wall_time"] >= 60 * s.max_minutes))
+        finished = _finished(t)
         if finished or state["batches"] % s.checkpoint_every == 0:
             _save(t)
         if finished:
@@ -281,7 +403,6 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
                                        progress=bool(t.cfg.run.progress))
         summary["evaluation"] = t.evaluation.to_dict()
     t.run.write_summary(summary)
-    return t
 
 
 def _log_batch(t: Training, batch, rows: list[dict]) -> None:
@@ -330,4 +451,5 @@ def summarize(t: Training) -> dict:
     }
 
 
-__all__ = ["Training", "TrainSettings", "build", "resolve_device", "summarize", "train", "validate"]
+__all__ = ["EvaluationSettings", "RunSettings", "Training", "TrainSettings", "TrainingDiverged", "build",
+           "resolve_device", "summarize", "train", "validate"]

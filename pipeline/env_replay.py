@@ -1,0 +1,141 @@
+"""What a resume needs from a single-process collector to continue as if it had never stopped.
+
+The env's state in the middle of a mission (the global map M, the route, the decision map, the counters, the
+weather's particles) is not a set of tensors one could save. What *is* small and exact is how it came about:
+`RecordedEnv` keeps the episode generator's state as it was just before the current mission began (the env's
+RNG, world clock, mission count, the weather's RNGs) and every reset, seed and action since. Put back that
+state, replay those events, and the env is where it was: every step is a pure function of the state and the
+action (computer-vision mode: teleports, renders of a static world at a given clock).
+
+`CollectorState` is the checkpoint component of TorchRL's single-process `Collector`: that record, plus the
+collector's carrier (the observation, step count, episode return and any recurrent state the next policy step
+reads) and its frame and trajectory counters. Loading replays the env, checks that the replayed observation is
+the carrier's (so a drift between this record and the env fails loudly instead of diverging quietly) and swaps
+the carrier in. With it, a run killed at a checkpoint and resumed writes the same metrics.csv as a run that was
+never killed, the episode in progress included.
+
+Multi-process collectors (multi_sync, multi_async, distributed, ray) are not covered: their envs live in other
+processes, and a resumed run starts fresh workers, seeded from the run's seed, whose episodes in progress are
+dropped; such a resume continues the learner exactly but not the data it would have collected.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import torch
+from tensordict import TensorDict
+from torchrl.envs import TransformedEnv
+from torchrl.envs.utils import step_mdp
+
+from envs.weather import Weather
+
+RESET, STEP, SEED = 0, 1, 2  # event kinds of the record
+
+
+class RecordedEnv(TransformedEnv):
+    """A TransformedEnv over a `ForestEnv` that records what happened since the current mission began."""
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._mission_start: dict[str, Any] | None = None
+        self._events: list[tuple[int, int]] = []
+
+    # --- recording --------------------------------------------------------------------------------------------
+    def _weathers(self) -> list[Weather]:
+        return [t for t in self.transform if isinstance(t, Weather)]
+
+    def _snapshot(self) -> dict[str, Any]:
+        core = self.base_env.core
+        return {"rng": copy.deepcopy(core.rng.bit_generator.state), "time": float(core.time),
+                "missions": int(core.missions),
+                "weather": [copy.deepcopy(w._rng.bit_generator.state) for w in self._weathers()]}
+
+    def _reset(self, tensordict=None, **kwargs):
+        before, missions = self._snapshot(), self.base_env.core.missions
+        out = super()._reset(tensordict, **kwargs)
+        if self.base_env.core.missions != missions:  # this reset began a mission: the record starts over
+            self._mission_start, self._events = before, []
+        self._events.append((RESET, 0))
+        return out
+
+    def _step(self, tensordict):
+        self._events.append((STEP, int(tensordict.get("action"))))
+        return super()._step(tensordict)
+
+    def set_seed(self, seed: int | None = None, static_seed: bool = False) -> int | None:
+        if seed is not None:
+            self._events.append((SEED, int(seed)))
+        return super().set_seed(seed, static_seed=static_seed)
+
+    def record(self) -> dict[str, Any]:
+        """The state before the current mission and the events since (a plain, weights_only-loadable dict)."""
+        return {"mission_start": copy.deepcopy(self._mission_start),
+                "events": torch.tensor(self._events, dtype=torch.int64).reshape(-1, 2)}
+
+    # --- replaying --------------------------------------------------------------------------------------------
+    def replay(self, record: dict[str, Any]):
+        """Rebuild the env from `record`; returns the last observation (the next policy step's input)."""
+        start = record["mission_start"]
+        if start is None:
+            raise ValueError("the checkpoint's env record has no mission start")
+        core = self.base_env.core
+        core.rng.bit_generator.state = start["rng"]
+        core.time, core.missions = float(start["time"]), int(start["missions"])
+        core.navigator, core._mission_over = None, True  # the next reset begins a mission, as it did then
+        weathers = self._weathers()
+        if len(weathers) != len(start["weather"]):
+            raise ValueError(f"the checkpoint's env had {len(start['weather'])} weather transform(s); this one "
+                             f"has {len(weathers)}")
+        for weather, state in zip(weathers, start["weather"]):
+            weather._rng.bit_generator.state = state
+            weather._state = None  # the next reset draws a fresh field from that generator
+        td = None
+        for kind, value in record["events"].tolist():
+            if kind == RESET:
+                td = self.reset()
+            elif kind == SEED:
+                self.set_seed(int(value))
+            else:
+                if td is None:
+                    raise ValueError("the checkpoint's env record steps before any reset")
+                td = step_mdp(self.step(td.set("action", torch.tensor(int(value)))), keep_other=True)
+        if td is None:
+            raise ValueError("the checkpoint's env record holds no reset")
+        return td
+
+
+class CollectorState:
+    """Checkpoint component of a single-process TorchRL `Collector` over a `RecordedEnv` (see module docstring)."""
+
+    def __init__(self, collector) -> None:
+        if not isinstance(collector.env, RecordedEnv):
+            raise TypeError(f"CollectorState needs a RecordedEnv; got {type(collector.env).__name__}")
+        self.collector = collector
+
+    def state_dict(self) -> dict[str, Any]:
+        c = self.collector
+        return {"carrier": {k: v.clone() for k, v in c._carrier.flatten_keys("/").items()},
+                "frames": int(c._frames), "iter": int(c._iter), "traj_pool": c._traj_pool.state_dict(),
+                "env": c.env.record()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        c = self.collector
+        carrier = TensorDict(dict(state["carrier"]), batch_size=c._carrier.batch_size).unflatten_keys("/")
+        lacking = sorted(map(str, set(c._carrier.keys(True, True)) - set(carrier.keys(True, True))))
+        if lacking:  # a carrier after a rollout also holds the last policy outputs; a fresh one only the env's
+            raise ValueError(f"the checkpoint's collector carrier lacks {', '.join(lacking)}: it was written by "
+                             "another env or policy")
+        replayed = c.env.replay(state["env"])
+        # The env's own observation (and the image made of it), not what primers hold for the policy.
+        for key in [*c.env.base_env.observation_spec.keys(True, True), "image"]:
+            if key in carrier.keys(True, True) and key in replayed.keys(True, True) \
+                    and not torch.equal(replayed.get(key), carrier.get(key)):
+                raise ValueError(f"the env replayed from the checkpoint does not reach the saved observation "
+                                 f"({key!r} differs): the env changed since the checkpoint was written")
+        if c._carrier.device is not None:
+            carrier = carrier.to(c._carrier.device)
+        c._carrier = carrier
+        c._frames, c._iter = int(state["frames"]), int(state["iter"])
+        c._traj_pool.load_state_dict(state["traj_pool"])
