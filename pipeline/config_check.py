@@ -31,7 +31,8 @@ def unknown_keys(node: str, given: Mapping, allowed: Sequence[str]) -> None:
 
 def check_value(key: str, value: Any, hint: Any) -> None:
     """`value` of config key `key` against a type annotation (bool, int, float, str, X | None, tuple[...],
-    a nested dataclass given as a mapping); other annotations are left to the code that reads the value."""
+    list[...], Literal[...], a nested dataclass given as a mapping); other annotations are left to the code that
+    reads the value."""
     origin, args = typing.get_origin(hint), typing.get_args(hint)
     if origin in (typing.Union, types.UnionType):
         options = [a for a in args if a is not type(None)]
@@ -41,7 +42,9 @@ def check_value(key: str, value: Any, hint: Any) -> None:
             try:
                 check_value(key, value, options[0])
             except ValueError as err:
-                raise ValueError(f"{err} (or null)") from None
+                text = str(err)
+                where = text.find("; got ")
+                raise ValueError(text[:where] + " (or null)" + text[where:] if where >= 0 else text) from None
         return
     if hint is bool:
         if not isinstance(value, bool):
@@ -63,6 +66,14 @@ def check_value(key: str, value: Any, hint: Any) -> None:
             raise ValueError(f"{key} must be a list of {size}values; got {value!r}")
         for i, item in enumerate(value):
             check_value(f"{key}[{i}]", item, fixed[0] if Ellipsis in args else fixed[i])
+    elif origin is list:
+        if isinstance(value, (str, bytes)) or not isinstance(value, Sequence):
+            raise ValueError(f"{key} must be a list; got {value!r}")
+        for i, item in enumerate(value):
+            check_value(f"{key}[{i}]", item, args[0] if args else Any)
+    elif origin is typing.Literal:
+        if value not in args:
+            raise ValueError(f"{key} must be one of {', '.join(map(str, args))}; got {value!r}")
     elif dataclasses.is_dataclass(hint) and isinstance(hint, type):
         if isinstance(value, hint):
             return
@@ -94,3 +105,21 @@ def prefixed(message: str, node: str, names: Sequence[str]) -> str:
     """`message` with `node.` in front when it starts with one of the field `names` (and is not prefixed yet)."""
     first = message.split(" ", 1)[0]
     return f"{node}.{message}" if first in names else message
+
+
+def check_config(cfg: Any, spec: Mapping[str, Any], required: Mapping[str, str] | None = None) -> None:
+    """A recipe's flat config node against `spec` (key -> annotation): missing values (hydra's `???`) with what
+    to give (`required`: key -> an example value), unknown keys, wrong types; before anything is read or built."""
+    from omegaconf import OmegaConf
+
+    for key in spec:
+        if key in cfg.keys() and OmegaConf.is_missing(cfg, key):  # `key in cfg` is False for a `???` value
+            example = (required or {}).get(key, "...")
+            raise ValueError(f"{key} is required: add {key}={example} on the command line")
+    unknown_keys("", list(cfg.keys()), list(spec))
+    for key, hint in spec.items():
+        if key in cfg.keys():
+            value = cfg[key]
+            if OmegaConf.is_config(value):
+                value = OmegaConf.to_container(value, resolve=True)
+            check_value(key, value, hint)

@@ -11,15 +11,18 @@ from pathlib import Path
 import torch
 from omegaconf import DictConfig, OmegaConf
 
+from envs.config import MODES
 from modules import make_policy
 from pipeline.agent import Agent, load_agent
+from pipeline.config_check import check_config
 from pipeline.mission import MissionReport, MissionSpec, mission_spec, run_mission
 from pipeline.plots import route_map, write_gif
+from pipeline.run_dir import RunDirectory
 
 
 def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
         correction: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
-        frames: list | None = None) -> MissionReport:
+        frames: list | None = None, progress: bool = False) -> MissionReport:
     """One mission of `spec` with `agent`, which keeps learning when `learn` (its learner and replay change)."""
     changes = {"mode": mode, "domain": spec.domain}
     if max_steps is not None:
@@ -30,7 +33,8 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
     torch.manual_seed(seed)
     return run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
                        learner=agent.learner if learn else None, replay=agent.replay if learn else None,
-                       sequence_length=agent.sequence_length, frames=frames)
+                       sequence_length=agent.sequence_length, frames=frames, progress=progress,
+                       label=f"mission {spec.name}")
 
 
 def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Path, frames: list | None,
@@ -54,20 +58,45 @@ def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Pa
         agent.checkpoint(out / "checkpoint").save()
 
 
+MISSION_KEYS = {"checkpoint": str, "mission": str, "mode": str, "seed": int, "learn": bool, "correction": bool,
+                "max_decision_maps": int, "max_steps": int | None, "video": bool, "out": str | None,
+                "progress": bool}  # recipes/config/mission.yaml
+
+
+def check_mission_config(cfg: DictConfig) -> None:
+    """Every value of recipes/config/mission.yaml, before the checkpoint is read."""
+    check_config(cfg, MISSION_KEYS, required={"checkpoint": "runs/<run>"})
+    if cfg.mode not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(MODES)}; got {cfg.mode!r}")
+    if cfg.max_decision_maps < 1:
+        raise ValueError(f"max_decision_maps must be an int >= 1; got {cfg.max_decision_maps!r}")
+    if cfg.max_steps is not None and cfg.max_steps < 1:
+        raise ValueError(f"max_steps must be null or an int >= 1; got {cfg.max_steps!r}")
+    mission_spec(str(cfg.mission))
+
+
 def run_mission_recipe(cfg: DictConfig) -> int:
     try:
+        check_mission_config(cfg)
         spec = mission_spec(str(cfg.mission))
         run, agent = load_agent(cfg.checkpoint)
-        frames: list | None = [] if cfg.video else None
-        report = fly(agent, spec, mode=str(cfg.mode), seed=int(cfg.seed), learn=bool(cfg.learn),
-                     correction=bool(cfg.correction), max_decision_maps=int(cfg.max_decision_maps),
-                     max_steps=cfg.max_steps, frames=frames)
+        stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
+        out = Path(cfg.out) if cfg.out else run.path / "missions" / f"{spec.name}-{stamp}"
+        mission_dir = RunDirectory.create("", "", 0, explicit=str(out), key="out")  # this process's, locked
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         sys.exit(2)
-    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    out = Path(cfg.out) if cfg.out else run.path / "missions" / f"{spec.name}-{stamp}"
-    write_report(report, spec, agent, out, frames)
+    try:
+        frames: list | None = [] if cfg.video else None
+        report = fly(agent, spec, mode=str(cfg.mode), seed=int(cfg.seed), learn=bool(cfg.learn),
+                     correction=bool(cfg.correction), max_decision_maps=int(cfg.max_decision_maps),
+                     max_steps=cfg.max_steps, frames=frames, progress=bool(cfg.progress))
+        write_report(report, spec, agent, out, frames)
+    except BaseException:
+        mission_dir.release()
+        mission_dir.discard_if_unused()
+        raise
+    mission_dir.release()
     print(f"mission {spec.name} ({agent.algo}, {cfg.mode}): {'success' if report.success else 'failed'}; "
           f"{report.decision_maps} decision maps, {report.steps} steps, sim time {report.sim_time_s:.0f} s, "
           f"wall {report.wall_time_s:.0f} s")

@@ -14,6 +14,18 @@ import numpy as np  # noqa: E402
 from pipeline.mission import MissionReport  # noqa: E402
 
 
+def rolling_mean(values: np.ndarray, window: int) -> np.ndarray:
+    """Mean over the last `window` values at every episode (over all so far for the first ones), so that the
+    curve starts at the first episode instead of after `window` of them: a run of 20 episodes still has one."""
+    values = np.asarray(values, dtype=float)
+    if not len(values):
+        return values
+    totals = np.cumsum(np.concatenate([[0.0], values]))
+    ends = np.arange(1, len(values) + 1)
+    starts = np.maximum(0, ends - window)
+    return (totals[ends] - totals[starts]) / (ends - starts)
+
+
 def training_curves(rows: Sequence[dict], path: Path, window: int = 50) -> Path:
     """Reward and steps per decision-map episode, rolling success rate and the success streak."""
     episode = np.array([int(r["episode"]) for r in rows])
@@ -25,12 +37,11 @@ def training_curves(rows: Sequence[dict], path: Path, window: int = 50) -> Path:
     for ax, values, label in ((axes[0], reward, "reward per episode"), (axes[1], steps, "steps per episode")):
         ax.plot(episode, values, lw=0.6, alpha=0.5)
         if len(values) >= 2:
-            k = min(window, len(values))
-            ax.plot(episode[k - 1:], np.convolve(values, np.ones(k) / k, mode="valid"), lw=1.5)
+            ax.plot(episode, rolling_mean(values, window), lw=1.5)
         ax.set_ylabel(label)
     if len(success):
-        k = min(window, len(success))
-        axes[2].plot(episode[k - 1:], np.convolve(success, np.ones(k) / k, mode="valid"), label=f"success ({k}-ep)")
+        axes[2].plot(episode, rolling_mean(success, window), marker="." if len(success) < 2 else None,
+                     label=f"success (last {min(window, len(success))} ep)")
     axes[2].plot(episode, streak / max(1, streak.max(initial=1)), lw=0.8, label="streak (scaled)")
     axes[2].set_ylim(-0.05, 1.05)
     axes[2].set_xlabel("decision-map episode")

@@ -103,11 +103,17 @@ def _step(episode: int, t: int, td) -> TraceStep:
         outcome=Outcome(int(td["next", "outcome"])).name.lower())
 
 
+LEGEND = ("legend: each move's Q-value; the move taken is marked < (greedy), * (random, an ε-draw) or ! (replaced "
+          "by the action-control correction); [q] is a move outside the action mask (invalid); then the outcome and "
+          "the reward")
+
+
 def format_trace(traces: list[EpisodeTrace]) -> str:
-    """One line per step (the executed action marked: * random, ! corrected; invalid moves' Q in brackets)."""
+    """The legend, then one line per step (the executed action marked: < greedy, * random, ! corrected; invalid
+    moves' Q in brackets) and a summary line per episode."""
     names = [a.name.lower() for a in Action]
     head = f"{'ep':>2} {'t':>3}  {'cell':>10} {'T_cell':>10}  " + " ".join(f"{n:>9}" for n in names)
-    lines = []
+    lines = [LEGEND]
     for index, trace in enumerate(traces):
         lines.append(head)
         for s in trace.steps:

@@ -16,6 +16,7 @@ import errno
 import fcntl
 import json
 import os
+import shutil
 import struct
 import sys
 from collections.abc import Iterable, Mapping
@@ -98,8 +99,9 @@ class RunDirectory:
             run.lock(key)
             if run.holds_run():
                 run.release()
-                raise ValueError(f"{key}={str(explicit)!r} already holds a run; continue it with resume={explicit} "
-                                 f"or choose another {key} (nothing was changed)")
+                hint = f"continue it with resume={explicit} or " if key == "run.dir" else ""
+                raise ValueError(f"{key}={str(explicit)!r} already holds a run; {hint}choose another {key} "
+                                 "(nothing was changed)")
             return run
         stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
         Path(root).mkdir(parents=True, exist_ok=True)
@@ -135,6 +137,13 @@ class RunDirectory:
         if self._lock is not None:
             self._lock.release()
             self._lock = None
+
+    def discard_if_unused(self) -> None:
+        """Remove this directory when it holds nothing but what a start leaves (config, lock, logger folders): a
+        run that failed before its first result leaves no litter."""
+        scaffolding = {"config.yaml", LOCK_NAME, "wandb", "csv_logs", "tb_logs"}
+        if self.path.is_dir() and {p.name for p in self.path.iterdir()} <= scaffolding:
+            shutil.rmtree(self.path, ignore_errors=True)
 
     def holds_run(self) -> bool:
         return any((self.path / name).exists() for name in ("config.yaml", "metrics.csv", "checkpoint"))

@@ -47,16 +47,24 @@ def run_paper_tables(cfg: DictConfig) -> int:
                 overrides = [f"algo={algo}", f"seed={seed}", f"run.dir={run_dir}",
                              f"run.progress={str(bool(cfg.progress)).lower()}", "evaluation.video=false",
                              "evaluation.max_decision_maps=1", *preset.train_overrides]
-                train_cfg = compose_training(overrides)
                 t0 = time.perf_counter()
-                train(train_cfg)
-                _, agent = load_agent(run_dir)
-                print(f"[{algo} seed {seed}] trained in {time.perf_counter() - t0:.0f} s; flying Tests I–X")
-                run_sequence(agent, run_dir / "sequence", tests=tests, mode=str(preset.mode), seed=int(seed),
-                             max_decision_maps=int(preset.max_decision_maps), max_steps=preset.max_steps,
-                             progress=lambda name, r, a=algo: print(
-                                 f"  {a} {name}: {'success' if r.success else 'failed'}, {r.decision_maps} maps, "
-                                 f"{r.steps} steps, sim {r.sim_time_s:.0f} s, wall {r.wall_time_s:.0f} s"))
+                try:
+                    t = train(compose_training(overrides))
+                except ValueError as err:  # a bad preset override or a run directory in use: one line
+                    print(f"error: {err}", file=sys.stderr)
+                    sys.exit(2)
+                try:
+                    _, agent = load_agent(run_dir)
+                    print(f"[{algo} seed {seed}] trained in {time.perf_counter() - t0:.0f} s; flying Tests I–X",
+                          flush=True)
+                    run_sequence(agent, run_dir / "sequence", tests=tests, mode=str(preset.mode), seed=int(seed),
+                                 max_decision_maps=int(preset.max_decision_maps), max_steps=preset.max_steps,
+                                 bars=bool(cfg.progress), progress=lambda name, r, a=algo: print(
+                                     f"  {a} {name}: {'success' if r.success else 'failed'}, {r.decision_maps} "
+                                     f"maps, {r.steps} steps, sim {r.sim_time_s:.0f} s, wall {r.wall_time_s:.0f} s",
+                                     flush=True))
+                finally:
+                    t.close()
     written = build_tables(root)
     print(f"tables in {root / 'tables'} ({len(written)} files) after {time.perf_counter() - started:.0f} s:")
     for path in written:

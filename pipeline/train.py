@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import copy
 import math
-import shutil
 import time
 import uuid
 from collections.abc import Sequence
@@ -218,17 +217,10 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
             run.write_config(OmegaConf.to_yaml(cfg, resolve=True))
         return _build(cfg, run, algo, learner_cfg, settings, device, bool(resume))
     except BaseException:
-        if not resume:
-            _discard(run)
         run.release()
+        if not resume:
+            run.discard_if_unused()
         raise
-
-
-def _discard(run: RunDirectory) -> None:
-    """Remove a run directory this process just made and that holds nothing but its start (config, lock, logs)."""
-    scaffolding = {"config.yaml", ".lock", "wandb", "csv_logs", "tb_logs"}
-    if run.path.is_dir() and {p.name for p in run.path.iterdir()} <= scaffolding:
-        shutil.rmtree(run.path, ignore_errors=True)
 
 
 def _build(cfg: DictConfig, run: RunDirectory, algo: str, learner_cfg: LearnerConfig, settings: TrainSettings,

@@ -17,6 +17,7 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
+from pipeline.cli import check_command_line  # noqa: E402
 from pipeline.recipe import run_training_recipe  # noqa: E402
 
 
@@ -26,4 +27,5 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    check_command_line("eddqn_forest")  # hydra's own refusals as one line, exit 2
     main()

@@ -18,6 +18,7 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
+from pipeline.cli import check_command_line  # noqa: E402
 from pipeline.tables_recipe import run_paper_tables  # noqa: E402
 
 
@@ -27,4 +28,5 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    check_command_line("paper_tables")  # hydra's own refusals as one line, exit 2
     main()

@@ -27,11 +27,14 @@ import numpy as np  # noqa: E402
 import torch  # noqa: E402
 from omegaconf import DictConfig, OmegaConf  # noqa: E402
 from tensordict import TensorDict  # noqa: E402
+from tqdm import tqdm  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from modules import LearnerConfig, make_learner, make_q_network  # noqa: E402
-from pipeline.loggers import RunLogger  # noqa: E402
+from modules import LearnerConfig, check_algo, make_learner, make_q_network  # noqa: E402
+from pipeline.cli import check_command_line  # noqa: E402
+from pipeline.config_check import build, check_config, check_fields, check_value, unknown_keys  # noqa: E402
+from pipeline.loggers import RunLogger, check_logger  # noqa: E402
 from pipeline.run_dir import RunDirectory  # noqa: E402
 
 NEXT_STATES = ("shuffled", "same")
@@ -91,14 +94,43 @@ def box_plot(history: torch.Tensor, algo: str, fixed_point: float, ylim: tuple[f
     return image
 
 
+KEYS = {"seed": int, "samples": int, "reward": float, "rounds": int, "next_state": str, "algos": list[str],
+        "learner": dict, "logger": dict, "run": dict}  # recipes/config/q_value_decay.yaml
+
+
+def check(cfg: DictConfig) -> LearnerConfig:
+    """Every value of the config, before the run directory is made; returns the learner's settings."""
+    check_config(cfg, KEYS)
+    for key in ("samples", "rounds"):
+        if cfg[key] < 1:
+            raise ValueError(f"{key} must be an int >= 1; got {cfg[key]!r}")
+    if cfg.next_state not in NEXT_STATES:
+        raise ValueError(f"next_state must be one of {', '.join(NEXT_STATES)}; got {cfg.next_state!r}")
+    for algo in cfg.algos:
+        check_algo(str(algo))
+    check_logger(OmegaConf.to_container(cfg.logger))
+    run = OmegaConf.to_container(cfg.run)
+    unknown_keys("run", run, ("root", "dir"))
+    check_value("run.root", run.get("root"), str)
+    check_value("run.dir", run.get("dir"), str | None)
+    learner_cfg = OmegaConf.to_container(cfg.learner)
+    check_fields(LearnerConfig, learner_cfg, "learner")
+    if "betas" in learner_cfg:
+        learner_cfg["betas"] = tuple(learner_cfg["betas"])
+    return build(LearnerConfig, learner_cfg, "learner")
+
+
 @hydra.main(config_path="config", config_name="q_value_decay", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    run = RunDirectory.create(cfg.run.root, "q_value_decay", cfg.seed, cfg.run.dir)
+    try:
+        config = check(cfg)
+        run = RunDirectory.create(cfg.run.root, "q_value_decay", cfg.seed, cfg.run.dir)
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        sys.exit(2)
     run.write_config(OmegaConf.to_yaml(cfg))
     torch.manual_seed(cfg.seed)  # network initialisation and dropout
     generator = torch.Generator().manual_seed(cfg.seed)  # samples and mini-batch order
-    learner_cfg = OmegaConf.to_container(cfg.learner)
-    config = LearnerConfig(**{**learner_cfg, "betas": tuple(learner_cfg["betas"])})
 
     # Data and model: the same samples and the same initial network for every algorithm.
     samples = synthetic_samples(cfg.samples, cfg.reward, cfg.next_state, generator)
@@ -119,7 +151,7 @@ def main(cfg: DictConfig) -> None:
         q_network = copy.deepcopy(initial_network)
         learner = make_learner(algo, q_network, config=config)
         history = [assigned_q_values(q_network, samples)]
-        for round_ in range(1, cfg.rounds + 1):
+        for round_ in tqdm(range(1, cfg.rounds + 1), desc=f"{algo} update rounds", unit="round", dynamic_ncols=True):
             order = torch.randperm(cfg.samples, generator=generator)
             for batch_index in order.split(config.batch_size):
                 learner.update(samples[batch_index].clone())
@@ -160,8 +192,10 @@ def main(cfg: DictConfig) -> None:
         image = box_plot(history, algo, fixed_points[algo], (low - pad, high + pad), path)
         logger.log_image(f"{algo}/q_value_decay", image, step=cfg.rounds)
     logger.finish()
+    run.release()
     print(f"run directory: {run.path}")
 
 
 if __name__ == "__main__":
+    check_command_line("q_value_decay")  # hydra's own refusals as one line, exit 2
     main()

@@ -19,12 +19,18 @@ from omegaconf import DictConfig
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from pipeline.agent import load_agent  # noqa: E402
+from pipeline.cli import check_command_line  # noqa: E402
+from pipeline.config_check import check_config  # noqa: E402
 from pipeline.policy_trace import format_trace, trace_episodes, write_trace_csv  # noqa: E402
+
+KEYS = {"checkpoint": str, "episodes": int, "epsilon": float | None, "correction": bool, "seed": int,
+        "max_steps": int | None, "csv": str | None}  # recipes/config/trace_policy.yaml
 
 
 @hydra.main(config_path="config", config_name="trace_policy", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
+        check_config(cfg, KEYS, required={"checkpoint": "runs/<run>"})
         _, agent = load_agent(cfg.checkpoint)
         traces = trace_episodes(agent, episodes=int(cfg.episodes), epsilon=cfg.epsilon,
                                 correction=bool(cfg.correction), seed=int(cfg.seed), max_steps=cfg.max_steps)
@@ -38,4 +44,5 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    check_command_line("trace_policy")  # hydra's own refusals as one line, exit 2
     main()

@@ -34,5 +34,5 @@ def trained_run(tmp_path_factory) -> Path:
     run_dir = tmp_path_factory.mktemp("trained") / "run"
     with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
         cfg = compose("eddqn_forest", overrides=[*TINY_TRAINING, f"run.dir={run_dir}"])
-    train(cfg)
+    train(cfg).close()  # the run directory's lock: other processes may use it now
     return run_dir

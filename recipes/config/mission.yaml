@@ -16,6 +16,7 @@ max_decision_maps: 400       # the mission fails when it needs more decision map
 max_steps: null              # override the decision-map step limit of the training config
 video: true                  # write the camera frames as a GIF
 out: null                    # mission directory; default <checkpoint>/missions/<mission>-<date>
+progress: true               # a progress bar over the decision maps
 
 hydra:
   run:
