@@ -4,6 +4,7 @@ after SIGKILL, determinism, and bad input at start."""
 from __future__ import annotations
 
 import csv
+import hashlib
 import json
 import os
 import signal
@@ -107,6 +108,10 @@ def test_resume_refuses_a_foreign_checkpoint_and_changes_nothing(tmp_path):
     assert run_recipe(*TINY, "logger=none", "train.max_frames=32", f"run.dir={run_dir}").returncode == 0
     manifest = run_dir / "checkpoint" / "manifest.json"
     manifest.write_text(json.dumps({"format": "torchrl.checkpoint", "metadata": {"format": "someone-else"}}))
+    sealed = json.loads((run_dir / "checkpoint" / "checksums.json").read_text())  # a sound file, foreign content
+    sealed["files"]["manifest.json"] = {"size": manifest.stat().st_size,
+                                        "sha256": hashlib.sha256(manifest.read_bytes()).hexdigest()}
+    (run_dir / "checkpoint" / "checksums.json").write_text(json.dumps(sealed))
     before = {p: p.read_bytes() for p in run_dir.rglob("*") if p.is_file()}
     proc = run_recipe(f"resume={run_dir}")
     assert proc.returncode == 2
@@ -123,11 +128,11 @@ def compose_config(*overrides: str):
 
 
 @pytest.mark.parametrize("override, message", [
-    ("env.domain=jungle", "domain must be one of"),
-    ("learner.gamma=1.5", "gamma must be in [0, 1]; got 1.5"),
+    ("env.domain=jungle", "env.domain must be one of"),
+    ("learner.gamma=1.5", "learner.gamma must be in [0, 1]; got 1.5"),
     ("train.max_episodes=-3", "train.max_episodes must be an int >= 1; got -3"),
     ("+learner.momentum=0.9", "unknown learner option(s) momentum; allowed:"),
-    ("env.world_size=0", "world_size must be a positive int; got 0"),
+    ("env.world_size=0", "env.world_size must be a positive int; got 0"),
 ])
 def test_bad_values_are_named_before_anything_is_built(override, message):
     from pipeline.train import validate
@@ -146,6 +151,7 @@ def test_bad_override_fails_at_start_with_one_line(tmp_path, override, message):
     assert proc.returncode == 2
     [line] = error_lines(proc.stderr)
     assert line.startswith(message), line
+    assert not (tmp_path / "run").exists()  # checked before the run directory is made: no litter
 
 
 def test_unknown_group_option_is_refused_by_hydra(tmp_path):
@@ -187,3 +193,23 @@ def test_settings_paper_is_learner_config_paper():
         cfg = compose("eddqn_forest", overrides=["settings=paper"])
     assert learner_config(cfg) == LearnerConfig.paper()
     assert cfg.setting == "paper" and cfg.algo.map_branch == "dense" and cfg.env.reachable_target is False
+
+
+def test_a_resumed_run_continues_its_wandb_run_and_its_csv_logger(tmp_path):
+    grid = ["env.render=false", "algo.image_branch=false", "evaluation.episodes=0"]
+    run_dir = tmp_path / "run"
+    assert run_recipe(*TINY, *grid, "train.max_frames=32", f"run.dir={run_dir}").returncode == 0
+    resumed = run_recipe(f"resume={run_dir}", "train.max_frames=64")
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    runs = sorted(p.name for p in (run_dir / "wandb").glob("offline-run-*"))
+    assert len(runs) == 2 and len({name.rsplit("-", 1)[1] for name in runs}) == 1, runs  # one wandb run id
+    assert json.loads((run_dir / "summary.json").read_text())["env_steps"] == 64
+
+
+def test_training_curves_draw_a_success_line_for_a_short_run(tmp_path):
+    from pipeline.plots import rolling_mean, training_curves
+
+    assert rolling_mean([1, 0, 1, 1], 50).tolist() == pytest.approx([1, 0.5, 2 / 3, 0.75])
+    assert rolling_mean([1, 0, 1, 1], 2).tolist() == pytest.approx([1, 0.5, 0.5, 1])
+    rows = [dict(episode=i + 1, reward=-1.0, steps=8, success=i % 2, streak=i % 2) for i in range(12)]
+    assert training_curves(rows, tmp_path / "curves.png").stat().st_size > 0

@@ -73,6 +73,8 @@ def test_trace_recipe_prints_steps_and_writes_the_csv(trained_run, tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     summaries = [line for line in proc.stdout.splitlines() if line.startswith("episode ")]
     assert len(summaries) == 2
+    legend = proc.stdout.splitlines()[0]  # the markers explained before the first step
+    assert legend.startswith("legend: ") and all(mark in legend for mark in ("<", "*", "!", "[q]"))
     with open(out) as f:
         rows = list(csv.DictReader(f))
     steps = sum(int(line.split(" in ")[1].split()[0]) for line in summaries)

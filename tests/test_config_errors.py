@@ -1,0 +1,128 @@
+"""Every bad config value, of any type, is one line naming the key, the value and what is allowed, raised before
+a run directory is made; hydra's own refusals are one line too. In-process (fast); tests/test_faults.py and
+tests/test_pipeline.py drive a few of them through the recipes' command lines."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hydra import compose, initialize_config_dir
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def compose_config(name: str, *overrides: str):
+    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
+        return compose(name, overrides=list(overrides))
+
+
+@pytest.mark.parametrize("override, message", [
+    ("learner.lr=-1", "learner.lr must be a positive number; got -1"),
+    ("learner.lr=abc", "learner.lr must be a finite number; got 'abc'"),
+    ("learner.gamma=abc", "learner.gamma must be a finite number; got 'abc'"),
+    ("learner.gamma=1.5", "learner.gamma must be in [0, 1]; got 1.5"),
+    ("learner.betas=[0.9]", "learner.betas must be a list of 2 values; got [0.9]"),
+    ("learner.betas=[0.9,1.0]", "learner.betas must be two numbers in [0, 1)"),
+    ("learner.loss_function=l3", "learner.loss_function must be one of l2, l1, smooth_l1; got 'l3'"),
+    ("learner.precision=fp8", "learner.precision must be one of auto, fp32, bf16; got 'fp8'"),
+    ("learner.batch_size=0", "learner.batch_size must be a positive integer; got 0"),
+    ("learner.batch_size=big", "learner.batch_size must be an int; got 'big'"),
+    ("learner.greedy_masked=maybe", "learner.greedy_masked must be true or false; got 'maybe'"),
+    ("+learner.momentum=0.9", "unknown learner option(s) momentum; allowed:"),
+    ("env.weather=rain", "env.weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, none; got 'rain'"),
+    ("env.weather=3", "env.weather must be a string; got 3"),
+    ("env.domain=jungle", "env.domain must be one of"),
+    ("env.max_steps=abc", "env.max_steps must be an int; got 'abc'"),
+    ("env.mission_distance=-1", "env.mission_distance must be a positive number; got -1"),
+    ("env.world_size=0", "env.world_size must be a positive int; got 0"),
+    ("env.render=yes", "env.render must be true or false; got 'yes'"),
+    ("+env.start=[1,2,3]", "env.start must be a list of 2 values (or null); got [1, 2, 3]"),
+    ("+env.rewards.reached=x", "env.rewards.reached must be a finite number; got 'x'"),
+    ("+env.colour=red", "unknown env option(s) colour; allowed:"),
+    ("collector.workers=0", "collector.workers must be a positive int; got 0"),
+    ("collector.frames_per_batch=abc", "collector.frames_per_batch must be a positive int; got 'abc'"),
+    ("+collector.prefetch=2", "unknown collector option(s) prefetch for collector=single; allowed: none"),
+    ("train.max_frames=1.5", "train.max_frames must be an int (or null); got 1.5"),
+    ("train.max_minutes=abc", "train.max_minutes must be a finite number (or null); got 'abc'"),
+    ("train.max_episodes=-3", "train.max_episodes must be an int >= 1; got -3"),
+    ("+train.epochs=3", "unknown train option(s) epochs; allowed:"),
+    ("evaluation.episodes=-1", "evaluation.episodes must be an int >= 0; got -1"),
+    ("evaluation.video=maybe", "evaluation.video must be true or false; got 'maybe'"),
+    ("evaluation.world_seed=abc", "evaluation.world_seed must be an int (or null); got 'abc'"),
+    ("evaluation.mission_distance=1", "evaluation.mission_distance must be a number of metres >= 2; got 1"),
+    ("+evaluation.repeats=2", "unknown evaluation option(s) repeats; allowed:"),
+    ("run.progress=3", "run.progress must be true or false; got 3"),
+    ("+run.name=x", "unknown run option(s) name; allowed:"),
+    ("logger.mode=live", "logger.mode must be one of offline, online; got 'live'"),
+    ("+logger.entity=me", "unknown logger option(s) entity; allowed:"),
+    ("algo.map_branch=lstm", "algo.map_branch must be one of"),
+    ("algo.image_branch=maybe", "algo.image_branch must be true or false; got 'maybe'"),
+    ("+algo.layers=3", "unknown algo option(s) layers; allowed:"),
+    ("seed=abc", "seed must be an int; got 'abc'"),
+    ("device=tpu", "device must be auto, cpu, cuda or cuda:N; got 'tpu'"),
+    ("device=3", "device must be a string; got 3"),
+    ("+foo=1", "unknown option(s) foo; allowed:"),
+])
+def test_a_bad_value_of_any_type_is_one_line_naming_the_key(override, message):
+    from pipeline.train import validate
+
+    with pytest.raises(ValueError) as err:
+        validate(compose_config("eddqn_forest", override))
+    text = str(err.value)
+    assert text.startswith(message) and "\n" not in text, text
+
+
+def test_the_training_recipe_makes_no_run_directory_for_a_bad_value(tmp_path, capsys):
+    from pipeline.recipe import run_training_recipe
+
+    for i, override in enumerate(["env.weather=rain", "collector.workers=0", "learner.gamma=abc"]):
+        cfg = compose_config("eddqn_forest", override, "logger=none", f"run.root={tmp_path / f'root{i}'}",
+                             "run.progress=false")
+        with pytest.raises(SystemExit) as exit_:
+            run_training_recipe(cfg)
+        assert exit_.value.code == 2
+        [line] = [x for x in capsys.readouterr().err.splitlines() if x]
+        assert line.startswith("error: ") and override.split("=")[0] in line
+        assert not (tmp_path / f"root{i}").exists()
+
+
+@pytest.mark.parametrize("overrides, message", [
+    (["train.max_frame=5"], "error: train.max_frame is not a key of the config; a new key is added with "
+                            "+train.max_frame=5"),
+    (["algo=rainbow"], "error: algo=rainbow is not an option of algo; allowed: ddqn, dqn, drqn100, drqn1000, eddqn"),
+    (["learner.gamma=[1"], "error: no viable alternative at input '[1'"),
+])
+def test_hydras_refusals_are_one_line(overrides, message, capsys):
+    from pipeline.cli import check_command_line
+
+    with pytest.raises(SystemExit) as exit_:
+        check_command_line("eddqn_forest", overrides)
+    assert exit_.value.code == 2
+    [line] = capsys.readouterr().err.splitlines()
+    assert line.startswith(message), line
+
+
+def test_good_overrides_and_hydra_flags_pass_the_command_line_check():
+    from pipeline.cli import check_command_line
+
+    check_command_line("eddqn_forest", ["algo=eddqn", "train.max_frames=64", "+env.start=[3,3]"])
+    check_command_line("eddqn_forest", ["--cfg", "job"])  # hydra's own flags are left to hydra
+
+
+@pytest.mark.parametrize("overrides, message", [
+    ([], "checkpoint is required: add checkpoint=runs/<run> on the command line"),
+    (["checkpoint=r", "seed=abc"], "seed must be an int; got 'abc'"),
+    (["checkpoint=r", "mode=fly"], "mode must be one of computer_vision, multirotor; got 'fly'"),
+    (["checkpoint=r", "max_decision_maps=0"], "max_decision_maps must be an int >= 1; got 0"),
+    (["checkpoint=r", "max_steps=0"], "max_steps must be null or an int >= 1; got 0"),
+    (["checkpoint=r", "learn=sometimes"], "learn must be true or false; got 'sometimes'"),
+    (["checkpoint=r", "mission=F999"], "mission must be one of"),
+    (["checkpoint=r", "+speed=3"], "unknown option(s) speed; allowed:"),
+])
+def test_a_bad_mission_value_is_one_line_naming_the_key(overrides, message):
+    from pipeline.mission_recipe import check_mission_config
+
+    with pytest.raises(ValueError) as err:
+        check_mission_config(compose_config("mission", *overrides))
+    assert str(err.value).startswith(message) and "\n" not in str(err.value), str(err.value)
