@@ -189,8 +189,10 @@ def check_second_writer(work: Path) -> Result:
 
 # --- kill -9 and resume -----------------------------------------------------------------------------------------
 def _csv_logs(run: Path) -> dict[str, str]:
+    """The CSV logger's scalar files, but for wall times (the evaluation mission's `mission/wall_time_s`)."""
     scalars = run / "csv_logs" / run.name / "scalars"
-    return {p.relative_to(scalars).as_posix(): p.read_text() for p in sorted(scalars.rglob("*.csv"))}
+    return {p.relative_to(scalars).as_posix(): p.read_text() for p in sorted(scalars.rglob("*.csv"))
+            if "wall_time" not in p.name}
 
 
 def check_kill_resume(work: Path, frames: int = 360, seed: int = 0) -> Result:
