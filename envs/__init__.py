@@ -9,7 +9,7 @@ from envs.core import NavigationCore
 from envs.forest_env import ForestEnv
 from envs.gym_env import UAVForestGymEnv
 from envs.navigation import Action, Navigator, Outcome, RewardTable, SearchArea, search_area_m2
-from envs.transforms import ResizeImage, default_transforms
+from envs.transforms import BlankImage, ResizeImage, default_transforms
 from envs.weather import WEATHER_NAMES, Weather, weather_from_name
 from envs.worlds import DOMAINS, World, make_world
 
@@ -28,6 +28,6 @@ def make_env(config: EnvConfig | None = None, transforms: bool = True, **overrid
 
 __all__ = [
     "DOMAINS", "GYM_ID", "MODES", "Action", "EnvConfig", "ForestEnv", "NavigationCore", "Navigator", "Outcome",
-    "ResizeImage", "RewardTable", "SearchArea", "UAVForestGymEnv", "WEATHER_NAMES", "Weather", "World",
+    "BlankImage", "ResizeImage", "RewardTable", "SearchArea", "UAVForestGymEnv", "WEATHER_NAMES", "Weather", "World",
     "default_transforms", "make_env", "make_world", "search_area_m2", "weather_from_name",
 ]

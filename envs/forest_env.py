@@ -72,6 +72,10 @@ class ForestEnv(EnvBase):
         )
 
     def _observation(self, obs: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+        # from_numpy shares the arrays' memory (as as_tensor would) at a tenth of its cost per key; the core hands
+        # out fresh arrays each step, except the grid-only blank frame, which no transform writes into.
+        if self.device.type == "cpu":
+            return {k: torch.from_numpy(np.asarray(v)) for k, v in obs.items()}
         return {k: torch.as_tensor(v, device=self.device) for k, v in obs.items()}
 
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:

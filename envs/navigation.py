@@ -46,11 +46,20 @@ START_ROW, START_COL = AHEAD, LEFT_SPAN
 HEADING_VECTORS = np.array([[1, 0], [0, 1], [-1, 0], [0, -1]], dtype=np.int64)
 
 
+def _moves(heading: int) -> np.ndarray:
+    forward = HEADING_VECTORS[heading]
+    right = np.array([forward[1], -forward[0]], dtype=np.int64)  # clockwise from forward
+    return np.stack([forward, -forward, -right, right])
+
+
+# MOVES[heading, action]: the grid step of each action in each heading frame (read-only, shared).
+MOVES = np.stack([_moves(h) for h in range(4)])
+MOVES.setflags(write=False)
+
+
 def move_vector(heading: int, action: int) -> np.ndarray:
     """The grid step of `action` when "forward" is `HEADING_VECTORS[heading]` (right is clockwise from it)."""
-    forward = HEADING_VECTORS[int(heading)]
-    right = np.array([forward[1], -forward[0]], dtype=np.int64)
-    return (forward, -forward, -right, right)[int(action)]
+    return MOVES[int(heading), int(action)].copy()
 
 
 class Action(IntEnum):
@@ -197,6 +206,14 @@ class Navigator:
         self.forward = HEADING_VECTORS[self.heading]
         self.right = np.array([self.forward[1], -self.forward[0]], dtype=np.int64)  # clockwise from forward
         self.steps = 0
+        # m̂'s cells and their indices into M are fixed until the next decision map: computed once here, because
+        # every step's observation reads them (the env step's hot path).
+        rows = AHEAD - np.arange(MAP_SIZE)  # forward offset of each row
+        cols = np.arange(MAP_SIZE) - LEFT_SPAN  # right offset of each column
+        self._window = self.origin + rows[:, None, None] * self.forward + cols[None, :, None] * self.right
+        self._window.setflags(write=False)
+        self._window_index = self._area_index(self._window)
+        self._moves = MOVES[self.heading]
         # Visit counts are the decision map's own (the route P_r stays in M): a mission's long history would
         # saturate them into states a decision-map episode in training never shows.
         self.visits[:] = 0
@@ -205,10 +222,8 @@ class Navigator:
         self._choose_target()
 
     def window_cells(self) -> np.ndarray:
-        """(10, 10, 2) global cells of m̂, indexed [row, col]."""
-        rows = AHEAD - np.arange(MAP_SIZE)  # forward offset of each row
-        cols = np.arange(MAP_SIZE) - LEFT_SPAN  # right offset of each column
-        return self.origin + rows[:, None, None] * self.forward + cols[None, :, None] * self.right
+        """(10, 10, 2) global cells of m̂, indexed [row, col] (read-only)."""
+        return self._window
 
     def in_window(self, cell: np.ndarray) -> bool:
         rel = cell - self.origin
@@ -223,17 +238,17 @@ class Navigator:
         iy = np.clip(cells[..., 1] - a.y0, 0, a.shape[1] - 1)
         return inside, ix, iy
 
-    def _lookup(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """For an array of cells (..., 2): inside T_sa, known obstacle, on the route."""
-        inside, ix, iy = self._area_index(cells)
+    def _lookup(self, cells: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """For an array of cells (..., 2), m̂'s own by default: inside T_sa, known obstacle, on the route."""
+        inside, ix, iy = self._window_index if cells is None else self._area_index(cells)
         return inside, inside & self.obstacles[ix, iy], inside & self.route[ix, iy]
 
     def passable(self, free: np.ndarray | None = None) -> np.ndarray:
         """(10, 10) cells of m̂ the UAV could enter: inside T_sa, not a known obstacle and, with a `free` grid
         (default: the navigator's own), truly free."""
         free = self.free if free is None else free
-        cells = self.window_cells()
-        inside, obstacle, _ = self._lookup(cells)
+        cells = self._window
+        inside, obstacle, _ = self._lookup()
         ok = inside & ~obstacle
         if free is not None:
             x, y = cells[..., 0], cells[..., 1]
@@ -262,8 +277,8 @@ class Navigator:
         return None if path is None else len(path) - 1
 
     def _choose_target(self) -> None:
-        cells = self.window_cells().reshape(-1, 2)
-        inside, obstacle, _ = self._lookup(cells)
+        cells = self._window.reshape(-1, 2)
+        inside, obstacle, _ = (a.reshape(-1) for a in self._lookup())
         ok = inside & ~obstacle & ~(cells == self.position).all(1)
         if self.free is not None:  # only cells the UAV can actually get to
             ok &= self.reachable().reshape(-1)
@@ -277,7 +292,7 @@ class Navigator:
 
     def decision_map(self) -> np.ndarray:
         """m̂ as float32 (10, 10) in [-1, 1], codes per `MAP_CODE`."""
-        inside, obstacle, route = self._lookup(self.window_cells())
+        inside, obstacle, route = self._lookup()
         out = np.full((MAP_SIZE, MAP_SIZE), MAP_CODE["available"], dtype=np.float32)
         out[route] = MAP_CODE["route"]
         out[obstacle] = MAP_CODE["obstacle"]
@@ -288,7 +303,7 @@ class Navigator:
 
     def visit_map(self) -> np.ndarray:
         """(10, 10) float32: how many times the UAV has entered each cell of m̂ in this decision map (0 off T_sa)."""
-        inside, ix, iy = self._area_index(self.window_cells())
+        inside, ix, iy = self._window_index
         return np.where(inside, self.visits[ix, iy], 0).astype(np.float32)
 
     def map_index(self, cell: np.ndarray) -> tuple[int, int]:
@@ -298,7 +313,7 @@ class Navigator:
 
     # --- actions --------------------------------------------------------------------------------------------
     def move_vector(self, action: int) -> np.ndarray:
-        return move_vector(self.heading, action)
+        return self._moves[int(action)].copy()
 
     def allowed(self, cell: np.ndarray) -> bool:
         """P_a ∪ P_r: inside m̂ and T_sa, not a known obstacle (unknown cells count as available)."""
@@ -307,13 +322,18 @@ class Navigator:
     def action_mask(self) -> np.ndarray:
         """P_a ∪ P_r per action. When no move is allowed (boxed in by known obstacles, e.g. cells an animal
         blocked and left), every move is offered: the UAV must try one, and each is still punished."""
-        mask = np.array([self.allowed(self.position + self.move_vector(a)) for a in Action], dtype=bool)
+        cells = self.position + self._moves
+        rel = cells - self.origin
+        f, r = rel @ self.forward, rel @ self.right
+        in_window = (f >= -(MAP_SIZE - AHEAD - 1)) & (f <= AHEAD) & (r >= -LEFT_SPAN) & (r <= MAP_SIZE - LEFT_SPAN - 1)
+        inside, obstacle, _ = self._lookup(cells)
+        mask = in_window & inside & ~obstacle
         return mask if mask.any() else np.ones(len(Action), dtype=bool)
 
     def target_distance(self) -> np.ndarray:
         """Euclidean distance from the cell each action leads to, to T_cell (Algorithm 1, correction step)."""
-        nxt = self.position[None] + np.stack([self.move_vector(a) for a in Action])
-        return np.linalg.norm((nxt - self.target).astype(np.float64), axis=1).astype(np.float32)
+        delta = (self.position + self._moves - self.target).astype(np.float64)
+        return np.sqrt((delta * delta).sum(1)).astype(np.float32)
 
     def step(self, action: int) -> StepResult:
         """Apply one move: constraints, then Eq. (1)."""

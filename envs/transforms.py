@@ -6,7 +6,9 @@ from collections.abc import Sequence
 
 import torch
 import torch.nn.functional as F
-from torchrl.envs.transforms import Compose, GrayScale, ObservationNorm, Resize, ToTensorImage
+from tensordict import TensorDictBase
+from torchrl.data import Bounded, Composite
+from torchrl.envs.transforms import Compose, GrayScale, ObservationNorm, Resize, ToTensorImage, Transform
 
 
 class ResizeImage(Resize):
@@ -43,3 +45,27 @@ def default_transforms(in_key: str = "pixels", out_key: str = "image", size: int
         ResizeImage(size, size, in_keys=[out_key]),
         ObservationNorm(loc=-1.0, scale=2.0, in_keys=[out_key], standard_normal=False),  # x * 2 - 1
     )
+
+
+class BlankImage(Transform):
+    """Grid-only mode (`env.render=false`): the frame `default_transforms` makes of the constant black frame, all
+    -1, written once per step instead of being computed from the blank pixels each time.
+
+    Same key, shape and values as the full pipeline gives, at a fraction of its cost (the pipeline's four stages
+    were ~40 % of a grid-only env step); the pixels and depth the env emits are left as they are.
+    """
+
+    def __init__(self, out_key: str = "image", size: int = 84) -> None:
+        super().__init__(in_keys=[], out_keys=[out_key])
+        self.register_buffer("frame", torch.full((1, size, size), -1.0))
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return next_tensordict.set(self.out_keys[0], self.frame.clone())
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        return self._call(tensordict_reset)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        observation_spec[self.out_keys[0]] = Bounded(-1.0, 1.0, shape=self.frame.shape, dtype=torch.float32,
+                                                     device=observation_spec.device)
+        return observation_spec

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from torchrl.envs import InitTracker, RewardSum, StepCounter, Transform, TransformedEnv
 
 from envs import EnvConfig, ForestEnv, default_transforms
+from envs.transforms import BlankImage
 from envs.weather import Weather, weather_from_name
 
 
@@ -24,7 +25,8 @@ class WeatherSeededEnv(TransformedEnv):
 
 @dataclass(frozen=True)
 class EnvFactory:
-    """`EnvFactory(env=EnvConfig(...))()` builds ForestEnv + the paper's image transforms + episode counters.
+    """`EnvFactory(env=EnvConfig(...))()` builds ForestEnv + the paper's image transforms + episode counters
+    (with `env.render=false`, `BlankImage` in place of the image transforms).
 
     `weather` (snow15, snow30, dust15, dust30, fog15, fog30 or none) goes first, on the RGB frame before
     grey-scale; its particles are seeded from `weather_seed`, and again by `env.set_seed` (per worker).
@@ -39,12 +41,15 @@ class EnvFactory:
 
     def __post_init__(self) -> None:
         weather_from_name(self.weather)  # an unknown name fails here, in the main process, with the allowed ones
+        if self.weather != "none" and not self.env.render:
+            raise ValueError(f"weather={self.weather!r} needs camera frames; env.render=false (grid-only) has none")
 
     def __call__(self) -> TransformedEnv:
         env = WeatherSeededEnv(ForestEnv(self.env))
         if self.weather != "none":
             env.append_transform(weather_from_name(self.weather, seed=self.weather_seed))
-        for transform in default_transforms():
+        # Grid-only runs get the pipeline's output for the blank frame directly (the same values, far cheaper).
+        for transform in default_transforms() if self.env.render else [BlankImage()]:
             env.append_transform(transform.clone())
         env.append_transform(StepCounter())  # ("next", "step_count"): steps per decision map
         env.append_transform(RewardSum())  # ("next", "episode_reward"): return per decision map

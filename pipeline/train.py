@@ -41,6 +41,7 @@ class TrainSettings:
     success_streak: int = 50
     max_episodes: int = 1500
     max_frames: int | None = None
+    min_frames: int = 0
     max_minutes: float | None = None
     updates_per_batch: int = 4
     warmup_frames: int = 64
@@ -48,6 +49,9 @@ class TrainSettings:
     log_images_every: int = 50
 
     def __post_init__(self) -> None:
+        if self.max_frames is not None and isinstance(self.min_frames, int) and self.min_frames > self.max_frames:
+            raise ValueError(f"train.min_frames ({self.min_frames}) must not exceed train.max_frames "
+                             f"({self.max_frames})")
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name in ("max_frames", "max_minutes") and value is None:
@@ -56,7 +60,7 @@ class TrainSettings:
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
                     raise ValueError(f"train.max_minutes must be a positive number; got {value!r}")
                 continue
-            minimum = 0 if f.name in ("warmup_frames", "updates_per_batch") else 1
+            minimum = 0 if f.name in ("warmup_frames", "updates_per_batch", "min_frames") else 1
             if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
                 raise ValueError(f"train.{f.name} must be an int >= {minimum}; got {value!r}")
 
@@ -215,7 +219,7 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
                     disable=not t.cfg.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state["wall_time"]
     tick = time.perf_counter()
-    done = tracker.solved or tracker.episodes >= s.max_episodes
+    done = _stop(t)
     iterator = iter(t.collector) if not done else iter(())
     for batch in iterator:
         now = time.perf_counter()
@@ -258,9 +262,7 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
         _log_batch(t, batch, rows)
         state["wall_time"] = time.perf_counter() - started
 
-        finished = (tracker.solved or tracker.episodes >= s.max_episodes
-                    or (s.max_frames is not None and state["frames"] >= s.max_frames)
-                    or (s.max_minutes is not None and state["wall_time"] >= 60 * s.max_minutes))
+        finished = _stop(t)
         if finished or state["batches"] % s.checkpoint_every == 0:
             _save(t)
         if finished:
@@ -282,6 +284,14 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
         summary["evaluation"] = t.evaluation.to_dict()
     t.run.write_summary(summary)
     return t
+
+
+def _stop(t: Training) -> bool:
+    """The paper's criterion (once `train.min_frames` have been collected), or a cap."""
+    s, state = t.settings, t.state
+    return ((t.tracker.solved and state["frames"] >= s.min_frames) or t.tracker.episodes >= s.max_episodes
+            or (s.max_frames is not None and state["frames"] >= s.max_frames)
+            or (s.max_minutes is not None and state["wall_time"] >= 60 * s.max_minutes))
 
 
 def _log_batch(t: Training, batch, rows: list[dict]) -> None:
@@ -319,7 +329,7 @@ def summarize(t: Training) -> dict:
         "time_s": round(state["wall_time"], 3),
         "env_steps": state["frames"],
         "updates": state["updates"],
-        "reached_criterion": t.tracker.solved,
+        "reached_criterion": state["solved_at_frames"] is not None,  # at any point (train.min_frames goes on)
         "success_streak_target": t.settings.success_streak,
         "best_streak": t.tracker.best_streak,
         "env_steps_to_criterion": state["solved_at_frames"],

@@ -194,3 +194,20 @@ def test_random_starts_can_chain_decision_maps_into_one_mission():
     assert paper.missions == 2
     with pytest.raises(ValueError, match="maps_per_mission must be a positive int; got 0"):
         EnvConfig(maps_per_mission=0)
+
+
+def test_grid_only_factory_gives_the_pipelines_blank_image_and_passes_check_env_specs():
+    from envs.transforms import default_transforms
+    from pipeline.env_factory import EnvFactory
+
+    cfg = EnvConfig(mission_distance=30.0, view_distance=15.0, render=False)
+    env = EnvFactory(env=cfg)()
+    check_env_specs(env, seed=0)
+    td = env.rollout(5)
+    # What the paper's pipeline makes of the env's own blank frame: black -> grey 0 -> 0 * 2 - 1 = -1 everywhere.
+    reference = TransformedEnv(ForestEnv(cfg), default_transforms()).reset()["image"]
+    assert td["image"].shape == (5, 1, 84, 84) and torch.equal(td["image"][0], reference)
+    assert td["image"].unique().tolist() == [-1.0]
+    assert not env.base_env.core.sim.connected
+    with pytest.raises(ValueError, match="weather='fog15' needs camera frames; env.render=false"):
+        EnvFactory(env=cfg, weather="fog15")

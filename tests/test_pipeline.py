@@ -128,12 +128,14 @@ def compose_config(*overrides: str):
     ("train.max_episodes=-3", "train.max_episodes must be an int >= 1; got -3"),
     ("+learner.momentum=0.9", "unknown learner option(s) momentum; allowed:"),
     ("env.world_size=0", "world_size must be a positive int; got 0"),
+    ("train.min_frames=-1", "train.min_frames must be an int >= 0; got -1"),
+    ("train.max_frames=100 train.min_frames=200", "train.min_frames (200) must not exceed train.max_frames (100)"),
 ])
 def test_bad_values_are_named_before_anything_is_built(override, message):
     from pipeline.train import validate
 
     with pytest.raises(ValueError) as err:
-        validate(compose_config(override))
+        validate(compose_config(*override.split()))
     assert str(err.value).startswith(message) and "\n" not in str(err.value)
 
 
@@ -162,6 +164,19 @@ def test_same_seed_gives_identical_metrics(tmp_path):
 
     first, second = metrics("a"), metrics("b")
     assert len(first) >= 6 and first == second
+
+
+def test_min_frames_keeps_training_past_the_criterion(tmp_path):
+    from pipeline.train import train
+
+    # A streak of one is first reached at frame 149 (this seed); min_frames makes the run go on to 224 frames and
+    # stop at the first batch after that where the streak stands (or at the 400-frame cap).
+    t = train(compose_config(*TINY, "logger=none", "train.success_streak=1", "train.min_frames=224",
+                             "train.max_frames=400", "evaluation.episodes=0", f"run.dir={tmp_path / 'run'}"))
+    summary = t.run.read_summary()
+    assert summary["reached_criterion"] and summary["env_steps_to_criterion"] < 224
+    assert 224 <= summary["env_steps"] <= 400
+    assert summary["env_steps"] == 400 or int(t.run.read_metrics()[-1]["streak"]) >= 1
 
 
 def test_a_run_capped_before_any_episode_ends_still_writes_its_summary(tmp_path):
