@@ -46,7 +46,10 @@ def report(s: dict, rows: list[dict], path: Path) -> None:
     print(f"wall time {s['time_s'] / 60:.1f} min, env steps {s['env_steps']}, updates {s['updates']}, "
           f"episodes {s['episodes']}")
     if s["reached_criterion"]:
-        print(f"to the criterion: {s['env_steps_to_criterion']} env steps, {s['updates_to_criterion']} updates")
+        at = next((float(r["wall_time"]) for r in rows if int(r["frames"]) >= s["env_steps_to_criterion"]), None)
+        when = "" if at is None else f" in {at / 60:.1f} min"
+        print(f"to the criterion: {s['env_steps_to_criterion']} env steps, {s['updates_to_criterion']} updates{when}"
+              f" (then on to train.min_frames)")
     print(f"time: collection (env + acting policy) {collect:.0f} s = {collect / max(s['time_s'], 1e-9):.0%}, "
           f"learning {learn:.0f} s = {learn / max(s['time_s'], 1e-9):.0%}")
     print(f"per env step {1e3 * collect / max(s['env_steps'], 1):.1f} ms, per update "

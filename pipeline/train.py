@@ -41,7 +41,7 @@ class TrainSettings:
     success_streak: int = 50
     max_episodes: int = 1500
     max_frames: int | None = None
-    min_frames: int = 0
+    min_frames: int = 30000
     max_minutes: float | None = None
     updates_per_batch: int = 4
     warmup_frames: int = 64
@@ -49,9 +49,6 @@ class TrainSettings:
     log_images_every: int = 50
 
     def __post_init__(self) -> None:
-        if self.max_frames is not None and isinstance(self.min_frames, int) and self.min_frames > self.max_frames:
-            raise ValueError(f"train.min_frames ({self.min_frames}) must not exceed train.max_frames "
-                             f"({self.max_frames})")
         for f in fields(self):
             value = getattr(self, f.name)
             if f.name in ("max_frames", "max_minutes") and value is None:

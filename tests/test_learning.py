@@ -25,6 +25,7 @@ FRAME_BUDGET = 25_000  # seed 0 needs 20 670 on 2 threads
 def test_grid_only_ddqn_reaches_the_criterion_and_generalises(tmp_path):
     with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
         cfg = compose("eddqn_forest", overrides=[*GRID_ONLY, "seed=0", f"train.max_frames={FRAME_BUDGET}",
+                                                 "train.min_frames=0",  # stop at the criterion: it is the test
                                                  f"run.dir={tmp_path / 'run'}"])
     t = train(cfg)
     summary = t.run.read_summary()

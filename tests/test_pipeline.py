@@ -129,7 +129,6 @@ def compose_config(*overrides: str):
     ("+learner.momentum=0.9", "unknown learner option(s) momentum; allowed:"),
     ("env.world_size=0", "world_size must be a positive int; got 0"),
     ("train.min_frames=-1", "train.min_frames must be an int >= 0; got -1"),
-    ("train.max_frames=100 train.min_frames=200", "train.min_frames (200) must not exceed train.max_frames (100)"),
 ])
 def test_bad_values_are_named_before_anything_is_built(override, message):
     from pipeline.train import validate

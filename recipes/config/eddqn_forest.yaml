@@ -27,7 +27,8 @@ train:
   success_streak: 50         # stop after this many consecutive successful decision-map episodes (paper: 50)
   max_episodes: 1500         # the paper's cap of 1 500 iterations, read as decision-map episodes
   max_frames: null           # optional cap on env steps (tests and smoke runs)
-  min_frames: 0              # keep training past the criterion until this many env steps (then stop at the next streak)
+  min_frames: 30000          # train on past the criterion to this many env steps, then stop at the next 50 in a row
+                             # (paper: 0, stop at the first; the policy there is still poor on unseen maps, see docs/results.md)
   max_minutes: null          # optional cap on wall time (benchmarks/time_to_solve.py)
   updates_per_batch: 4       # gradient updates after each collected batch (one per 8 frames; 8: ~10 % fewer frames, 2x the learning time)
   warmup_frames: 64          # updates start once the replay holds this many transitions

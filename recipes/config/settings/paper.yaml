@@ -11,6 +11,8 @@ algo:
 env:
   reachable_target: false
   sense_neighbours: false
+train:
+  min_frames: 0              # stop at the first 50 in a row
 learner:
   buffer_size: 800
   target_update_interval: 10
