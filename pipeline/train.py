@@ -24,7 +24,6 @@ from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
 from envs import EnvConfig
-from envs.weather import weather_from_name
 from modules import LearnerConfig, check_algo, make_policy
 from pipeline.agent import build_agent, env_config, learner_config, network_config, not_replayed
 from pipeline.checkpoint import TrainCheckpoint, TrainingDiverged
@@ -47,6 +46,7 @@ class TrainSettings:
     success_streak: int = 50
     max_episodes: int = 1500
     max_frames: int | None = None
+    min_frames: int = 30000
     max_minutes: float | None = None
     updates_per_batch: int = 4
     warmup_frames: int = 64
@@ -62,7 +62,7 @@ class TrainSettings:
                 if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
                     raise ValueError(f"train.max_minutes must be a positive number; got {value!r}")
                 continue
-            minimum = 0 if f.name in ("warmup_frames", "updates_per_batch") else 1
+            minimum = 0 if f.name in ("warmup_frames", "updates_per_batch", "min_frames") else 1
             if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
                 raise ValueError(f"train.{f.name} must be an int >= {minimum}; got {value!r}")
 
@@ -170,7 +170,7 @@ def validate(cfg: DictConfig) -> tuple[str, EnvConfig, LearnerConfig, TrainSetti
     weather = cfg.env.get("weather", "none") if "env" in cfg else "none"
     check_value("env.weather", weather, str)
     try:
-        weather_from_name(weather)
+        EnvFactory(env, (), weather, int(cfg.seed))  # the weather's name, and whether there are frames for it
     except ValueError as err:
         raise ValueError(f"env.{err}") from None
     learner = learner_config(cfg)
@@ -313,13 +313,6 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
     return t
 
 
-def _finished(t: Training) -> bool:
-    s, state, tracker = t.settings, t.state, t.tracker
-    return (tracker.solved or tracker.episodes >= s.max_episodes
-            or (s.max_frames is not None and state["frames"] >= s.max_frames)
-            or (s.max_minutes is not None and state["wall_time"] >= 60 * s.max_minutes))
-
-
 def _loop(t: Training) -> None:
     s, state, tracker = t.settings, t.state, t.tracker
     if t.cfg.run.progress:
@@ -329,7 +322,7 @@ def _loop(t: Training) -> None:
                     disable=not t.cfg.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state["wall_time"]
     tick = time.perf_counter()
-    iterator = iter(t.collector) if not _finished(t) else iter(())  # a resume of a finished run collects nothing
+    iterator = iter(t.collector) if not _stop(t) else iter(())  # a resume of a finished run collects nothing
     for batch in iterator:
         now = time.perf_counter()
         state["collect_time"] += now - tick
@@ -374,7 +367,7 @@ def _loop(t: Training) -> None:
         _log_batch(t, batch, rows)
         state["wall_time"] = time.perf_counter() - started
 
-        finished = _finished(t)
+        finished = _stop(t)
         if finished or state["batches"] % s.checkpoint_every == 0:
             _save(t)
         if finished:
@@ -395,6 +388,14 @@ def _loop(t: Training) -> None:
                                        progress=bool(t.cfg.run.progress))
         summary["evaluation"] = t.evaluation.to_dict()
     t.run.write_summary(summary)
+
+
+def _stop(t: Training) -> bool:
+    """The paper's criterion (once `train.min_frames` have been collected), or a cap."""
+    s, state = t.settings, t.state
+    return ((t.tracker.solved and state["frames"] >= s.min_frames) or t.tracker.episodes >= s.max_episodes
+            or (s.max_frames is not None and state["frames"] >= s.max_frames)
+            or (s.max_minutes is not None and state["wall_time"] >= 60 * s.max_minutes))
 
 
 def _log_batch(t: Training, batch, rows: list[dict]) -> None:
@@ -432,7 +433,7 @@ def summarize(t: Training) -> dict:
         "time_s": round(state["wall_time"], 3),
         "env_steps": state["frames"],
         "updates": state["updates"],
-        "reached_criterion": t.tracker.solved,
+        "reached_criterion": state["solved_at_frames"] is not None,  # at any point (train.min_frames goes on)
         "success_streak_target": t.settings.success_streak,
         "best_streak": t.tracker.best_streak,
         "env_steps_to_criterion": state["solved_at_frames"],
