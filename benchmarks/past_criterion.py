@@ -88,6 +88,7 @@ def main() -> None:
                 else:
                     t = train(compose("eddqn_forest", overrides=[f"resume={run}"]), [f"train.max_frames={frames}"])
             s, rows = t.run.read_summary(), t.run.read_metrics()
+            t.close()  # the run directory's lock: the next stage resumes it
             first = next((int(r["frames"]) for r in rows if int(r["streak"]) >= 50), None)
             e = s["evaluation"]
             print(f"seed {seed} frames {s['env_steps']}: first 50 in a row at {first or '-'} frames, best streak "
