@@ -313,6 +313,14 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
     return t
 
 
+def _finished(t: Training) -> bool:
+    """The paper's criterion (once `train.min_frames` have been collected), or a cap."""
+    s, state, tracker = t.settings, t.state, t.tracker
+    return ((tracker.solved and state["frames"] >= s.min_frames) or tracker.episodes >= s.max_episodes
+            or (s.max_frames is not None and state["frames"] >= s.max_frames)
+            or (s.max_minutes is not None and state["wall_time"] >= 60 * s.max_minutes))
+
+
 def _loop(t: Training) -> None:
     s, state, tracker = t.settings, t.state, t.tracker
     if t.cfg.run.progress:
@@ -322,7 +330,7 @@ def _loop(t: Training) -> None:
                     disable=not t.cfg.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state["wall_time"]
     tick = time.perf_counter()
-    iterator = iter(t.collector) if not _stop(t) else iter(())  # a resume of a finished run collects nothing
+    iterator = iter(t.collector) if not _finished(t) else iter(())  # a resume of a finished run collects nothing
     for batch in iterator:
         now = time.perf_counter()
         state["collect_time"] += now - tick
@@ -367,7 +375,7 @@ def _loop(t: Training) -> None:
         _log_batch(t, batch, rows)
         state["wall_time"] = time.perf_counter() - started
 
-        finished = _stop(t)
+        finished = _finished(t)
         if finished or state["batches"] % s.checkpoint_every == 0:
             _save(t)
         if finished:
@@ -388,14 +396,6 @@ def _loop(t: Training) -> None:
                                        progress=bool(t.cfg.run.progress))
         summary["evaluation"] = t.evaluation.to_dict()
     t.run.write_summary(summary)
-
-
-def _stop(t: Training) -> bool:
-    """The paper's criterion (once `train.min_frames` have been collected), or a cap."""
-    s, state = t.settings, t.state
-    return ((t.tracker.solved and state["frames"] >= s.min_frames) or t.tracker.episodes >= s.max_episodes
-            or (s.max_frames is not None and state["frames"] >= s.max_frames)
-            or (s.max_minutes is not None and state["wall_time"] >= 60 * s.max_minutes))
 
 
 def _log_batch(t: Training, batch, rows: list[dict]) -> None:
