@@ -14,6 +14,10 @@ the carrier's (so a drift between this record and the env fails loudly instead o
 the carrier in. With it, a run killed at a checkpoint and resumed writes the same metrics.csv as a run that was
 never killed, the episode in progress included.
 
+The record is as long as the current mission: a decision map or a few with `random_start` (training's
+default), but with chained missions (`env.random_start=false`) a mission lasts until ĝ is reached, and a
+resume then replays (and renders, unless grid-only) every step since it began.
+
 Multi-process collectors (multi_sync, multi_async, distributed, ray) are not covered: their envs live in other
 processes, and a resumed run starts fresh workers, seeded from the run's seed, whose episodes in progress are
 dropped; such a resume continues the learner exactly but not the data it would have collected.
