@@ -24,7 +24,6 @@ from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
 from envs import EnvConfig
-from envs.weather import weather_from_name
 from modules import LearnerConfig, check_algo, make_policy
 from pipeline.agent import build_agent, env_config, learner_config, network_config, not_replayed
 from pipeline.checkpoint import TrainCheckpoint, TrainingDiverged
@@ -171,7 +170,7 @@ def validate(cfg: DictConfig) -> tuple[str, EnvConfig, LearnerConfig, TrainSetti
     weather = cfg.env.get("weather", "none") if "env" in cfg else "none"
     check_value("env.weather", weather, str)
     try:
-        weather_from_name(weather)
+        EnvFactory(env, (), weather, int(cfg.seed))  # the weather's name, and whether there are frames for it
     except ValueError as err:
         raise ValueError(f"env.{err}") from None
     learner = learner_config(cfg)

@@ -32,6 +32,7 @@ def compose_config(name: str, *overrides: str):
     ("+learner.momentum=0.9", "unknown learner option(s) momentum; allowed:"),
     ("env.weather=rain", "env.weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, none; got 'rain'"),
     ("env.weather=3", "env.weather must be a string; got 3"),
+    ("env.weather=fog15 env.render=false", "env.weather='fog15' needs camera frames; env.render=false"),
     ("env.domain=jungle", "env.domain must be one of"),
     ("env.max_steps=abc", "env.max_steps must be an int; got 'abc'"),
     ("env.mission_distance=-1", "env.mission_distance must be a positive number; got -1"),
@@ -68,7 +69,7 @@ def test_a_bad_value_of_any_type_is_one_line_naming_the_key(override, message):
     from pipeline.train import validate
 
     with pytest.raises(ValueError) as err:
-        validate(compose_config("eddqn_forest", override))
+        validate(compose_config("eddqn_forest", *override.split()))
     text = str(err.value)
     assert text.startswith(message) and "\n" not in text, text
 
