@@ -141,10 +141,10 @@ FAULT_SCRIPT = textwrap.dedent("""
     from pipeline.collectors import CollectorError, make_collector
     net, policy = q_policy()
     factory = FailingFactory(small_factory(), steps=40, kill={kill!r}, hang={hang!r}, worker=1, seed=0)
-    collector = make_collector({kind!r}, factory, policy, frames_per_batch=32, workers=2, seed=0,
-                               options={options!r})
     started = time.monotonic()
-    try:
+    try:  # the start-up too: on a loaded machine the hung worker may already hold it past timeout_s
+        collector = make_collector({kind!r}, factory, policy, frames_per_batch=32, workers=2, seed=0,
+                                   options={options!r})
         for batch in collector:
             collector.update_policy_weights_(net)
     except CollectorError as err:

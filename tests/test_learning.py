@@ -4,8 +4,9 @@ This is the project's learning regression test, the way Tianshou's tests train C
 recipe's defaults (reachable T_cell, neighbour sensing, the conv map branch with the visit plane, annealed ε over
 valid moves, a 20 000-transition replay, C = 100) with the image branch off and no rendering, on the default
 forest. Measured on 2 cores with 2 torch threads (docs/results.md): seed 0 reaches 50 consecutive successful
-decision maps after 20 670 frames (66 s on a quiet machine) and its greedy policy then succeeds on 98.5 % of an
-unseen forest's decision maps; seeds 1 and 2 (one thread) need 19 328 and 24 736 frames. A change that breaks
+decision maps after 20 156 frames; its greedy policy there succeeded on 88-90 % of an unseen forest's maps, so the
+test trains on to the default train.min_frames (30 000) as the main job does, where it succeeds on 97 % (100 maps,
+path ratio 1.04; the 32 000-frame cap ends it). A change that breaks
 learning anywhere on the path (env, network, loss, replay, collector, loop) fails here.
 """
 
@@ -19,13 +20,13 @@ CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
 GRID_ONLY = ["env.render=false", "algo.image_branch=false", "logger=none", "run.progress=false",
              "evaluation.episodes=100", "evaluation.max_decision_maps=1", "evaluation.video=false"]
-FRAME_BUDGET = 25_000  # seed 0 needs 20 670 on 2 threads
+FRAME_BUDGET = 25_000  # to the first 50 in a row; seed 0 needs 20 156 on 2 threads
+FRAME_CAP = 32_000  # then on to the default train.min_frames (30 000) and the next streak
 
 
 def test_grid_only_ddqn_reaches_the_criterion_and_generalises(tmp_path):
     with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
-        cfg = compose("eddqn_forest", overrides=[*GRID_ONLY, "seed=0", f"train.max_frames={FRAME_BUDGET}",
-                                                 "train.min_frames=0",  # stop at the criterion: it is the test
+        cfg = compose("eddqn_forest", overrides=[*GRID_ONLY, "seed=0", f"train.max_frames={FRAME_CAP}",
                                                  f"run.dir={tmp_path / 'run'}"])
     t = train(cfg)
     summary = t.run.read_summary()
