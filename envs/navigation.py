@@ -203,8 +203,8 @@ class Navigator:
         bearing = self.goal - self.position
         # Heading: the grid axis closest to the bearing (ties go to the lower index, so the result is stable).
         self.heading = int(np.argmax(HEADING_VECTORS @ bearing)) if bearing.any() else 0
-        self.forward = HEADING_VECTORS[self.heading]
-        self.right = np.array([self.forward[1], -self.forward[0]], dtype=np.int64)  # clockwise from forward
+        self._moves = MOVES[self.heading]  # each action's grid step in this heading frame
+        self.forward, self.right = self._moves[Action.FORWARD], self._moves[Action.RIGHT]  # right: clockwise
         self.steps = 0
         # m̂'s cells and their indices into M are fixed until the next decision map: computed once here, because
         # every step's observation reads them (the env step's hot path).
@@ -213,7 +213,6 @@ class Navigator:
         self._window = self.origin + rows[:, None, None] * self.forward + cols[None, :, None] * self.right
         self._window.setflags(write=False)
         self._window_index = self._area_index(self._window)
-        self._moves = MOVES[self.heading]
         # Visit counts are the decision map's own (the route P_r stays in M): a mission's long history would
         # saturate them into states a decision-map episode in training never shows.
         self.visits[:] = 0
@@ -225,10 +224,11 @@ class Navigator:
         """(10, 10, 2) global cells of m̂, indexed [row, col] (read-only)."""
         return self._window
 
-    def in_window(self, cell: np.ndarray) -> bool:
-        rel = cell - self.origin
-        f, r = int(rel @ self.forward), int(rel @ self.right)
-        return -(MAP_SIZE - AHEAD - 1) <= f <= AHEAD and -LEFT_SPAN <= r <= MAP_SIZE - LEFT_SPAN - 1
+    def in_window(self, cells: np.ndarray) -> np.ndarray:
+        """Which of `cells` (..., 2) lie inside m̂ (a bool, or a bool array)."""
+        rel = cells - self.origin
+        f, r = rel @ self.forward, rel @ self.right
+        return (f >= -(MAP_SIZE - AHEAD - 1)) & (f <= AHEAD) & (r >= -LEFT_SPAN) & (r <= MAP_SIZE - LEFT_SPAN - 1)
 
     def _area_index(self, cells: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """For an array of cells (..., 2): inside T_sa, and their indices into M (clipped for cells outside)."""
@@ -323,11 +323,8 @@ class Navigator:
         """P_a ∪ P_r per action. When no move is allowed (boxed in by known obstacles, e.g. cells an animal
         blocked and left), every move is offered: the UAV must try one, and each is still punished."""
         cells = self.position + self._moves
-        rel = cells - self.origin
-        f, r = rel @ self.forward, rel @ self.right
-        in_window = (f >= -(MAP_SIZE - AHEAD - 1)) & (f <= AHEAD) & (r >= -LEFT_SPAN) & (r <= MAP_SIZE - LEFT_SPAN - 1)
         inside, obstacle, _ = self._lookup(cells)
-        mask = in_window & inside & ~obstacle
+        mask = self.in_window(cells) & inside & ~obstacle
         return mask if mask.any() else np.ones(len(Action), dtype=bool)
 
     def target_distance(self) -> np.ndarray:
