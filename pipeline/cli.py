@@ -1,4 +1,8 @@
-"""Command-line overrides checked before hydra runs a recipe, so that hydra's own refusals (a key that is not in
+"""What the recipes (recipes/*.py, the only code that ends the process) share to turn errors into one line and an
+exit status: 2 for a bad config, checkpoint or run directory, 3 for a run that stopped (a collector worker failed,
+training diverged). Library code raises; a recipe catches what `exit_status` knows and calls `sys.exit` with it.
+
+Command-line overrides are checked before hydra runs a recipe, so that hydra's own refusals (a key that is not in
 the config, a group option that does not exist, an override it cannot parse) are one line and exit 2 like every
 other config error, instead of a paragraph with a pointer to HYDRA_FULL_ERROR.
 
@@ -13,7 +17,22 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
+from pipeline.checkpoint import TrainingDiverged
+from pipeline.collector_guard import CollectorError
+
+RUN_ERRORS = (ValueError, CollectorError, TrainingDiverged)
+"""What a training recipe reports as one line (configuration, checkpoint and run-directory problems; a collector
+worker that died or hung, its workers already torn down; NaN/inf loss or weights, the last good checkpoint kept)."""
+
+
+def exit_status(err: BaseException) -> int:
+    """Print `err` as the recipe's one line on stderr; the exit status to end with (3 a run stopped, 2 otherwise)."""
+    if isinstance(err, CollectorError):
+        print(f"error: {err} (the last checkpoint is untouched: continue with resume=<run directory>)",
+              file=sys.stderr)
+        return 3
+    print(f"error: {err}", file=sys.stderr)
+    return 3 if isinstance(err, TrainingDiverged) else 2
 
 
 def hydra_error_line(err: BaseException) -> str:
@@ -38,8 +57,9 @@ def hydra_error_line(err: BaseException) -> str:
     return "; ".join(lines[:2]) if lines else type(err).__name__
 
 
-def check_command_line(config_name: str, argv: Sequence[str] | None = None) -> None:
-    """Compose `config_name` with the command line's overrides; on hydra's refusal print one line and exit 2."""
+def check_command_line(config_dir: str | Path, config_name: str, argv: Sequence[str] | None = None) -> None:
+    """Compose `config_name` from `config_dir` with the command line's overrides (`argv`, default `sys.argv[1:]`);
+    hydra's refusal is a ValueError of one line."""
     args = list(sys.argv[1:] if argv is None else argv)
     if any(a.startswith("-") or a.lstrip("+~").startswith("hydra") for a in args):
         return
@@ -50,8 +70,7 @@ def check_command_line(config_name: str, argv: Sequence[str] | None = None) -> N
     if GlobalHydra.instance().is_initialized():
         return
     try:
-        with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
+        with initialize_config_dir(str(Path(config_dir).resolve()), version_base="1.3"):
             compose(config_name, overrides=args)
     except HydraException as err:
-        print(f"error: {hydra_error_line(err)}", file=sys.stderr)
-        sys.exit(2)
+        raise ValueError(hydra_error_line(err)) from None

@@ -1,5 +1,6 @@
 """The paper's evaluation protocol (Tables test_sequence and visibility): Tests I–X flown one after another by a
-trained agent that keeps learning online through the sequence, as the paper's models do.
+trained agent that keeps learning online through the sequence, as the paper's models do. `fly` is one such
+mission (recipes/mission.py flies one on its own), `write_report` its mission directory.
 
 Every test writes a mission directory under `<run dir>/sequence/NN-<test>/`; the tables are built from those
 files afterwards (pipeline/reports.py), never from live objects.
@@ -7,14 +8,58 @@ files afterwards (pipeline/reports.py), never from live objects.
 
 from __future__ import annotations
 
+import csv
+import json
 from collections.abc import Sequence
 from pathlib import Path
 
+import torch
+from omegaconf import OmegaConf
+
+from modules import make_policy
 from pipeline.agent import Agent
-from pipeline.mission import TEST_SEQUENCE, MissionReport, mission_spec
-from pipeline.mission_recipe import fly, write_report
+from pipeline.mission import TEST_SEQUENCE, MissionReport, MissionSpec, mission_spec, run_mission
+from pipeline.plots import route_map, write_gif
 
 ROMAN = ("I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
+
+
+def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
+        correction: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
+        frames: list | None = None, progress: bool = False) -> MissionReport:
+    """One mission of `spec` with `agent`, which keeps learning when `learn` (its learner and replay change)."""
+    changes = {"mode": mode, "domain": spec.domain}
+    if max_steps is not None:
+        changes["max_steps"] = int(max_steps)
+    factory = agent.env_factory.with_env(weather=spec.weather, **changes)
+    policy = make_policy(agent.q_net, epsilon=agent.learner_cfg.epsilon_mission, correction=correction,
+                         greedy_masked=agent.learner_cfg.greedy_masked, action_spec=agent.action_spec)
+    torch.manual_seed(seed)
+    return run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
+                       learner=agent.learner if learn else None, replay=agent.replay if learn else None,
+                       sequence_length=agent.sequence_length, frames=frames, progress=progress,
+                       label=f"mission {spec.name}")
+
+
+def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Path, frames: list | None,
+                 save_checkpoint: bool = True) -> None:
+    """mission.json, mission_row.{md,csv}, mission_route.png, mission.gif, config.yaml and the updated checkpoint."""
+    out.mkdir(parents=True, exist_ok=True)
+    row = {"mission": spec.name, "method": agent.algo, **report.row()}
+    (out / "mission.json").write_text(json.dumps({"mission": spec.name, "algo": agent.algo, **report.to_dict()},
+                                                 indent=2) + "\n")
+    with open(out / "mission_row.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(row))
+        writer.writeheader()
+        writer.writerow(row)
+    header = "| " + " | ".join(row) + " |\n|" + "---|" * len(row) + "\n"
+    (out / "mission_row.md").write_text(header + "| " + " | ".join(str(v) for v in row.values()) + " |\n")
+    route_map(report, report.truth, out / "mission_route.png", title=f"{spec.name} ({agent.algo})")
+    if frames:
+        write_gif(frames[:900], out / "mission.gif")
+    (out / "config.yaml").write_text(OmegaConf.to_yaml(agent.cfg, resolve=True))
+    if save_checkpoint:
+        agent.checkpoint(out / "checkpoint").save()
 
 
 def run_sequence(agent: Agent, out: Path, *, tests: Sequence[str] = TEST_SEQUENCE, mode: str = "multirotor",

@@ -3,13 +3,10 @@
 from __future__ import annotations
 
 import json
-import sys
 
 from omegaconf import DictConfig
 
 from modules import make_policy
-from pipeline.checkpoint import TrainingDiverged
-from pipeline.collector_guard import CollectorError
 from pipeline.mission import run_mission
 from pipeline.plots import route_map, training_curves, write_gif
 from pipeline.train import Training, train
@@ -38,29 +35,17 @@ def first_line(cfg: DictConfig) -> str:
     return f"canopy: training {name} with the {setting} settings{why}"
 
 
-def run_training_recipe(cfg: DictConfig) -> int:
-    """Train, then fly the evaluation mission and report; the run directory stays locked until the end."""
+def start_training(cfg: DictConfig) -> Training:
+    """Say what this run trains, then train (pipeline/train.py); raises what `pipeline.cli.RUN_ERRORS` names for a
+    bad config, a collector worker that failed or training that diverged. The run directory stays locked until
+    `Training.close`, after `report_training`."""
     if not cfg.get("resume"):
         print(first_line(cfg), flush=True)
-    try:
-        t = train(cfg, command_line_overrides())
-    except ValueError as err:  # configuration, checkpoint and run-directory problems: one line, no traceback
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(2)
-    except CollectorError as err:  # a collector worker died or hung; its workers are already torn down
-        print(f"error: {err} (the last checkpoint is untouched: continue with resume=<run directory>)",
-              file=sys.stderr)
-        sys.exit(3)
-    except TrainingDiverged as err:  # NaN/inf loss or weights: the last good checkpoint was not overwritten
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(3)
-    try:
-        return _report(t)
-    finally:
-        t.close()
+    return train(cfg, command_line_overrides())
 
 
-def _report(t: Training) -> int:
+def report_training(t: Training) -> None:
+    """Training curves, the evaluation mission (mission.json, its route, a GIF) and the run's summary lines."""
     run, summary = t.run, t.run.read_summary()
     training_curves(t.run.read_metrics(), run.path / "training_curves.png")
 
@@ -104,4 +89,3 @@ def _report(t: Training) -> int:
           f"{report.predictions}, corrections {report.corrections}, random {report.random}")
     names = sorted(p.name for p in run.path.iterdir() if not p.name.startswith("."))  # not the lock file
     print(f"files: {', '.join(names)}")
-    return 0

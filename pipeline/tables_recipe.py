@@ -3,12 +3,10 @@
 from __future__ import annotations
 
 import datetime as dt
-import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-from hydra.core.global_hydra import GlobalHydra
 from omegaconf import DictConfig
 
 from modules import check_algo
@@ -16,30 +14,35 @@ from pipeline.agent import load_agent
 from pipeline.mission import mission_spec
 from pipeline.protocol import run_sequence
 from pipeline.reports import build_tables
-from pipeline.train import train
-
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
 
-def compose_training(overrides: list[str]) -> DictConfig:
-    """The main recipe's config with `overrides`, inside a running hydra app (same search path) or not."""
-    if GlobalHydra.instance().is_initialized():
-        return compose("eddqn_forest", overrides=overrides)
-    with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
-        return compose("eddqn_forest", overrides=overrides)
+@dataclass(frozen=True)
+class TableRun:
+    """One training run of the tables: an algorithm, a seed, its run directory and the main recipe's overrides."""
+
+    algo: str
+    seed: int
+    run_dir: Path
+    overrides: list[str]
 
 
-def run_paper_tables(cfg: DictConfig) -> int:
+@dataclass(frozen=True)
+class TablesPlan:
+    """The checked config: where everything goes, the tests to fly and the training runs (none: tables only)."""
+
+    root: Path
+    tests: list[str]
+    runs: list[TableRun]
+
+
+def plan_paper_tables(cfg: DictConfig) -> TablesPlan:
+    """The runs `cfg` asks for, every algorithm and test name checked first (a ValueError of one line)."""
     preset = cfg.preset
-    try:
-        algos = [check_algo(str(a)) for a in cfg.algos]
-        tests = [mission_spec(str(t)).name for t in cfg.tests]
-    except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(2)
+    algos = [check_algo(str(a)) for a in cfg.algos]
+    tests = [mission_spec(str(t)).name for t in cfg.tests]
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     root = Path(cfg.root) if cfg.root else Path("runs") / f"paper_tables-{preset.name}-{stamp}"
-    started = time.perf_counter()
+    runs = []
     if not cfg.tables_only:
         for seed in preset.seeds:
             for algo in algos:
@@ -47,26 +50,26 @@ def run_paper_tables(cfg: DictConfig) -> int:
                 overrides = [f"algo={algo}", f"seed={seed}", f"run.dir={run_dir}",
                              f"run.progress={str(bool(cfg.progress)).lower()}", "evaluation.video=false",
                              "evaluation.max_decision_maps=1", *preset.train_overrides]
-                t0 = time.perf_counter()
-                try:
-                    t = train(compose_training(overrides))
-                except ValueError as err:  # a bad preset override or a run directory in use: one line
-                    print(f"error: {err}", file=sys.stderr)
-                    sys.exit(2)
-                try:
-                    _, agent = load_agent(run_dir)
-                    print(f"[{algo} seed {seed}] trained in {time.perf_counter() - t0:.0f} s; flying Tests I–X",
-                          flush=True)
-                    run_sequence(agent, run_dir / "sequence", tests=tests, mode=str(preset.mode), seed=int(seed),
-                                 max_decision_maps=int(preset.max_decision_maps), max_steps=preset.max_steps,
-                                 bars=bool(cfg.progress), progress=lambda name, r, a=algo: print(
-                                     f"  {a} {name}: {'success' if r.success else 'failed'}, {r.decision_maps} "
-                                     f"maps, {r.steps} steps, sim {r.sim_time_s:.0f} s, wall {r.wall_time_s:.0f} s",
-                                     flush=True))
-                finally:
-                    t.close()
+                runs.append(TableRun(algo, int(seed), run_dir, overrides))
+    return TablesPlan(root, tests, runs)
+
+
+def fly_tests(cfg: DictConfig, plan: TablesPlan, run: TableRun, trained_s: float) -> None:
+    """Tests I–X with the agent `run` trained, learning online from one to the next (pipeline/protocol.py)."""
+    preset = cfg.preset
+    _, agent = load_agent(run.run_dir)
+    print(f"[{run.algo} seed {run.seed}] trained in {trained_s:.0f} s; flying Tests I–X", flush=True)
+    run_sequence(agent, run.run_dir / "sequence", tests=plan.tests, mode=str(preset.mode), seed=run.seed,
+                 max_decision_maps=int(preset.max_decision_maps), max_steps=preset.max_steps,
+                 bars=bool(cfg.progress), progress=lambda name, r, a=run.algo: print(
+                     f"  {a} {name}: {'success' if r.success else 'failed'}, {r.decision_maps} "
+                     f"maps, {r.steps} steps, sim {r.sim_time_s:.0f} s, wall {r.wall_time_s:.0f} s",
+                     flush=True))
+
+
+def print_tables(root: Path, started: float) -> None:
+    """Build every table the runs under `root` allow (pipeline/reports.py) and print them."""
     written = build_tables(root)
     print(f"tables in {root / 'tables'} ({len(written)} files) after {time.perf_counter() - started:.0f} s:")
     for path in written:
         print(path.read_text())
-    return 0

@@ -17,15 +17,27 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli import check_command_line  # noqa: E402
-from pipeline.recipe import run_training_recipe  # noqa: E402
+from pipeline.cli import RUN_ERRORS, check_command_line, exit_status  # noqa: E402
+from pipeline.recipe import report_training, start_training  # noqa: E402
+
+CONFIG_DIR = Path(__file__).resolve().parent / "config"
 
 
 @hydra.main(config_path="config", config_name="eddqn_forest", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    run_training_recipe(cfg)
+    try:
+        t = start_training(cfg)  # train to the criterion (or a cap); summary.json, checkpoint/
+    except RUN_ERRORS as err:  # one line: exit 2 for a bad config, 3 when the run stopped (a worker, a NaN)
+        sys.exit(exit_status(err))
+    try:
+        report_training(t)  # curves, the evaluation mission, the summary lines
+    finally:
+        t.close()
 
 
 if __name__ == "__main__":
-    check_command_line("eddqn_forest")  # hydra's own refusals as one line, exit 2
+    try:
+        check_command_line(CONFIG_DIR, "eddqn_forest")  # hydra's own refusals as one line, exit 2
+    except ValueError as err:
+        sys.exit(exit_status(err))
     main()

@@ -18,15 +18,24 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli import check_command_line  # noqa: E402
-from pipeline.mission_recipe import run_mission_recipe  # noqa: E402
+from pipeline.cli import check_command_line, exit_status  # noqa: E402
+from pipeline.mission_recipe import fly_mission, prepare_mission  # noqa: E402
+
+CONFIG_DIR = Path(__file__).resolve().parent / "config"
 
 
 @hydra.main(config_path="config", config_name="mission", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    run_mission_recipe(cfg)
+    try:
+        job = prepare_mission(cfg)  # the config checked, the agent loaded, the mission directory locked
+    except ValueError as err:  # a bad value, a damaged checkpoint, a directory in use: one line, exit 2
+        sys.exit(exit_status(err))
+    fly_mission(cfg, job)
 
 
 if __name__ == "__main__":
-    check_command_line("mission")  # hydra's own refusals as one line, exit 2
+    try:
+        check_command_line(CONFIG_DIR, "mission")  # hydra's own refusals as one line, exit 2
+    except ValueError as err:
+        sys.exit(exit_status(err))
     main()

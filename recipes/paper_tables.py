@@ -11,22 +11,45 @@ CSV tables in the paper's layout, comparison.md against the paper's numbers, rou
 from __future__ import annotations
 
 import sys
+import time
 from pathlib import Path
 
 import hydra
+from hydra import compose
 from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli import check_command_line  # noqa: E402
-from pipeline.tables_recipe import run_paper_tables  # noqa: E402
+from pipeline.cli import check_command_line, exit_status  # noqa: E402
+from pipeline.tables_recipe import fly_tests, plan_paper_tables, print_tables  # noqa: E402
+from pipeline.train import train  # noqa: E402
+
+CONFIG_DIR = Path(__file__).resolve().parent / "config"
 
 
 @hydra.main(config_path="config", config_name="paper_tables", version_base="1.3")
 def main(cfg: DictConfig) -> None:
-    run_paper_tables(cfg)
+    started = time.perf_counter()
+    try:
+        plan = plan_paper_tables(cfg)  # algorithms and tests checked; one training run per seed and algorithm
+    except ValueError as err:
+        sys.exit(exit_status(err))
+    for run in plan.runs:  # none with tables_only=true
+        t0 = time.perf_counter()
+        try:  # the main recipe's config, from the same search path as this one
+            t = train(compose("eddqn_forest", overrides=run.overrides))
+        except ValueError as err:  # a bad preset override or a run directory in use: one line, exit 2
+            sys.exit(exit_status(err))
+        try:
+            fly_tests(cfg, plan, run, time.perf_counter() - t0)
+        finally:
+            t.close()
+    print_tables(plan.root, started)
 
 
 if __name__ == "__main__":
-    check_command_line("paper_tables")  # hydra's own refusals as one line, exit 2
+    try:
+        check_command_line(CONFIG_DIR, "paper_tables")  # hydra's own refusals as one line, exit 2
+    except ValueError as err:
+        sys.exit(exit_status(err))
     main()

@@ -32,11 +32,12 @@ from tqdm import tqdm  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from modules import LearnerConfig, check_algo, make_learner, make_q_network  # noqa: E402
-from pipeline.cli import check_command_line  # noqa: E402
+from pipeline.cli import check_command_line, exit_status  # noqa: E402
 from pipeline.config_check import build, check_config, check_fields, check_value, unknown_keys  # noqa: E402
 from pipeline.loggers import RunLogger, check_logger  # noqa: E402
 from pipeline.run_dir import RunDirectory  # noqa: E402
 
+CONFIG_DIR = Path(__file__).resolve().parent / "config"
 NEXT_STATES = ("shuffled", "same")
 
 
@@ -126,8 +127,7 @@ def main(cfg: DictConfig) -> None:
         config = check(cfg)
         run = RunDirectory.create(cfg.run.root, "q_value_decay", cfg.seed, cfg.run.dir)
     except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(2)
+        sys.exit(exit_status(err))
     run.write_config(OmegaConf.to_yaml(cfg))
     torch.manual_seed(cfg.seed)  # network initialisation and dropout
     generator = torch.Generator().manual_seed(cfg.seed)  # samples and mini-batch order
@@ -197,5 +197,8 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    check_command_line("q_value_decay")  # hydra's own refusals as one line, exit 2
+    try:
+        check_command_line(CONFIG_DIR, "q_value_decay")  # hydra's own refusals as one line, exit 2
+    except ValueError as err:
+        sys.exit(exit_status(err))
     main()

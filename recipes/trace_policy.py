@@ -19,10 +19,11 @@ from omegaconf import DictConfig
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from pipeline.agent import load_agent  # noqa: E402
-from pipeline.cli import check_command_line  # noqa: E402
+from pipeline.cli import check_command_line, exit_status  # noqa: E402
 from pipeline.config_check import check_config  # noqa: E402
 from pipeline.policy_trace import format_trace, trace_episodes, write_trace_csv  # noqa: E402
 
+CONFIG_DIR = Path(__file__).resolve().parent / "config"
 KEYS = {"checkpoint": str, "episodes": int, "epsilon": float | None, "correction": bool, "seed": int,
         "max_steps": int | None, "csv": str | None}  # recipes/config/trace_policy.yaml
 
@@ -35,8 +36,7 @@ def main(cfg: DictConfig) -> None:
         traces = trace_episodes(agent, episodes=int(cfg.episodes), epsilon=cfg.epsilon,
                                 correction=bool(cfg.correction), seed=int(cfg.seed), max_steps=cfg.max_steps)
     except ValueError as err:
-        print(f"error: {err}", file=sys.stderr)
-        sys.exit(2)
+        sys.exit(exit_status(err))
     print(format_trace(traces))
     if cfg.csv:
         write_trace_csv(traces, Path(cfg.csv))
@@ -44,5 +44,8 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    check_command_line("trace_policy")  # hydra's own refusals as one line, exit 2
+    try:
+        check_command_line(CONFIG_DIR, "trace_policy")  # hydra's own refusals as one line, exit 2
+    except ValueError as err:
+        sys.exit(exit_status(err))
     main()

@@ -182,7 +182,8 @@ def test_collector_failure_ends_training_with_one_line_and_keeps_the_last_checkp
 
     import pipeline.agent
     from pipeline.agent import load_agent
-    from pipeline.recipe import run_training_recipe
+    from pipeline.cli import exit_status
+    from pipeline.recipe import start_training
 
     real = pipeline.agent.env_factory
     monkeypatch.setattr(pipeline.agent, "env_factory",
@@ -194,9 +195,9 @@ def test_collector_failure_ends_training_with_one_line_and_keeps_the_last_checkp
             "env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "train.updates_per_batch=1",
             "train.warmup_frames=32", "train.checkpoint_every=1", "train.max_frames=100000", "logger=none",
             "run.progress=false", f"run.dir={run_dir}"])
-    with pytest.raises(SystemExit) as exit_info:
-        run_training_recipe(cfg)
-    assert exit_info.value.code == 3
+    with pytest.raises(CollectorError) as err:
+        start_training(cfg)
+    assert exit_status(err.value) == 3  # what recipes/eddqn_forest.py exits with
     [line] = [line for line in capsys.readouterr().err.splitlines() if line.startswith("error:")]
     assert line.startswith("error: collector=multi_async: worker 1 failed: its env raised RuntimeError: "
                            "simulated env failure after 120 steps"), line

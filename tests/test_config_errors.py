@@ -10,10 +10,11 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 ROOT = Path(__file__).resolve().parents[1]
+CONFIG_DIR = ROOT / "recipes" / "config"
 
 
 def compose_config(name: str, *overrides: str):
-    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
+    with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
         return compose(name, overrides=list(overrides))
 
 
@@ -75,40 +76,51 @@ def test_a_bad_value_of_any_type_is_one_line_naming_the_key(override, message):
 
 
 def test_the_training_recipe_makes_no_run_directory_for_a_bad_value(tmp_path, capsys):
-    from pipeline.recipe import run_training_recipe
+    from pipeline.cli import exit_status
+    from pipeline.recipe import start_training
 
     for i, override in enumerate(["env.weather=rain", "collector.workers=0", "learner.gamma=abc"]):
         cfg = compose_config("eddqn_forest", override, "logger=none", f"run.root={tmp_path / f'root{i}'}",
                              "run.progress=false")
-        with pytest.raises(SystemExit) as exit_:
-            run_training_recipe(cfg)
-        assert exit_.value.code == 2
+        with pytest.raises(ValueError) as err:
+            start_training(cfg)
+        assert exit_status(err.value) == 2  # what recipes/eddqn_forest.py exits with
         [line] = [x for x in capsys.readouterr().err.splitlines() if x]
         assert line.startswith("error: ") and override.split("=")[0] in line
         assert not (tmp_path / f"root{i}").exists()
 
 
+def test_a_run_that_stopped_exits_3_with_one_line(capsys):
+    from pipeline.checkpoint import TrainingDiverged
+    from pipeline.cli import exit_status
+    from pipeline.collector_guard import CollectorError
+
+    assert exit_status(TrainingDiverged("training diverged: the loss became nan at update 3")) == 3
+    assert exit_status(CollectorError("collector=ray: worker 1 died")) == 3
+    assert capsys.readouterr().err.splitlines() == [
+        "error: training diverged: the loss became nan at update 3",
+        "error: collector=ray: worker 1 died (the last checkpoint is untouched: continue with resume=<run directory>)"]
+
+
 @pytest.mark.parametrize("overrides, message", [
-    (["train.max_frame=5"], "error: train.max_frame is not a key of the config; a new key is added with "
+    (["train.max_frame=5"], "train.max_frame is not a key of the config; a new key is added with "
                             "+train.max_frame=5"),
-    (["algo=rainbow"], "error: algo=rainbow is not an option of algo; allowed: ddqn, dqn, drqn100, drqn1000, eddqn"),
-    (["learner.gamma=[1"], "error: no viable alternative at input '[1'"),
+    (["algo=rainbow"], "algo=rainbow is not an option of algo; allowed: ddqn, dqn, drqn100, drqn1000, eddqn"),
+    (["learner.gamma=[1"], "no viable alternative at input '[1'"),
 ])
-def test_hydras_refusals_are_one_line(overrides, message, capsys):
+def test_hydras_refusals_are_one_line(overrides, message):
     from pipeline.cli import check_command_line
 
-    with pytest.raises(SystemExit) as exit_:
-        check_command_line("eddqn_forest", overrides)
-    assert exit_.value.code == 2
-    [line] = capsys.readouterr().err.splitlines()
-    assert line.startswith(message), line
+    with pytest.raises(ValueError) as err:
+        check_command_line(CONFIG_DIR, "eddqn_forest", overrides)
+    assert str(err.value).startswith(message) and "\n" not in str(err.value), str(err.value)
 
 
 def test_good_overrides_and_hydra_flags_pass_the_command_line_check():
     from pipeline.cli import check_command_line
 
-    check_command_line("eddqn_forest", ["algo=eddqn", "train.max_frames=64", "+env.start=[3,3]"])
-    check_command_line("eddqn_forest", ["--cfg", "job"])  # hydra's own flags are left to hydra
+    check_command_line(CONFIG_DIR, "eddqn_forest", ["algo=eddqn", "train.max_frames=64", "+env.start=[3,3]"])
+    check_command_line(CONFIG_DIR, "eddqn_forest", ["--cfg", "job"])  # hydra's own flags are left to hydra
 
 
 @pytest.mark.parametrize("overrides, message", [

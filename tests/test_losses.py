@@ -331,3 +331,13 @@ def test_q_value_decay_recipe_writes_box_plots_and_values(tmp_path):
     assert summary["eddqn"]["self_loop_fixed_point"] == pytest.approx(-0.04 / 1.95)
     with open(tmp_path / "q_values.csv") as f:
         assert len(list(csv.reader(f))) == 1 + 2 * 3 * 8
+
+
+def test_q_value_decay_recipe_refuses_a_bad_value_with_one_line(tmp_path):
+    root = Path(__file__).resolve().parents[1]
+    run = subprocess.run([sys.executable, "recipes/q_value_decay.py", "rounds=0", f"run.dir={tmp_path / 'run'}"],
+                         cwd=root, capture_output=True, text=True, timeout=120)
+    assert run.returncode == 2, run.stderr[-2000:]
+    assert [line for line in run.stderr.splitlines() if line.startswith("error:")] == [
+        "error: rounds must be an int >= 1; got 0"]
+    assert not (tmp_path / "run").exists()

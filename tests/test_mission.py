@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_mission_learns_online_and_its_counters_add_up(trained_run):
     from pipeline.agent import load_agent
     from pipeline.mission import mission_spec
-    from pipeline.mission_recipe import fly
+    from pipeline.protocol import fly
 
     _, agent = load_agent(trained_run)
     before = {k: v.clone() for k, v in agent.q_net.state_dict().items()}

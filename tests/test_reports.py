@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import csv
 import json
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -67,3 +70,25 @@ def test_tables_in_the_paper_layout(tmp_path):
     comparison = (tmp_path / "tables" / "comparison.md").read_text()
     assert "| EDDQN | 10.50 / 64.21 | 45.0 / 321 |" in comparison
     assert (tmp_path / "tables" / "routes_F100.png").exists()
+
+
+def paper_tables(*overrides: str) -> subprocess.CompletedProcess:
+    recipe = Path(__file__).resolve().parents[1] / "recipes" / "paper_tables.py"
+    return subprocess.run([sys.executable, str(recipe), *overrides], capture_output=True, text=True, timeout=120,
+                          env=dict(os.environ, MPLBACKEND="Agg"))
+
+
+def test_the_tables_recipe_rebuilds_tables_from_run_directories(tmp_path):
+    write_run(tmp_path, "eddqn", 0, dict(steps_avg=10.0, completed=40, reward_avg=-1.0, time_s=600.0,
+                                         reached_criterion=True), {"F100": mission(True, 300.0, 8, 200, 100, 20)})
+    proc = paper_tables("tables_only=true", f"root={tmp_path}", "progress=false")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert f"tables in {tmp_path / 'tables'}" in proc.stdout and "| EDDQN | I F100 | 1/1 |" in proc.stdout
+
+
+def test_the_tables_recipe_refuses_an_unknown_algorithm_with_one_line(tmp_path):
+    proc = paper_tables("algos=[ddqn,rainbow]", f"root={tmp_path / 'root'}")
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert [line for line in proc.stderr.splitlines() if line.startswith("error:")] == [
+        "error: algo must be one of eddqn, ddqn, dqn, drqn100, drqn1000; got 'rainbow'"]
+    assert not (tmp_path / "root").exists()
