@@ -1,7 +1,7 @@
 """Collection throughput of each collector kind with 1 and 2 workers, and the speed-up 2 ÷ 1.
 
 The forest env (default EnvConfig: the paper's training setting, 84x84 camera, 20 m view) and the acting policy of
-training (EDDQN's dual-branch Q-network, ε = 0.1) through `pipeline.collectors.make_collector`, exactly as
+training (EDDQN's dual-branch Q-network, ε = 0.1) through `pipeline.collection.collectors.make_collector`, exactly as
 `collector=<kind>` builds them. Frames/s are counted over `--batches` batches after `--warmup` batches (which
 absorb process start-up, pybullet's first connection and the first tiles); the table gives the median of
 `--repeats` (and the range). The load average is printed with each row (it counts this benchmark's own workers
@@ -26,9 +26,9 @@ import torch  # noqa: E402
 
 from envs import EnvConfig  # noqa: E402
 from modules import make_policy, make_q_network  # noqa: E402
-from pipeline.collectors import make_collector  # noqa: E402
-from pipeline.distributed import has_ray  # noqa: E402
-from pipeline.env_factory import EnvFactory  # noqa: E402
+from pipeline.collection.collectors import make_collector  # noqa: E402
+from pipeline.collection.distributed import has_ray  # noqa: E402
+from pipeline.collection.env_factory import EnvFactory  # noqa: E402
 
 KINDS = {  # label: (kind, options)
     "multi_sync": ("multi_sync", {}),

@@ -25,9 +25,9 @@ from torchrl.envs import ExplorationType, set_exploration_type
 
 from envs.metrics import path_length, shortest_path_length, spl
 from modules import make_policy
-from pipeline.agent import Agent, load_agent
-from pipeline.mission import mission_spec
-from pipeline.train import train
+from pipeline.evaluation.mission import mission_spec
+from pipeline.training.agent import Agent, load_agent
+from pipeline.training.train import train
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 

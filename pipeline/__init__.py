@@ -1,6 +1,8 @@
-"""The training pipeline: env factories, collectors, replay, the training loop, checkpoints, missions, reports."""
+"""The pipeline between the recipes and {envs, modules}, one folder per concern (nothing here is imported eagerly):
 
-from pipeline.env_factory import EnvFactory
-from pipeline.run_dir import RunDirectory
-
-__all__ = ["EnvFactory", "RunDirectory"]
+- `pipeline.training`: the training loop and what it owns (agent, replay, episodes, checkpoints, run directories,
+  loggers, the env record for an exact resume, config checks).
+- `pipeline.collection`: env factories and collectors, single-process to Ray, behind one guard.
+- `pipeline.evaluation`: the greedy evaluation, missions, the paper's test protocol, policy traces, tables, plots.
+- `pipeline.cli`: what the recipes share once hydra has composed a config, and their one-line errors.
+"""

@@ -17,8 +17,8 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli import RUN_ERRORS, check_command_line, exit_status  # noqa: E402
-from pipeline.recipe import report_training, start_training  # noqa: E402
+from pipeline.cli.command_line import RUN_ERRORS, check_command_line, exit_status  # noqa: E402
+from pipeline.cli.recipe import report_training, start_training  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 

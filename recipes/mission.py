@@ -18,8 +18,8 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli import check_command_line, exit_status  # noqa: E402
-from pipeline.mission_recipe import fly_mission, prepare_mission  # noqa: E402
+from pipeline.cli.command_line import check_command_line, exit_status  # noqa: E402
+from pipeline.cli.mission_recipe import fly_mission, prepare_mission  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 

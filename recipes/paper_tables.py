@@ -20,9 +20,9 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli import check_command_line, exit_status  # noqa: E402
-from pipeline.tables_recipe import fly_tests, plan_paper_tables, print_tables  # noqa: E402
-from pipeline.train import train  # noqa: E402
+from pipeline.cli.command_line import check_command_line, exit_status  # noqa: E402
+from pipeline.cli.tables_recipe import fly_tests, plan_paper_tables, print_tables  # noqa: E402
+from pipeline.training.train import train  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 

@@ -32,10 +32,10 @@ from tqdm import tqdm  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from modules import LearnerConfig, check_algo, make_learner, make_q_network  # noqa: E402
-from pipeline.cli import check_command_line, exit_status  # noqa: E402
-from pipeline.config_check import build, check_config, check_fields, check_value, unknown_keys  # noqa: E402
-from pipeline.loggers import RunLogger, check_logger  # noqa: E402
-from pipeline.run_dir import RunDirectory  # noqa: E402
+from pipeline.cli.command_line import check_command_line, exit_status  # noqa: E402
+from pipeline.training.config_check import build, check_config, check_fields, check_value, unknown_keys  # noqa: E402
+from pipeline.training.loggers import RunLogger, check_logger  # noqa: E402
+from pipeline.training.run_dir import RunDirectory  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 NEXT_STATES = ("shuffled", "same")

@@ -18,10 +18,10 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.agent import load_agent  # noqa: E402
-from pipeline.cli import check_command_line, exit_status  # noqa: E402
-from pipeline.config_check import check_config  # noqa: E402
-from pipeline.policy_trace import format_trace, trace_episodes, write_trace_csv  # noqa: E402
+from pipeline.cli.command_line import check_command_line, exit_status  # noqa: E402
+from pipeline.evaluation.policy_trace import format_trace, trace_episodes, write_trace_csv  # noqa: E402
+from pipeline.training.agent import load_agent  # noqa: E402
+from pipeline.training.config_check import check_config  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 KEYS = {"checkpoint": str, "episodes": int, "epsilon": float | None, "correction": bool, "seed": int,

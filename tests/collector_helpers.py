@@ -15,8 +15,8 @@ from torchrl.envs import Transform
 
 from envs import EnvConfig
 from modules import make_policy, make_q_network
-from pipeline.env_factory import EnvFactory
-from pipeline.worker_env import worker_seed
+from pipeline.collection.env_factory import EnvFactory
+from pipeline.collection.worker_env import worker_seed
 
 SMALL = EnvConfig(mission_distance=30, view_distance=10, max_steps=8)
 

@@ -29,7 +29,7 @@ def trained_run(tmp_path_factory) -> Path:
     """A run directory of the main recipe after a tiny training (config.yaml, checkpoint/, metrics)."""
     from hydra import compose, initialize_config_dir
 
-    from pipeline.train import train
+    from pipeline.training.train import train
 
     run_dir = tmp_path_factory.mktemp("trained") / "run"
     with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):

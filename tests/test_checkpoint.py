@@ -1,5 +1,5 @@
-"""The checkpoint protocol (pipeline/checkpoint.py) on small components: sealed, verified, read-only, published
-only once sound; the run-directory lock; the exact-resume record of the env (pipeline/env_replay.py)."""
+"""The checkpoint protocol (pipeline/training/checkpoint.py) on small components: sealed, verified, read-only, published
+only once sound; the run-directory lock; the exact-resume record of the env (pipeline/training/env_replay.py)."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 import torch
 from torchrl.checkpoint import Checkpoint
 
-from pipeline.checkpoint import CHECKSUMS, CheckpointError, TrainCheckpoint, TrainingDiverged
+from pipeline.training.checkpoint import CHECKSUMS, CheckpointError, TrainCheckpoint, TrainingDiverged
 
 
 def components(seed: int = 0) -> dict:
@@ -116,7 +116,7 @@ def test_a_checkpoint_of_an_earlier_canopy_flies_missions_but_does_not_resume(tm
 
 
 def test_a_run_directory_has_one_writer(tmp_path):
-    from pipeline.run_dir import RunDirectory
+    from pipeline.training.run_dir import RunDirectory
 
     run = RunDirectory.create("unused", "ddqn", 0, str(tmp_path / "run"))
     run.write_config("seed: 0\n")

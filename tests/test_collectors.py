@@ -18,10 +18,10 @@ import torch
 from collector_helpers import FailingFactory, mark_weights, q_policy, small_factory
 from tensordict import TensorDict
 
-from pipeline.collector_guard import Backend, CollectorError, GuardedCollector
-from pipeline.collectors import collector_options, make_collector
-from pipeline.distributed import has_ray, has_submitit
-from pipeline.worker_env import WorkerEnvFactory, read_report, worker_seed
+from pipeline.collection.collector_guard import Backend, CollectorError, GuardedCollector
+from pipeline.collection.collectors import collector_options, make_collector
+from pipeline.collection.distributed import has_ray, has_submitit
+from pipeline.collection.worker_env import WorkerEnvFactory, read_report, worker_seed
 
 ROOT = Path(__file__).resolve().parents[1]
 TESTS = Path(__file__).resolve().parent
@@ -138,7 +138,7 @@ FAULT_SCRIPT = textwrap.dedent("""
     import sys, time
     sys.path.insert(0, {tests!r})
     from collector_helpers import FailingFactory, q_policy, small_factory
-    from pipeline.collectors import CollectorError, make_collector
+    from pipeline.collection.collectors import CollectorError, make_collector
     net, policy = q_policy()
     factory = FailingFactory(small_factory(), steps=40, kill={kill!r}, hang={hang!r}, worker=1, seed=0)
     started = time.monotonic()
@@ -180,13 +180,13 @@ def test_failing_worker_ends_the_process_with_one_line_and_no_hang(kind, options
 def test_collector_failure_ends_training_with_one_line_and_keeps_the_last_checkpoint(tmp_path, monkeypatch, capsys):
     from hydra import compose, initialize_config_dir
 
-    import pipeline.agent
-    from pipeline.agent import load_agent
-    from pipeline.cli import exit_status
-    from pipeline.recipe import start_training
+    import pipeline.training.agent
+    from pipeline.cli.command_line import exit_status
+    from pipeline.cli.recipe import start_training
+    from pipeline.training.agent import load_agent
 
-    real = pipeline.agent.env_factory
-    monkeypatch.setattr(pipeline.agent, "env_factory",
+    real = pipeline.training.agent.env_factory
+    monkeypatch.setattr(pipeline.training.agent, "env_factory",
                         lambda cfg, extra=(): FailingFactory(real(cfg, extra), steps=120, worker=1, seed=0))
     run_dir = tmp_path / "run"
     with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
@@ -215,7 +215,7 @@ def test_process_that_crashes_elsewhere_still_exits():
         import sys
         sys.path.insert(0, {str(TESTS)!r})
         from collector_helpers import q_policy, small_factory
-        from pipeline.collectors import make_collector
+        from pipeline.collection.collectors import make_collector
         net, policy = q_policy()
         collector = make_collector("distributed", small_factory(), policy, frames_per_batch=32, workers=2, seed=0)
         for i, batch in enumerate(collector):
@@ -362,14 +362,14 @@ def test_worker_env_factory_writes_the_env_error_where_the_main_process_reads_it
     ("ray", {"timeout_s": -1}, "collector.timeout_s must be a positive number; got -1"),
 ])
 def test_bad_collector_options_fail_with_one_line(kind, options, message, monkeypatch):
-    monkeypatch.setattr("pipeline.collectors.has_ray", lambda: True)
+    monkeypatch.setattr("pipeline.collection.collectors.has_ray", lambda: True)
     with pytest.raises(ValueError) as info:
         collector_options(kind, options)
     assert str(info.value).startswith(message), str(info.value)
 
 
 def test_ray_missing_is_one_clear_line(monkeypatch):
-    monkeypatch.setattr("pipeline.collectors.has_ray", lambda: False)
+    monkeypatch.setattr("pipeline.collection.collectors.has_ray", lambda: False)
     with pytest.raises(ValueError, match=r'^collector=ray needs Ray, an optional extra: pip install -e "\.\[ray\]"$'):
         collector_options("ray", {})
 

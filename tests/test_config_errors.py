@@ -67,7 +67,7 @@ def compose_config(name: str, *overrides: str):
     ("+foo=1", "unknown option(s) foo; allowed:"),
 ])
 def test_a_bad_value_of_any_type_is_one_line_naming_the_key(override, message):
-    from pipeline.train import validate
+    from pipeline.training.train import validate
 
     with pytest.raises(ValueError) as err:
         validate(compose_config("eddqn_forest", *override.split()))
@@ -76,8 +76,8 @@ def test_a_bad_value_of_any_type_is_one_line_naming_the_key(override, message):
 
 
 def test_the_training_recipe_makes_no_run_directory_for_a_bad_value(tmp_path, capsys):
-    from pipeline.cli import exit_status
-    from pipeline.recipe import start_training
+    from pipeline.cli.command_line import exit_status
+    from pipeline.cli.recipe import start_training
 
     for i, override in enumerate(["env.weather=rain", "collector.workers=0", "learner.gamma=abc"]):
         cfg = compose_config("eddqn_forest", override, "logger=none", f"run.root={tmp_path / f'root{i}'}",
@@ -91,9 +91,9 @@ def test_the_training_recipe_makes_no_run_directory_for_a_bad_value(tmp_path, ca
 
 
 def test_a_run_that_stopped_exits_3_with_one_line(capsys):
-    from pipeline.checkpoint import TrainingDiverged
-    from pipeline.cli import exit_status
-    from pipeline.collector_guard import CollectorError
+    from pipeline.cli.command_line import exit_status
+    from pipeline.collection.collector_guard import CollectorError
+    from pipeline.training.checkpoint import TrainingDiverged
 
     assert exit_status(TrainingDiverged("training diverged: the loss became nan at update 3")) == 3
     assert exit_status(CollectorError("collector=ray: worker 1 died")) == 3
@@ -109,7 +109,7 @@ def test_a_run_that_stopped_exits_3_with_one_line(capsys):
     (["learner.gamma=[1"], "no viable alternative at input '[1'"),
 ])
 def test_hydras_refusals_are_one_line(overrides, message):
-    from pipeline.cli import check_command_line
+    from pipeline.cli.command_line import check_command_line
 
     with pytest.raises(ValueError) as err:
         check_command_line(CONFIG_DIR, "eddqn_forest", overrides)
@@ -117,7 +117,7 @@ def test_hydras_refusals_are_one_line(overrides, message):
 
 
 def test_good_overrides_and_hydra_flags_pass_the_command_line_check():
-    from pipeline.cli import check_command_line
+    from pipeline.cli.command_line import check_command_line
 
     check_command_line(CONFIG_DIR, "eddqn_forest", ["algo=eddqn", "train.max_frames=64", "+env.start=[3,3]"])
     check_command_line(CONFIG_DIR, "eddqn_forest", ["--cfg", "job"])  # hydra's own flags are left to hydra
@@ -134,7 +134,7 @@ def test_good_overrides_and_hydra_flags_pass_the_command_line_check():
     (["checkpoint=r", "+speed=3"], "unknown option(s) speed; allowed:"),
 ])
 def test_a_bad_mission_value_is_one_line_naming_the_key(overrides, message):
-    from pipeline.mission_recipe import check_mission_config
+    from pipeline.cli.mission_recipe import check_mission_config
 
     with pytest.raises(ValueError) as err:
         check_mission_config(compose_config("mission", *overrides))

@@ -198,7 +198,7 @@ def test_random_starts_can_chain_decision_maps_into_one_mission():
 
 def test_grid_only_factory_gives_the_pipelines_blank_image_and_passes_check_env_specs():
     from envs.transforms import default_transforms
-    from pipeline.env_factory import EnvFactory
+    from pipeline.collection.env_factory import EnvFactory
 
     cfg = EnvConfig(mission_distance=30.0, view_distance=15.0, render=False)
     env = EnvFactory(env=cfg)()

@@ -1,12 +1,12 @@
-"""The greedy evaluation after training (pipeline/evaluation.py): success, steps and the BFS optimum."""
+"""The greedy evaluation after training (pipeline/evaluation/greedy.py): success, steps and the BFS optimum."""
 
 import pytest
 from tensordict.nn import TensorDictModule
 from torch import nn
 
 from envs import EnvConfig
-from pipeline.env_factory import EnvFactory
-from pipeline.evaluation import evaluate_greedy
+from pipeline.collection.env_factory import EnvFactory
+from pipeline.evaluation.greedy import evaluate_greedy
 
 SMALL = dict(mission_distance=30.0, view_distance=10.0, render=False)
 

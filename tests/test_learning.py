@@ -14,7 +14,7 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
-from pipeline.train import train
+from pipeline.training.train import train
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 

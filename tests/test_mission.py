@@ -15,9 +15,9 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_mission_learns_online_and_its_counters_add_up(trained_run):
-    from pipeline.agent import load_agent
-    from pipeline.mission import mission_spec
-    from pipeline.protocol import fly
+    from pipeline.evaluation.mission import mission_spec
+    from pipeline.evaluation.protocol import fly
+    from pipeline.training.agent import load_agent
 
     _, agent = load_agent(trained_run)
     before = {k: v.clone() for k, v in agent.q_net.state_dict().items()}
@@ -48,7 +48,7 @@ def test_mission_recipe_writes_a_report_and_an_updated_checkpoint(trained_run, t
     report = json.loads((out / "mission.json").read_text())
     assert report["mission"] == "F100" and report["algo"] == "ddqn" and report["decision_maps"] == 2
     # The mission directory seeds the next mission: it loads like a run directory.
-    from pipeline.agent import load_agent
+    from pipeline.training.agent import load_agent
 
     _, agent = load_agent(out)
     assert agent.algo == "ddqn"  # the main recipe's default

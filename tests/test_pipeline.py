@@ -136,7 +136,7 @@ def compose_config(*overrides: str):
     ("train.min_frames=-1", "train.min_frames must be an int >= 0; got -1"),
 ])
 def test_bad_values_are_named_before_anything_is_built(override, message):
-    from pipeline.train import validate
+    from pipeline.training.train import validate
 
     with pytest.raises(ValueError) as err:
         validate(compose_config(*override.split()))
@@ -161,7 +161,7 @@ def test_unknown_group_option_is_refused_by_hydra(tmp_path):
 
 
 def test_same_seed_gives_identical_metrics(tmp_path):
-    from pipeline.train import train
+    from pipeline.training.train import train
 
     def metrics(name: str) -> list[dict]:
         t = train(compose_config(*TINY, "logger=none", "train.max_frames=48", f"run.dir={tmp_path / name}"))
@@ -172,7 +172,7 @@ def test_same_seed_gives_identical_metrics(tmp_path):
 
 
 def test_min_frames_keeps_training_past_the_criterion(tmp_path):
-    from pipeline.train import train
+    from pipeline.training.train import train
 
     # A streak of one is first reached at frame 149 (this seed); min_frames makes the run go on to 224 frames and
     # stop at the first batch after that where the streak stands (or at the 400-frame cap).
@@ -201,7 +201,7 @@ def test_settings_paper_is_learner_config_paper():
     from hydra import compose, initialize_config_dir
 
     from modules import LearnerConfig
-    from pipeline.agent import learner_config
+    from pipeline.training.agent import learner_config
 
     with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
         cfg = compose("eddqn_forest", overrides=["settings=paper"])
@@ -221,7 +221,7 @@ def test_a_resumed_run_continues_its_wandb_run_and_its_csv_logger(tmp_path):
 
 
 def test_training_curves_draw_a_success_line_for_a_short_run(tmp_path):
-    from pipeline.plots import rolling_mean, training_curves
+    from pipeline.evaluation.plots import rolling_mean, training_curves
 
     assert rolling_mean([1, 0, 1, 1], 50).tolist() == pytest.approx([1, 0.5, 2 / 3, 0.75])
     assert rolling_mean([1, 0, 1, 1], 2).tolist() == pytest.approx([1, 0.5, 0.5, 1])

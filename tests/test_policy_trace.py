@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from envs import Outcome, RewardTable
-from pipeline.policy_trace import EpisodeTrace, TraceStep, trace_episodes
+from pipeline.evaluation.policy_trace import EpisodeTrace, TraceStep, trace_episodes
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,7 +34,7 @@ def test_summary_figures_by_hand():
 
 
 def test_trace_steps_follow_the_reward_table_and_the_greedy_rule(trained_run):
-    from pipeline.agent import load_agent
+    from pipeline.training.agent import load_agent
 
     _, agent = load_agent(trained_run)
     traces = trace_episodes(agent, episodes=3, epsilon=0.5, seed=1, max_steps=8)
@@ -54,7 +54,7 @@ def test_trace_steps_follow_the_reward_table_and_the_greedy_rule(trained_run):
 
 
 def test_trace_is_reproducible_and_greedy_at_epsilon_zero(trained_run):
-    from pipeline.agent import load_agent
+    from pipeline.training.agent import load_agent
 
     _, agent = load_agent(trained_run)
     a = trace_episodes(agent, episodes=2, epsilon=0.0, seed=3, max_steps=6)

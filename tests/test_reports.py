@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.reports import build_tables, fmt, mean_ci
+from pipeline.evaluation.reports import build_tables, fmt, mean_ci
 
 
 def write_run(root: Path, algo: str, seed: int, summary: dict, missions: dict[str, dict]) -> None:

@@ -17,8 +17,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from pipeline.checkpoint import TrainingDiverged
-from pipeline.collector_guard import CollectorError
+from pipeline.collection.collector_guard import CollectorError
+from pipeline.training.checkpoint import TrainingDiverged
 
 RUN_ERRORS = (ValueError, CollectorError, TrainingDiverged)
 """What a training recipe reports as one line (configuration, checkpoint and run-directory problems; a collector

@@ -9,11 +9,11 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from envs.config import MODES
-from pipeline.agent import Agent, load_agent
-from pipeline.config_check import check_config
-from pipeline.mission import MissionReport, MissionSpec, mission_spec
-from pipeline.protocol import fly, write_report
-from pipeline.run_dir import RunDirectory
+from pipeline.evaluation.mission import MissionReport, MissionSpec, mission_spec
+from pipeline.evaluation.protocol import fly, write_report
+from pipeline.training.agent import Agent, load_agent
+from pipeline.training.config_check import check_config
+from pipeline.training.run_dir import RunDirectory
 
 MISSION_KEYS = {"checkpoint": str, "mission": str, "mode": str, "seed": int, "learn": bool, "correction": bool,
                 "max_decision_maps": int, "max_steps": int | None, "video": bool, "out": str | None,

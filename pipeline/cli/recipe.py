@@ -7,9 +7,9 @@ import json
 from omegaconf import DictConfig
 
 from modules import make_policy
-from pipeline.mission import run_mission
-from pipeline.plots import route_map, training_curves, write_gif
-from pipeline.train import Training, train
+from pipeline.evaluation.mission import run_mission
+from pipeline.evaluation.plots import route_map, training_curves, write_gif
+from pipeline.training.train import Training, train
 
 
 def command_line_overrides() -> list[str]:
@@ -36,9 +36,9 @@ def first_line(cfg: DictConfig) -> str:
 
 
 def start_training(cfg: DictConfig) -> Training:
-    """Say what this run trains, then train (pipeline/train.py); raises what `pipeline.cli.RUN_ERRORS` names for a
-    bad config, a collector worker that failed or training that diverged. The run directory stays locked until
-    `Training.close`, after `report_training`."""
+    """Say what this run trains, then train (pipeline/training/train.py); raises what `command_line.RUN_ERRORS`
+    names for a bad config, a collector worker that failed or training that diverged. The run directory stays
+    locked until `Training.close`, after `report_training`."""
     if not cfg.get("resume"):
         print(first_line(cfg), flush=True)
     return train(cfg, command_line_overrides())

@@ -10,10 +10,10 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from modules import check_algo
-from pipeline.agent import load_agent
-from pipeline.mission import mission_spec
-from pipeline.protocol import run_sequence
-from pipeline.reports import build_tables
+from pipeline.evaluation.mission import mission_spec
+from pipeline.evaluation.protocol import run_sequence
+from pipeline.evaluation.reports import build_tables
+from pipeline.training.agent import load_agent
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,7 @@ def plan_paper_tables(cfg: DictConfig) -> TablesPlan:
 
 
 def fly_tests(cfg: DictConfig, plan: TablesPlan, run: TableRun, trained_s: float) -> None:
-    """Tests I–X with the agent `run` trained, learning online from one to the next (pipeline/protocol.py)."""
+    """Tests I–X with the agent `run` trained, learning online from one to the next (evaluation/protocol.py)."""
     preset = cfg.preset
     _, agent = load_agent(run.run_dir)
     print(f"[{run.algo} seed {run.seed}] trained in {trained_s:.0f} s; flying Tests I–X", flush=True)
@@ -68,7 +68,7 @@ def fly_tests(cfg: DictConfig, plan: TablesPlan, run: TableRun, trained_s: float
 
 
 def print_tables(root: Path, started: float) -> None:
-    """Build every table the runs under `root` allow (pipeline/reports.py) and print them."""
+    """Build every table the runs under `root` allow (pipeline/evaluation/reports.py) and print them."""
     written = build_tables(root)
     print(f"tables in {root / 'tables'} ({len(written)} files) after {time.perf_counter() - started:.0f} s:")
     for path in written:

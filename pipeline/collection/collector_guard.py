@@ -30,7 +30,7 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
-from pipeline.worker_env import WorkerEnvFactory, one_line, read_report, worker_seed
+from pipeline.collection.worker_env import WorkerEnvFactory, one_line, read_report, worker_seed
 
 POLL_S = 0.2  # how often the main thread looks at the workers while it waits
 GRACE_S = 3.0  # after a call failed, how long to wait for a dying worker's exit code to show (local processes)

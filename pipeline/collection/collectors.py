@@ -1,7 +1,7 @@
 """Collectors by configuration: TorchRL's single-process `Collector`, N local workers (Multi{Sync,Async}Collector), or
-workers on many machines (DistributedCollector over torch.distributed, RayCollector over Ray; pipeline/distributed.py).
+workers on many machines (DistributedCollector over torch.distributed, RayCollector over Ray; distributed.py).
 
-Every kind with workers comes wrapped in `GuardedCollector` (pipeline/collector_guard.py): bounded waits, a one-line
+Every kind with workers comes wrapped in `GuardedCollector` (collector_guard.py): bounded waits, a one-line
 `CollectorError` naming the worker that died and why, and weights sent every `collector.sync_every` batches.
 """
 
@@ -15,8 +15,8 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
 
-from pipeline.collector_guard import CollectorError, GuardedCollector, MultiProcessBackend
-from pipeline.distributed import BACKENDS, LAUNCHERS, DistributedBackend, RayBackend, has_ray, has_submitit
+from pipeline.collection.collector_guard import CollectorError, GuardedCollector, MultiProcessBackend
+from pipeline.collection.distributed import BACKENDS, LAUNCHERS, DistributedBackend, RayBackend, has_ray, has_submitit
 
 COLLECTOR_KINDS = ("single", "multi_sync", "multi_async", "distributed", "ray")
 _GUARDED = dict(sync_every=1, timeout_s=300.0)
@@ -101,7 +101,7 @@ def make_collector(kind: str, env_factory: Callable[[], EnvBase], policy: Tensor
     recipes/config/collector/*.yaml).
 
     Resume is exact only for `single`: the checkpoint then holds its env's record and carrier
-    (pipeline/env_replay.py). Workers of the other kinds live in other processes; a resumed run starts them
+    (pipeline/training/env_replay.py). Workers of the other kinds live in other processes; a resumed run starts them
     afresh from the run's seed, so the learner continues exactly but the episodes in progress are dropped and
     the data collected afterwards differs from an uninterrupted run's.
     """

@@ -1,5 +1,5 @@
 """Collection on many machines: TorchRL's `DistributedCollector` (torch.distributed; local processes or Slurm jobs)
-and `RayCollector` (a Ray cluster or a local Ray), each behind `GuardedCollector` (pipeline/collector_guard.py).
+and `RayCollector` (a Ray cluster or a local Ray), each behind `GuardedCollector` (collector_guard.py).
 
 The learner, the replay buffer and checkpoints stay in the main process; workers hold one env each (built by a
 `WorkerEnvFactory`, seeded from the run's seed) and a copy of the acting policy that receives the learner's weights.
@@ -26,14 +26,14 @@ from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.collectors import Collector
 
-from pipeline.collector_guard import (
+from pipeline.collection.collector_guard import (
     Backend,
     construct,
     shutdown_schemes,
     worker_factories,
     worker_failure,
 )
-from pipeline.worker_env import one_line, read_report
+from pipeline.collection.worker_env import one_line, read_report
 
 # TorchRL's distributed and Ray collectors stop when `frames < total_frames`, so -1 ("endless" elsewhere) yields
 # nothing; an unreachable count makes them endless too.

@@ -9,14 +9,14 @@ from torchrl.envs import InitTracker, RewardSum, StepCounter, Transform
 from envs import EnvConfig, ForestEnv, default_transforms
 from envs.transforms import BlankImage
 from envs.weather import Weather, weather_from_name
-from pipeline.env_replay import RecordedEnv
+from pipeline.training.env_replay import RecordedEnv
 
 
 class WeatherSeededEnv(RecordedEnv):
     """`TransformedEnv.set_seed` seeds only the base env; here the weather's particles follow the same seed, so
     that every collector worker (TorchRL seeds worker i from the run's seed) draws its own particle fields.
 
-    It records the current mission for an exact resume (pipeline/env_replay.py)."""
+    It records the current mission for an exact resume (pipeline/training/env_replay.py)."""
 
     def set_seed(self, seed: int | None = None, static_seed: bool = False) -> int | None:
         if seed is not None:

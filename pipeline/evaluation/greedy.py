@@ -19,7 +19,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 from tqdm import tqdm
 
 from modules import make_policy
-from pipeline.env_factory import EnvFactory
+from pipeline.collection.env_factory import EnvFactory
 
 
 @dataclass(frozen=True)

@@ -22,8 +22,8 @@ from tqdm import tqdm
 from envs import Outcome
 from envs.metrics import path_length, shortest_path_length, spl
 from envs.navigation import move_vector
-from pipeline.env_factory import EnvFactory
-from pipeline.replay import NOT_REPLAYED, as_sequences
+from pipeline.collection.env_factory import EnvFactory
+from pipeline.training.replay import NOT_REPLAYED, as_sequences
 
 
 @dataclass(frozen=True)

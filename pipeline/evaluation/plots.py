@@ -11,7 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pipeline.mission import MissionReport  # noqa: E402
+from pipeline.evaluation.mission import MissionReport  # noqa: E402
 
 
 def rolling_mean(values: np.ndarray, window: int) -> np.ndarray:

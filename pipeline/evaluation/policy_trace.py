@@ -16,7 +16,7 @@ import torch
 
 from envs import Action, Outcome
 from modules import make_policy
-from pipeline.agent import Agent
+from pipeline.training.agent import Agent
 
 
 @dataclass(frozen=True)

@@ -3,7 +3,7 @@ trained agent that keeps learning online through the sequence, as the paper's mo
 mission (recipes/mission.py flies one on its own), `write_report` its mission directory.
 
 Every test writes a mission directory under `<run dir>/sequence/NN-<test>/`; the tables are built from those
-files afterwards (pipeline/reports.py), never from live objects.
+files afterwards (pipeline/evaluation/reports.py), never from live objects.
 """
 
 from __future__ import annotations
@@ -17,9 +17,9 @@ import torch
 from omegaconf import OmegaConf
 
 from modules import make_policy
-from pipeline.agent import Agent
-from pipeline.mission import TEST_SEQUENCE, MissionReport, MissionSpec, mission_spec, run_mission
-from pipeline.plots import route_map, write_gif
+from pipeline.evaluation.mission import TEST_SEQUENCE, MissionReport, MissionSpec, mission_spec, run_mission
+from pipeline.evaluation.plots import route_map, write_gif
+from pipeline.training.agent import Agent
 
 ROMAN = ("I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
 

@@ -12,11 +12,11 @@ from omegaconf import DictConfig, OmegaConf
 
 from envs import EnvConfig
 from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network
-from pipeline.checkpoint import ReplayState, TrainCheckpoint
-from pipeline.config_check import build, check_fields, prefixed
-from pipeline.env_factory import EnvFactory
-from pipeline.replay import NOT_REPLAYED, make_replay_buffer
-from pipeline.run_dir import RunDirectory
+from pipeline.collection.env_factory import EnvFactory
+from pipeline.training.checkpoint import ReplayState, TrainCheckpoint
+from pipeline.training.config_check import build, check_fields, prefixed
+from pipeline.training.replay import NOT_REPLAYED, make_replay_buffer
+from pipeline.training.run_dir import RunDirectory
 
 AGENT_COMPONENTS = ("loss", "optimizer", "replay")
 

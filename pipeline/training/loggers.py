@@ -7,7 +7,7 @@ Images and videos go through the backend's own experiment object where TorchRL's
 A resumed run continues its logger where its checkpoint was written (`resume_step`, the frames then): the same
 wandb run (`run_id`, kept in the checkpoint), the CSV logger's files cut back to that step before it appends
 again, tensorboard's events after it purged. What the killed run logged past its checkpoint is logged again,
-with the same values (a resume is exact, pipeline/env_replay.py); wandb, which cannot forget, shows those points
+with the same values (a resume is exact, training/env_replay.py); wandb, which cannot forget, shows those points
 twice.
 """
 

@@ -25,18 +25,18 @@ from tqdm import tqdm
 
 from envs import EnvConfig
 from modules import LearnerConfig, check_algo, make_policy
-from pipeline.agent import build_agent, env_config, learner_config, network_config, not_replayed
-from pipeline.checkpoint import TrainCheckpoint, TrainingDiverged
-from pipeline.collectors import check_collector, make_collector
-from pipeline.config_check import build as build_settings
-from pipeline.config_check import check_value, unknown_keys
-from pipeline.env_factory import EnvFactory
-from pipeline.env_replay import CollectorState
-from pipeline.episodes import EpisodeTracker, finished_episodes
-from pipeline.evaluation import evaluate_greedy
-from pipeline.loggers import RunLogger, check_logger
-from pipeline.replay import as_sequences
-from pipeline.run_dir import RunDirectory
+from pipeline.collection.collectors import check_collector, make_collector
+from pipeline.collection.env_factory import EnvFactory
+from pipeline.evaluation.greedy import evaluate_greedy
+from pipeline.training.agent import build_agent, env_config, learner_config, network_config, not_replayed
+from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
+from pipeline.training.config_check import build as build_settings
+from pipeline.training.config_check import check_value, unknown_keys
+from pipeline.training.env_replay import CollectorState
+from pipeline.training.episodes import EpisodeTracker, finished_episodes
+from pipeline.training.loggers import RunLogger, check_logger
+from pipeline.training.replay import as_sequences
+from pipeline.training.run_dir import RunDirectory
 
 
 @dataclass(frozen=True)
@@ -141,8 +141,8 @@ class Training:
     tracker: EpisodeTracker
     device: torch.device
     sequence_length: int | None
-    not_replayed: tuple = ()  # keys the replay leaves out (pipeline.agent.not_replayed)
-    evaluation: object = None  # the greedy evaluation after training (pipeline.evaluation.Evaluation)
+    not_replayed: tuple = ()  # keys the replay leaves out (pipeline.training.agent.not_replayed)
+    evaluation: object = None  # the greedy evaluation after training (pipeline.evaluation.greedy.Evaluation)
 
     def close(self) -> None:
         """Give up the run directory's lock once nothing more is written into it."""
@@ -201,7 +201,7 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
     """Everything from one config; with `resume`, the run's saved config plus the dotted `overrides`.
 
     Nothing is written before the whole config has been checked; a new run directory, or the resumed one, is
-    then locked by this process (pipeline/run_dir.py) until `Training.close` or the process ends."""
+    then locked by this process (pipeline/training/run_dir.py) until `Training.close` or the process ends."""
     resume = cfg.get("resume") if "resume" in cfg and not OmegaConf.is_missing(cfg, "resume") else None
     if resume:
         check_value("resume", resume, str)
@@ -245,7 +245,7 @@ def _build(cfg: DictConfig, run: RunDirectory, algo: str, learner_cfg: LearnerCo
              "q_mean": None, "tracker": tracker.state_dict(), "logger_run_id": uuid.uuid4().hex[:16]}
     single = str(col.kind) == "single"
     extra = dict(trainer_state=state, rng=GlobalRNGState())
-    if single:  # the env, the episode in progress and the ε schedule: an exact resume (pipeline/env_replay.py)
+    if single:  # the env, the episode in progress and the ε schedule: an exact resume (pipeline/training/env_replay.py)
         extra.update(collector=CollectorState(collector), explorer=explorer(policy))
     checkpoint = agent.checkpoint(run.checkpoint_dir, **extra)
     if resume:

@@ -1,0 +1,27 @@
+"""Collection: the env factory every collector builds its envs with, and the collectors by configuration
+(`collectors`: single, multi_sync, multi_async; `distributed`: torch.distributed and Ray), those with workers behind
+one guard (`collector_guard`), each worker's env seeded and reporting its failure (`worker_env`).
+
+TorchRL behaviours worked around here, checked against torchrl 0.15.0 (recheck each on an upgrade):
+
+- `TransformedEnv.set_seed` seeds only the base env: `env_factory.WeatherSeededEnv` seeds the weather's
+  particles too, so that each worker draws its own.
+- Collectors with workers wait on them without a bound: their constructors rendezvous with the workers, a
+  torch.distributed `update_policy_weights_` whose weights do not match waits for an acknowledgement forever, the
+  async distributed loop polls a dead rank's status forever. `collector_guard` runs each such call in a helper
+  thread with a deadline (`construct` splits `__new__` from `__init__` so that even the constructor is bounded).
+- A weight-sync scheme's `__del__` at interpreter exit can block on a multiprocessing queue's feeder thread:
+  `collector_guard.shutdown_schemes` shuts the schemes (the collector's private `_weight_sync_schemes`) down first.
+- The async `DistributedCollector` asks each rank "done yet?" back to back: `distributed.PoliteStore` wraps the
+  collector's private `_store` to sleep half a millisecond on a "not yet", and at shutdown marks dead ranks done.
+- The distributed and Ray collectors stop when `frames < total_frames`, so -1 ("endless" elsewhere) yields
+  nothing: `distributed.ENDLESS` is an unreachable count instead.
+- `bool()` of an endless `Collector` raises (its `__len__` is infinite), which kills a Ray actor while Ray stores a
+  failed task's exception: `distributed.RayWorkerCollector` is always truthy.
+- A worker that dies takes the cause with it: `worker_env.WorkerEnvFactory` wraps the worker env's `_step` and
+  `_reset` (instance attributes shadowing `EnvBase`'s methods; 0.15 has no public hook around them) to leave a
+  one-line note before the exception propagates.
+
+Everything else goes through TorchRL's public API (`Collector`, `MultiSyncCollector`, `MultiAsyncCollector`,
+`DistributedCollector`, `RayCollector`, `SharedMemWeightSyncScheme`, `update_policy_weights_`, `shutdown`).
+"""
