@@ -31,7 +31,7 @@ from tensordict import TensorDict
 
 from modules import LearnerConfig, make_learner, make_q_network
 from modules.precision import autocast, use_channels_last
-from modules.q_network import DualBranchNet
+from modules.q_network import DualBranchTorchNet
 
 
 def synthetic_batch(batch_size: int, seed: int) -> TensorDict:
@@ -65,7 +65,7 @@ def synthetic_batch(batch_size: int, seed: int) -> TensorDict:
 class PlainEDDQN:
     """The same EDDQN update written against torch only: two network copies, Adam, a copy every C steps."""
 
-    def __init__(self, online: DualBranchNet, config: LearnerConfig) -> None:
+    def __init__(self, online: DualBranchTorchNet, config: LearnerConfig) -> None:
         self.online = online
         self.target = copy.deepcopy(online).requires_grad_(False).eval()
         self.optimizer = torch.optim.Adam(online.parameters(), lr=config.lr, betas=config.betas)

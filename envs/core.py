@@ -14,7 +14,6 @@ quadrotor flights in multirotor mode; both advance the world clock `time` by the
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -26,7 +25,6 @@ from envs.navigation import Navigator, Outcome, SearchArea
 from envs.sim import Camera
 from envs.worlds import World, make_world
 
-HEADING_YAW = (0.0, math.pi / 2, math.pi, -math.pi / 2)
 STEP_SECONDS = 1.0  # world-clock time of one computer-vision step (a 1 m move): animals walk, rotors turn
 
 

@@ -12,10 +12,6 @@ from envs.config import EnvConfig
 from envs.core import NavigationCore
 from envs.navigation import MAP_SIZE, Action, Outcome
 
-# The info that travels in every TensorDict, so that collectors and evaluation can count outcomes and rebuild
-# routes without reaching into the env.
-INFO_KEYS = ("position", "target_cell", "goal", "heading", "outcome", "sim_time", "collisions", "battery")
-
 
 class ForestEnv(EnvBase):
     """UAV navigation over decision maps in a procedurally generated world, in computer-vision mode (teleports)

@@ -1,4 +1,5 @@
-"""The only module that talks to pybullet: a headless client that streams scenery tiles and renders the camera.
+"""The camera's pybullet client: a headless client that streams scenery tiles and renders the camera (the other
+pybullet module is envs/quadrotor_sim.py, multirotor mode's body; envs/worlds/ only hands them geometry).
 
 Rendering uses TinyRenderer in a DIRECT client (works everywhere; EGL on llvmpipe crashed on our CI machines).
 TinyRenderer's cost is linear in what the scene holds, so only the tiles the camera can see exist as bodies:

@@ -4,11 +4,10 @@ from modules.action_control import ActionControl, action_counts
 from modules.algorithms import ALGOS, check_algo, make_loss, make_q_network
 from modules.drqn import DRQNet
 from modules.exploration import ValidEGreedyModule
-from modules.hyperparameters import LearnerConfig
-from modules.learner import Learner, make_learner
+from modules.learner import Learner, LearnerConfig, make_learner
 from modules.losses import DDQNStarLoss, DQNStarLoss, EDDQNLoss
 from modules.policy import make_policy
-from modules.q_network import MAP_BRANCHES, DualBranchEncoder, DualBranchNet, DualBranchQNet, NetworkConfig
+from modules.q_network import MAP_BRANCHES, DualBranchEncoder, DualBranchQNet, DualBranchTorchNet, NetworkConfig
 from modules.q_targets import QTargetEstimator
 
 __all__ = [
@@ -18,8 +17,8 @@ __all__ = [
     "DQNStarLoss",
     "DRQNet",
     "DualBranchEncoder",
-    "DualBranchNet",
     "DualBranchQNet",
+    "DualBranchTorchNet",
     "EDDQNLoss",
     "LearnerConfig",
     "MAP_BRANCHES",

@@ -6,14 +6,17 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 from tensordict.nn import TensorDictModuleBase
 from torchrl.data import TensorSpec
 
 from modules.drqn import DRQNet
-from modules.hyperparameters import LearnerConfig
 from modules.losses import DDQNStarLoss, DQNStarLoss, EDDQNLoss
 from modules.q_network import DualBranchQNet, NetworkConfig
+
+if TYPE_CHECKING:
+    from modules.learner import LearnerConfig
 
 LOSSES: dict[str, type[DQNStarLoss]] = {
     "eddqn": EDDQNLoss,
@@ -27,6 +30,7 @@ ALGOS: tuple[str, ...] = tuple(LOSSES)
 """EDDQN and the baselines DDQN*, DQN*, DRQN*100, DRQN*1000 (Table training_forest)."""
 
 DRQN_HIDDEN = {"drqn100": 100, "drqn1000": 1000}
+"""DRQN*100 and DRQN*1000: "Training and tests were performed using 100 and 1000 hiding states"."""
 
 
 def check_algo(algo: str) -> str:
@@ -56,7 +60,10 @@ def make_loss(
 ) -> DQNStarLoss:
     """The loss of ``algo`` on ``q_network`` (built by :func:`make_q_network` when not given)."""
     check_algo(algo)
-    config = LearnerConfig() if config is None else config
+    if config is None:
+        from modules.learner import LearnerConfig  # modules.learner builds on this module
+
+        config = LearnerConfig()
     if q_network is None:
         q_network = make_q_network(algo)
     return LOSSES[algo](

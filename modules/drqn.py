@@ -19,12 +19,9 @@ from collections.abc import Sequence
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torch import nn
 from torchrl.envs.transforms import TensorDictPrimer
-from torchrl.modules import LSTMModule
+from torchrl.modules import GRUModule, LSTMModule
 
 from modules.q_network import NUM_ACTIONS, DualBranchEncoder, NetworkConfig
-
-DRQN_HIDDEN_SIZES = (100, 1000)
-"""DRQN*100 and DRQN*1000: "Training and tests were performed using 100 and 1000 hiding states"."""
 
 
 class DRQNet(TensorDictSequential):
@@ -66,3 +63,8 @@ class DRQNet(TensorDictSequential):
     def make_tensordict_primer(self) -> TensorDictPrimer:
         """The env transform that registers (and zeroes at reset) the recurrent states; add InitTracker."""
         return self.lstm.make_tensordict_primer()
+
+
+def is_recurrent(module: nn.Module) -> bool:
+    """Whether ``module`` holds a TorchRL recurrent block (DRQN*), which learns on [batch, time] slices."""
+    return any(isinstance(m, (LSTMModule, GRUModule)) for m in module.modules())

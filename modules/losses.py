@@ -18,8 +18,9 @@ from torchrl.data import Categorical, TensorSpec
 from torchrl.modules import QValueActor, set_recurrent_mode
 from torchrl.objectives import DQNLoss, ValueEstimators
 
-from modules.q_network import NUM_ACTIONS
-from modules.q_targets import QTargetEstimator, is_recurrent, training_mode
+from modules.drqn import is_recurrent
+from modules.q_network import NUM_ACTIONS, training_mode
+from modules.q_targets import QTargetEstimator
 
 
 class DQNStarLoss(DQNLoss):

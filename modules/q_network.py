@@ -13,7 +13,8 @@ has 100 parameters. Weight initialisation is left at PyTorch's defaults (the pap
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import torch
@@ -186,8 +187,9 @@ class DualBranchEncoder(nn.Module):
         return torch.cat(features, dim=-1).reshape(*lead, self.out_features)
 
 
-class DualBranchNet(nn.Module):
-    """The whole of Table network_structure: encoder, then a dense layer to the 4 Q-values (no activation)."""
+class DualBranchTorchNet(nn.Module):
+    """The whole of Table network_structure as a plain torch module (tensors in, Q-values out): encoder, then a
+    dense layer to the 4 Q-values (no activation). `DualBranchQNet` wraps it as a TensorDictModule reading keys."""
 
     def __init__(self, image_size: int = 84, dropout: float = 0.5, num_actions: int = NUM_ACTIONS,
                  network: NetworkConfig | None = None) -> None:
@@ -200,7 +202,8 @@ class DualBranchNet(nn.Module):
 
 
 class DualBranchQNet(TensorDictModule):
-    """DQN* / DDQN* / EDDQN action-value network (Table network_structure) as a TensorDictModule.
+    """DQN* / DDQN* / EDDQN action-value network (Table network_structure) as a TensorDictModule around
+    `DualBranchTorchNet`.
 
     Reads ``in_keys`` (image, decision map) and writes ``out_key`` (``"action_value"``, shape ``(…, 4)``),
     so that TorchRL's ``QValueActor`` / ``QValueModule`` can pick the action, with or without the
@@ -222,5 +225,21 @@ class DualBranchQNet(TensorDictModule):
         if len(in_keys) != len(network.in_keys()):
             raise ValueError(f"in_keys must name {len(network.in_keys())} keys for {network} "
                              f"({', '.join(network.in_keys())}); got {list(in_keys)}")
-        super().__init__(DualBranchNet(image_size, dropout, num_actions, network), in_keys=list(in_keys),
+        super().__init__(DualBranchTorchNet(image_size, dropout, num_actions, network), in_keys=list(in_keys),
                          out_keys=[out_key])
+
+
+@contextmanager
+def training_mode(module: nn.Module, training: bool) -> Iterator[None]:
+    """Run a block with ``module`` in train (dropout on) or eval mode, then restore the previous mode.
+
+    The authors' Keras code fits with dropout on and computes targets and actions with ``predict``
+    (dropout off); the policy and the loss share one network, so the mode is set per pass, not once.
+    """
+    previous = [m.training for m in module.modules()]
+    module.train(training)
+    try:
+        yield
+    finally:
+        for m, was_training in zip(module.modules(), previous, strict=True):
+            m.training = was_training

@@ -17,38 +17,15 @@ unmasked Q-values, so a terminal state whose mask is empty still gives a finite 
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
-
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
-from torch import nn
 from torchrl.envs.utils import step_mdp
-from torchrl.modules import GRUModule, LSTMModule
 from torchrl.objectives.value import TD0Estimator
 
-
-@contextmanager
-def training_mode(module: nn.Module, training: bool) -> Iterator[None]:
-    """Run a block with ``module`` in train (dropout on) or eval mode, then restore the previous mode.
-
-    The authors' Keras code fits with dropout on and computes targets and actions with ``predict``
-    (dropout off); the policy and the loss share one network, so the mode is set per pass, not once.
-    """
-    previous = [m.training for m in module.modules()]
-    module.train(training)
-    try:
-        yield
-    finally:
-        for m, was_training in zip(module.modules(), previous, strict=True):
-            m.training = was_training
-
-
-def is_recurrent(module: nn.Module) -> bool:
-    """Whether ``module`` holds a TorchRL recurrent block (DRQN*), which learns on [batch, time] slices."""
-    return any(isinstance(m, (LSTMModule, GRUModule)) for m in module.modules())
+from modules.drqn import is_recurrent
+from modules.q_network import training_mode
 
 
 class QTargetEstimator(TD0Estimator):

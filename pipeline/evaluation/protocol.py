@@ -21,8 +21,6 @@ from pipeline.evaluation.mission import TEST_SEQUENCE, MissionReport, MissionSpe
 from pipeline.evaluation.plots import route_map, write_gif
 from pipeline.training.agent import Agent
 
-ROMAN = ("I", "II", "III", "IV", "V", "VI", "VII", "VIII", "IX", "X")
-
 
 def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
         correction: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
