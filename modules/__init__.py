@@ -1,7 +1,7 @@
 """canopy's learning core: dual-branch Q-network, DRQN*, the policy and the EDDQN / DDQN* / DQN* losses."""
 
 from modules.action_control import ActionControl, action_counts
-from modules.algorithms import ALGOS, check_algo, make_loss, make_q_network
+from modules.algorithms import ALGOS, check_algo, make_loss, make_q_network, recurrent_algo
 from modules.drqn import DRQNet
 from modules.exploration import ValidEGreedyModule
 from modules.learner import Learner, LearnerConfig, make_learner
@@ -32,4 +32,5 @@ __all__ = [
     "make_loss",
     "make_policy",
     "make_q_network",
+    "recurrent_algo",
 ]

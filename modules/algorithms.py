@@ -33,6 +33,13 @@ DRQN_HIDDEN = {"drqn100": 100, "drqn1000": 1000}
 """DRQN*100 and DRQN*1000: "Training and tests were performed using 100 and 1000 hiding states"."""
 
 
+def recurrent_algo(algo: str) -> bool:
+    """Whether ``algo`` learns with a recurrent network (DRQN*100, DRQN*1000): the env then needs the network's
+    primer and the replay hands out slices (Section "Experimental Setup"). The algorithm implies it; it is no
+    setting of its own."""
+    return check_algo(algo) in DRQN_HIDDEN
+
+
 def check_algo(algo: str) -> str:
     """Return ``algo`` if it names one of :data:`ALGOS`, else raise a one-line ValueError."""
     if algo not in LOSSES:

@@ -33,7 +33,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a check
 
 from modules import LearnerConfig, check_algo, make_learner, make_q_network  # noqa: E402
 from pipeline.cli.command_line import check_command_line, exit_status  # noqa: E402
-from pipeline.training.config_check import build, check_config, check_fields, check_value, unknown_keys  # noqa: E402
+from pipeline.training.agent import learner_config  # noqa: E402
+from pipeline.training.config_check import check_config, check_value, unknown_keys  # noqa: E402
 from pipeline.training.loggers import RunLogger, check_logger  # noqa: E402
 from pipeline.training.run_dir import RunDirectory  # noqa: E402
 
@@ -114,11 +115,7 @@ def check(cfg: DictConfig) -> LearnerConfig:
     unknown_keys("run", run, ("root", "dir"))
     check_value("run.root", run.get("root"), str)
     check_value("run.dir", run.get("dir"), str | None)
-    learner_cfg = OmegaConf.to_container(cfg.learner)
-    check_fields(LearnerConfig, learner_cfg, "learner")
-    if "betas" in learner_cfg:
-        learner_cfg["betas"] = tuple(learner_cfg["betas"])
-    return build(LearnerConfig, learner_cfg, "learner")
+    return learner_config(cfg)
 
 
 @hydra.main(config_path="config", config_name="q_value_decay", version_base="1.3")

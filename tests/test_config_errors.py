@@ -61,6 +61,9 @@ def compose_config(name: str, *overrides: str):
     ("algo.map_branch=lstm", "algo.map_branch must be one of"),
     ("algo.image_branch=maybe", "algo.image_branch must be true or false; got 'maybe'"),
     ("+algo.layers=3", "unknown algo option(s) layers; allowed:"),
+    ("+algo.recurrent=true", "algo.recurrent=true contradicts algo.name=ddqn, which is not recurrent"),
+    ("algo=drqn100 +algo.recurrent=false", "algo.recurrent=false contradicts algo.name=drqn100, which is recurrent"),
+    ("+algo.recurrent=maybe", "algo.recurrent must be true or false; got 'maybe'"),
     ("seed=abc", "seed must be an int; got 'abc'"),
     ("device=tpu", "device must be auto, cpu, cuda or cuda:N; got 'tpu'"),
     ("device=3", "device must be a string; got 3"),
@@ -73,6 +76,15 @@ def test_a_bad_value_of_any_type_is_one_line_naming_the_key(override, message):
         validate(compose_config("eddqn_forest", *override.split()))
     text = str(err.value)
     assert text.startswith(message) and "\n" not in text, text
+
+
+def test_the_algorithm_implies_recurrent():
+    from pipeline.training.agent import agent_config
+
+    assert agent_config(compose_config("eddqn_forest", "algo=drqn1000")).recurrent
+    assert not agent_config(compose_config("eddqn_forest", "algo=eddqn")).recurrent
+    # a run saved by an earlier canopy still names it; when it agrees it is accepted
+    assert agent_config(compose_config("eddqn_forest", "algo=drqn100", "+algo.recurrent=true")).recurrent
 
 
 def test_the_training_recipe_makes_no_run_directory_for_a_bad_value(tmp_path, capsys):

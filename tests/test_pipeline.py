@@ -70,6 +70,7 @@ def test_recipe_writes_a_consistent_run_directory(tmp_path):
         streak = streak + 1 if r["success"] == "1" else 0
         assert int(r["streak"]) == streak
     mission = json.loads((run_dir / "mission.json").read_text())
+    assert mission["mission"] == "F100" and mission["algo"] == "ddqn"  # one schema with recipes/mission.py's
     assert mission["predictions"] + mission["random"] == mission["steps"]
     assert mission["corrections"] <= mission["predictions"]
     assert "run directory:" in proc.stdout

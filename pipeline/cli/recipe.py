@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import json
-
 from omegaconf import DictConfig
 
 from modules import make_policy
 from pipeline.evaluation.mission import run_mission
 from pipeline.evaluation.plots import route_map, training_curves, write_gif
+from pipeline.evaluation.protocol import write_mission_json
 from pipeline.training.train import Training, train
 
 
@@ -62,7 +61,7 @@ def report_training(t: Training) -> None:
                          sequence_length=t.sequence_length, frames=frames, progress=bool(t.cfg.run.progress),
                          label=f"evaluation mission F{float(ev.mission_distance):.0f}")
     route_map(report, report.truth, run.path / "mission_route.png")
-    (run.path / "mission.json").write_text(json.dumps(report.to_dict(), indent=2) + "\n")
+    write_mission_json(run.path / "mission.json", report, f"F{report.distance:.0f}", t.algo)
     if frames:
         gif = write_gif(frames[:600], run.path / "mission.gif")
         t.logger.log_video_file("mission/video", gif, t.state["frames"])

@@ -22,6 +22,7 @@ from tqdm import tqdm
 from envs import Outcome
 from envs.metrics import path_length, shortest_path_length, spl
 from envs.navigation import move_vector
+from modules import action_counts
 from pipeline.collection.env_factory import EnvFactory
 from pipeline.training.replay import NOT_REPLAYED, as_sequences
 
@@ -138,9 +139,8 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
             nxt = out["next"]
             outcome = Outcome(int(nxt["outcome"]))
             report.steps += 1
-            report.random += int(out["explored"])
-            report.corrections += int(out["corrected"])
-            report.predictions += int(~out["explored"])  # corrections are a subset of predictions
+            for column, count in action_counts(out).items():  # predictions, corrections (a subset), random
+                setattr(report, column, getattr(report, column) + count)
             map_steps += 1
             map_reward += float(nxt["reward"])
             if outcome is Outcome.BLOCKED:
@@ -161,7 +161,7 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                 map_steps, map_reward = 0, 0.0
                 if learner is not None and replay is not None:
                     replay.extend(torch.stack(episode))
-                    if len(replay) >= replay._batch_size:
+                    if len(replay) >= replay.batch_size:
                         learner.update(as_sequences(replay.sample(), sequence_length))
                         report.updates += 1
                         policy.eval()

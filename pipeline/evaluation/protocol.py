@@ -39,13 +39,18 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
                        label=f"mission {spec.name}")
 
 
+def write_mission_json(path: Path, report: MissionReport, mission: str, algo: str) -> None:
+    """mission.json, one schema wherever a mission is flown (a test of the sequence, recipes/mission.py, the
+    training recipe's evaluation mission): the mission's name, the algorithm, then `MissionReport.to_dict()`."""
+    Path(path).write_text(json.dumps({"mission": mission, "algo": algo, **report.to_dict()}, indent=2) + "\n")
+
+
 def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Path, frames: list | None,
                  save_checkpoint: bool = True) -> None:
     """mission.json, mission_row.{md,csv}, mission_route.png, mission.gif, config.yaml and the updated checkpoint."""
     out.mkdir(parents=True, exist_ok=True)
     row = {"mission": spec.name, "method": agent.algo, **report.row()}
-    (out / "mission.json").write_text(json.dumps({"mission": spec.name, "algo": agent.algo, **report.to_dict()},
-                                                 indent=2) + "\n")
+    write_mission_json(out / "mission.json", report, spec.name, agent.algo)
     with open(out / "mission_row.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(row))
         writer.writeheader()

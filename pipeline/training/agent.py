@@ -11,10 +11,10 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from envs import EnvConfig
-from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network
+from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network, recurrent_algo
 from pipeline.collection.env_factory import EnvFactory
 from pipeline.training.checkpoint import ReplayState, TrainCheckpoint
-from pipeline.training.config_check import build, check_fields, prefixed
+from pipeline.training.config_check import build, check_fields, check_value, prefixed
 from pipeline.training.replay import NOT_REPLAYED, make_replay_buffer
 from pipeline.training.run_dir import RunDirectory
 
@@ -59,9 +59,49 @@ def env_config(cfg: DictConfig) -> EnvConfig:
         raise ValueError(prefixed(str(err), "env", [f.name for f in fields(EnvConfig)])) from None
 
 
-def env_factory(cfg: DictConfig, extra_transforms: tuple = ()) -> EnvFactory:
-    weather = str(cfg.env.get("weather", "none")) if "env" in cfg else "none"
-    return EnvFactory(env_config(cfg), tuple(extra_transforms), weather, int(cfg.get("seed", 0)))
+@dataclass(frozen=True)
+class AgentConfig:
+    """What a config says about the agent, parsed and checked once (`agent_config`): the algorithm and what it
+    implies, the network, the learner, the env and its weather."""
+
+    algo: str
+    recurrent: bool  # implied by the algorithm (modules.recurrent_algo): DRQN*'s primer and replayed slices
+    network: NetworkConfig
+    learner: LearnerConfig
+    env: EnvConfig
+    weather: str
+    seed: int
+
+
+def agent_config(cfg: DictConfig) -> AgentConfig:
+    """The `algo:`, `learner:` and `env:` nodes of `cfg`, each value checked (one line naming the key otherwise).
+
+    `algo.recurrent` follows from `algo.name`; a config that still gives it (runs saved by an earlier canopy) is
+    accepted when it agrees."""
+    check_value("algo.name", cfg.algo.get("name"), str)
+    algo = check_algo(str(cfg.algo.name))
+    recurrent = recurrent_algo(algo)
+    given = cfg.algo.get("recurrent")
+    if given is not None:
+        check_value("algo.recurrent", given, bool)
+        if given != recurrent:
+            raise ValueError(f"algo.recurrent={str(given).lower()} contradicts algo.name={algo}, which is "
+                             f"{'' if recurrent else 'not '}recurrent; leave algo.recurrent out, the algorithm "
+                             "implies it")
+    network = network_config(cfg)
+    env = env_config(cfg)
+    weather = cfg.env.get("weather", "none") if "env" in cfg else "none"
+    check_value("env.weather", weather, str)
+    seed = int(cfg.get("seed", 0))
+    try:
+        EnvFactory(env, (), weather, seed)  # the weather's name, and whether there are frames for it
+    except ValueError as err:
+        raise ValueError(f"env.{err}") from None
+    return AgentConfig(algo, recurrent, network, learner_config(cfg), env, weather, seed)
+
+
+def env_factory(config: AgentConfig, extra_transforms: tuple = ()) -> EnvFactory:
+    return EnvFactory(config.env, tuple(extra_transforms), config.weather, config.seed)
 
 
 @dataclass
@@ -82,13 +122,13 @@ class Agent:
                                replay=ReplayState(self.replay), **extra)
 
 
-def build_agent(cfg: DictConfig, device: torch.device | str = "cpu") -> Agent:
-    """A fresh agent for `cfg` (algo, env, learner nodes); the learner lives on `device`."""
-    algo = check_algo(str(cfg.algo.name))
-    lcfg = learner_config(cfg)
-    recurrent = bool(cfg.algo.recurrent)
-    q_net = make_q_network(algo, network=network_config(cfg))
-    factory = env_factory(cfg, (q_net.make_tensordict_primer(),) if recurrent else ())
+def build_agent(cfg: DictConfig, device: torch.device | str = "cpu", config: AgentConfig | None = None) -> Agent:
+    """A fresh agent for `cfg` (algo, env, learner nodes; `config` when they have been parsed already, see
+    `agent_config`); the learner lives on `device`."""
+    config = agent_config(cfg) if config is None else config
+    algo, lcfg, recurrent = config.algo, config.learner, config.recurrent
+    q_net = make_q_network(algo, network=config.network)
+    factory = env_factory(config, (q_net.make_tensordict_primer(),) if recurrent else ())
     proof = factory()
     action_spec = proof.action_spec
     proof.close()

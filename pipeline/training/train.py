@@ -23,12 +23,11 @@ from tensordict import TensorDict
 from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
-from envs import EnvConfig
-from modules import LearnerConfig, check_algo, make_policy
+from modules import LearnerConfig, make_policy
 from pipeline.collection.collectors import check_collector, make_collector
 from pipeline.collection.env_factory import EnvFactory
 from pipeline.evaluation.greedy import evaluate_greedy
-from pipeline.training.agent import build_agent, env_config, learner_config, network_config, not_replayed
+from pipeline.training.agent import AgentConfig, agent_config, build_agent, network_config, not_replayed
 from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
 from pipeline.training.config_check import build as build_settings
 from pipeline.training.config_check import check_value, unknown_keys
@@ -149,7 +148,7 @@ class Training:
         self.run.release()
 
 
-def validate(cfg: DictConfig) -> tuple[str, EnvConfig, LearnerConfig, TrainSettings]:
+def validate(cfg: DictConfig) -> tuple[AgentConfig, TrainSettings]:
     """Check every value the run depends on before anything is built or written: each error is one line naming
     the key, the value and what is allowed (types as much as ranges, unknown keys, missing values)."""
     missing = sorted(k for k in cfg if OmegaConf.is_missing(cfg, k))
@@ -161,25 +160,14 @@ def validate(cfg: DictConfig) -> tuple[str, EnvConfig, LearnerConfig, TrainSetti
             check_value(key, cfg[key], hint)
     resolve_device(str(cfg.device))
     unknown_keys("algo", _node(cfg, "algo"), ALGO_KEYS)
-    check_value("algo.name", cfg.algo.get("name"), str)
-    algo = check_algo(str(cfg.algo.name))
-    check_value("algo.recurrent", cfg.algo.get("recurrent", False), bool)
+    agent = agent_config(cfg)  # algo, learner and env nodes, parsed once
     settings = build_settings(TrainSettings, _node(cfg, "train"), "train")
-    network_config(cfg)  # algo.map_branch, algo.image_branch, algo.visit_plane
-    env = env_config(cfg)
-    weather = cfg.env.get("weather", "none") if "env" in cfg else "none"
-    check_value("env.weather", weather, str)
-    try:
-        EnvFactory(env, (), weather, int(cfg.seed))  # the weather's name, and whether there are frames for it
-    except ValueError as err:
-        raise ValueError(f"env.{err}") from None
-    learner = learner_config(cfg)
     build_settings(EvaluationSettings, _node(cfg, "evaluation"), "evaluation")
     build_settings(RunSettings, _node(cfg, "run"), "run")
     col = _node(cfg, "collector")
     check_collector(col.get("kind", "single"), col.get("workers", 1), col.get("frames_per_batch", 32), col)
     check_logger(_node(cfg, "logger"))
-    return algo, env, learner, settings
+    return agent, settings
 
 
 RESUMABLE_GROUPS = ("algo", "env", "collector", "logger")
@@ -206,16 +194,16 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
     if resume:
         check_value("resume", resume, str)
         cfg = resumed_config(RunDirectory.existing(resume), overrides)
-    algo, env_cfg, learner_cfg, settings = validate(cfg)
+    agent_cfg, settings = validate(cfg)
     device = resolve_device(str(cfg.device))
     if resume:
         run = RunDirectory.existing(resume, lock=True)
     else:
-        run = RunDirectory.create(cfg.run.root, algo, int(cfg.seed), cfg.run.get("dir"))
+        run = RunDirectory.create(cfg.run.root, agent_cfg.algo, int(cfg.seed), cfg.run.get("dir"))
     try:
         if not resume:
             run.write_config(OmegaConf.to_yaml(cfg, resolve=True))
-        return _build(cfg, run, algo, learner_cfg, settings, device, bool(resume))
+        return _build(cfg, run, agent_cfg, settings, device, bool(resume))
     except BaseException:
         run.release()
         if not resume:
@@ -223,10 +211,11 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
         raise
 
 
-def _build(cfg: DictConfig, run: RunDirectory, algo: str, learner_cfg: LearnerConfig, settings: TrainSettings,
+def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings: TrainSettings,
            device: torch.device, resume: bool) -> Training:
+    algo, learner_cfg = agent_cfg.algo, agent_cfg.learner
     torch.manual_seed(int(cfg.seed))
-    agent = build_agent(cfg, device)
+    agent = build_agent(cfg, device, agent_cfg)
     q_net, learner, replay, env_factory = agent.q_net, agent.learner, agent.replay, agent.env_factory
     sequence_length, action_spec = agent.sequence_length, agent.action_spec
     # Collection stays on the CPU; on a GPU box the policy is a CPU copy that receives the learner's weights.

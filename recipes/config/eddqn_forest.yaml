@@ -18,7 +18,7 @@ seed: 0                      # seeds torch, the collector's envs and the episode
 device: auto                 # auto: CUDA for the learner when present (collection stays on CPU), else cpu
 resume: null                 # a run directory to continue from its last checkpoint
 
-algo:                        # the network (modules.NetworkConfig); the algorithm's own file sets name/recurrent
+algo:                        # the network (modules.NetworkConfig); the algorithm's own file sets name
   map_branch: conv           # conv: one plane per cell kind, size-preserving 3x3 convs + PReLU (text) | dense (table)
   image_branch: true         # branch I on the camera frame; false: the map-only ablation (with env.render=false)
   visit_plane: true          # an input plane of visit counts per m̂ cell (a departure from the paper: breaks loops)

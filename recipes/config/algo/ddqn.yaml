@@ -1,3 +1,2 @@
 # DDQN*: double DQN, online argmax evaluated by the target network (Eq. ddqn)
 name: ddqn
-recurrent: false

@@ -1,3 +1,2 @@
 # DQN*: the frozen target network's max
 name: dqn
-recurrent: false

@@ -1,3 +1,2 @@
 # EDDQN: target r - γ·Q_target(s', argmax_a Q_online(s', a)) (Eq. eddqn)
 name: eddqn
-recurrent: false
