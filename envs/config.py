@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, fields, replace
-from numbers import Integral, Real
+from numbers import Integral
 
+from envs.checks import check_int, check_number
 from envs.multirotor import MultirotorConfig
 from envs.navigation import RewardTable
 from envs.worlds import DOMAINS
@@ -48,20 +49,19 @@ class EnvConfig:
             raise ValueError(f"domain must be one of {', '.join(DOMAINS)}; got {self.domain!r}")
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
-        if isinstance(self.seed, bool) or not isinstance(self.seed, Integral):
-            raise ValueError(f"seed must be an int; got {self.seed!r}")
+        check_int("seed", self.seed)
         for name in ("random_start", "reachable_target", "sense_neighbours", "render"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false; got {getattr(self, name)!r}")
-        _positive("mission_distance", self.mission_distance)
+        check_number("mission_distance", self.mission_distance, positive=True)
         if self.mission_distance < 2:
             raise ValueError(f"mission_distance must be at least 2 m; got {self.mission_distance!r}")
         for name in ("max_steps", "width", "height", "maps_per_mission"):
-            _positive_int(name, getattr(self, name))
+            check_int(name, getattr(self, name), 1)
         if self.world_size is not None:
-            _positive_int("world_size", self.world_size)
+            check_int("world_size", self.world_size, 1)
         for name in ("view_distance", "altitude", "proximity"):
-            _positive(name, getattr(self, name))
+            check_number(name, getattr(self, name), positive=True)
         if not 0 < self.fov < 180:
             raise ValueError(f"fov must be in (0, 180) degrees; got {self.fov!r}")
         if not isinstance(self.rewards, RewardTable):
@@ -127,13 +127,3 @@ class EnvConfig:
             if values.get(name) is not None:
                 values[name] = tuple(values[name])
         return cls(**values)
-
-
-def _positive(name: str, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value) or value <= 0:
-        raise ValueError(f"{name} must be a positive number; got {value!r}")
-
-
-def _positive_int(name: str, value) -> None:
-    if isinstance(value, bool) or not isinstance(value, Integral) or value <= 0:
-        raise ValueError(f"{name} must be a positive int; got {value!r}")

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass, field, fields
-from numbers import Real
 
 import numpy as np
+
+from envs.checks import check_int, check_number, is_number
 
 GRAVITY = 9.81
 AIR_DENSITY = 1.225
@@ -126,14 +127,11 @@ class MultirotorConfig:
     gains: ControllerGains = field(default_factory=ControllerGains)
 
     def __post_init__(self) -> None:
-        if isinstance(self.physics_hz, bool) or not isinstance(self.physics_hz, int) or self.physics_hz < 50:
-            raise ValueError(f"multirotor physics_hz must be an int >= 50; got {self.physics_hz!r}")
+        check_int("multirotor physics_hz", self.physics_hz, 50)
         for name in ("speed", "acceleration", "climb_speed", "descent_speed", "yaw_rate", "arrive_tolerance",
                      "settle_speed", "flight_timeout"):
-            if not _positive_number(getattr(self, name)):
-                raise ValueError(f"multirotor {name} must be a positive number; got {getattr(self, name)!r}")
-        if not (_positive_number(self.decision_time) or self.decision_time == 0):
-            raise ValueError(f"multirotor decision_time must be >= 0; got {self.decision_time!r}")
+            check_number(f"multirotor {name}", getattr(self, name), positive=True)
+        check_number("multirotor decision_time", self.decision_time, 0)
         if self.flight_time_budget is not None and not _positive_number(self.flight_time_budget):
             raise ValueError(f"multirotor flight_time_budget must be a positive number or None; "
                              f"got {self.flight_time_budget!r}")
@@ -166,7 +164,7 @@ def _build(cls, values: dict, where: str):
 
 
 def _positive_number(value) -> bool:
-    return not isinstance(value, bool) and isinstance(value, Real) and math.isfinite(value) and value > 0
+    return is_number(value) and value > 0
 
 
 # --- reference legs --------------------------------------------------------------------------------------------

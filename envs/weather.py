@@ -32,6 +32,8 @@ from tensordict import TensorDictBase
 from torchrl.data import Composite
 from torchrl.envs.transforms import Transform
 
+from envs.checks import check_number
+
 KOSCHMIEDER = 3.912  # -ln(0.02): the visual range is where an object's contrast falls to 2 %
 WEATHER_KINDS = ("snow", "dust", "fog", "none")
 PRESETS = {"snow15": ("snow", 0.15), "snow30": ("snow", 0.30), "dust15": ("dust", 0.15),
@@ -90,8 +92,7 @@ def scatter(rgb: torch.Tensor, depth: torch.Tensor, visibility_m: float, airligh
 def _check(kind, intensity) -> None:
     if not isinstance(kind, str) or kind not in WEATHER_KINDS:
         raise ValueError(f"weather kind must be one of {', '.join(WEATHER_KINDS)}; got {kind!r}")
-    if isinstance(intensity, bool) or not isinstance(intensity, Real) or not 0.0 <= float(intensity) <= 1.0:
-        raise ValueError(f"weather intensity must be a number in [0, 1]; got {intensity!r}")
+    check_number("weather intensity", intensity, 0, 1)
 
 
 class Weather(Transform):

@@ -358,7 +358,7 @@ def test_worker_env_factory_writes_the_env_error_where_the_main_process_reads_it
 @pytest.mark.parametrize("kind, options, message", [
     ("distributed", {"launcher": "slurm"}, "collector.launcher must be one of mp, submitit; got 'slurm'"),
     ("distributed", {"workerz": 3}, "unknown collector option(s) workerz for collector=distributed; allowed:"),
-    ("multi_sync", {"sync_every": 0}, "collector.sync_every must be a positive int; got 0"),
+    ("multi_sync", {"sync_every": 0}, "collector.sync_every must be an int >= 1; got 0"),
     ("ray", {"timeout_s": -1}, "collector.timeout_s must be a positive number; got -1"),
 ])
 def test_bad_collector_options_fail_with_one_line(kind, options, message, monkeypatch):

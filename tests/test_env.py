@@ -99,8 +99,8 @@ def test_one_core_serves_both_faces():
 
 @pytest.mark.parametrize("overrides, message", [
     (dict(domain="jungle"), r"domain must be one of forest, plain, savanna; got 'jungle'"),
-    (dict(world_size=0), r"world_size must be a positive int; got 0"),
-    (dict(world_size=-5), r"world_size must be a positive int; got -5"),
+    (dict(world_size=0), r"world_size must be an int >= 1; got 0"),
+    (dict(world_size=-5), r"world_size must be an int >= 1; got -5"),
     (dict(mission_distance=-1.0), r"mission_distance must be a positive number; got -1.0"),
     (dict(seed="3"), r"seed must be an int; got '3'"),
     (dict(seed=2.5), r"seed must be an int; got 2.5"),
@@ -192,7 +192,7 @@ def test_random_starts_can_chain_decision_maps_into_one_mission():
     paper.reset()
     paper.reset()
     assert paper.missions == 2
-    with pytest.raises(ValueError, match="maps_per_mission must be a positive int; got 0"):
+    with pytest.raises(ValueError, match="maps_per_mission must be an int >= 1; got 0"):
         EnvConfig(maps_per_mission=0)
 
 

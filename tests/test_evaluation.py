@@ -42,5 +42,5 @@ def test_paper_rule_counts_unreachable_targets_and_bad_episode_counts_fail():
     factory = EnvFactory(EnvConfig(**SMALL, reachable_target=False))
     report = evaluate_greedy(factory, HEURISTIC, world_seed=5, episodes=60)
     assert report.unreachable > 0
-    with pytest.raises(ValueError, match="evaluation.episodes must be a positive int; got 0"):
+    with pytest.raises(ValueError, match="evaluation.episodes must be an int >= 1; got 0"):
         evaluate_greedy(factory, HEURISTIC, world_seed=5, episodes=0)

@@ -133,7 +133,7 @@ def compose_config(*overrides: str):
     ("learner.gamma=1.5", "learner.gamma must be in [0, 1]; got 1.5"),
     ("train.max_episodes=-3", "train.max_episodes must be an int >= 1; got -3"),
     ("+learner.momentum=0.9", "unknown learner option(s) momentum; allowed:"),
-    ("env.world_size=0", "env.world_size must be a positive int; got 0"),
+    ("env.world_size=0", "env.world_size must be an int >= 1; got 0"),
     ("train.min_frames=-1", "train.min_frames must be an int >= 0; got -1"),
 ])
 def test_bad_values_are_named_before_anything_is_built(override, message):
@@ -145,7 +145,7 @@ def test_bad_values_are_named_before_anything_is_built(override, message):
 
 
 @pytest.mark.parametrize("override, message", [
-    ("collector.workers=0", "error: collector.workers must be a positive int; got 0"),
+    ("collector.workers=0", "error: collector.workers must be an int >= 1; got 0"),
     ("device=tpu", "error: device must be auto, cpu, cuda or cuda:N; got 'tpu'"),
 ])
 def test_bad_override_fails_at_start_with_one_line(tmp_path, override, message):

@@ -8,13 +8,13 @@ Every kind with workers comes wrapped in `GuardedCollector` (collector_guard.py)
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from numbers import Real
 from typing import Any
 
 from tensordict.nn import TensorDictModuleBase
 from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
 
+from envs.checks import check_int, check_number
 from pipeline.collection.collector_guard import CollectorError, GuardedCollector, MultiProcessBackend
 from pipeline.collection.distributed import BACKENDS, LAUNCHERS, DistributedBackend, RayBackend, has_ray, has_submitit
 
@@ -39,13 +39,10 @@ def collector_options(kind: str, options: Mapping[str, Any] | None) -> dict[str,
         names = ", ".join(sorted(allowed)) or "none"
         raise ValueError(f"unknown collector option(s) {', '.join(unknown)} for collector={kind}; allowed: {names}")
     out = {**allowed, **given}
-    if "sync_every" in out and (isinstance(out["sync_every"], bool) or not isinstance(out["sync_every"], int)
-                                or out["sync_every"] < 1):
-        raise ValueError(f"collector.sync_every must be a positive int; got {out['sync_every']!r}")
+    if "sync_every" in out:
+        check_int("collector.sync_every", out["sync_every"], 1)
     for name in ("timeout_s", "cpus_per_worker"):
-        value = out.get(name, 1.0)
-        if isinstance(value, bool) or not isinstance(value, Real) or not value > 0:
-            raise ValueError(f"collector.{name} must be a positive number; got {value!r}")
+        check_number(f"collector.{name}", out.get(name, 1.0), positive=True)
     if "sync" in out and not isinstance(out["sync"], bool):
         raise ValueError(f"collector.sync must be true or false; got {out['sync']!r}")
     if kind == "distributed":
@@ -53,9 +50,7 @@ def collector_options(kind: str, options: Mapping[str, Any] | None) -> dict[str,
             raise ValueError(f"collector.launcher must be one of {', '.join(LAUNCHERS)}; got {out['launcher']!r}")
         if out["backend"] not in BACKENDS:
             raise ValueError(f"collector.backend must be one of {', '.join(BACKENDS)}; got {out['backend']!r}")
-        port = out["tcp_port"]
-        if port is not None and (isinstance(port, bool) or not isinstance(port, int) or not 0 < port < 65533):
-            raise ValueError(f"collector.tcp_port must be null or a port in [1, 65532]; got {port!r}")
+        check_int("collector.tcp_port", out["tcp_port"], 1, 65532, nullable=True)
         if not isinstance(out["slurm"], Mapping):
             raise ValueError(f"collector.slurm must be a mapping of submitit parameters; got {out['slurm']!r}")
         if out["launcher"] == "submitit" and not has_submitit():
@@ -76,10 +71,8 @@ def check_collector(kind: str, workers: int, frames_per_batch: int, options: Map
     """Every collector setting checked (before a run directory is made); returns the kind's options."""
     if kind not in COLLECTOR_KINDS:
         raise ValueError(f"collector.kind must be one of {', '.join(COLLECTOR_KINDS)}; got {kind!r}")
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ValueError(f"collector.workers must be a positive int; got {workers!r}")
-    if isinstance(frames_per_batch, bool) or not isinstance(frames_per_batch, int) or frames_per_batch < 1:
-        raise ValueError(f"collector.frames_per_batch must be a positive int; got {frames_per_batch!r}")
+    check_int("collector.workers", workers, 1)
+    check_int("collector.frames_per_batch", frames_per_batch, 1)
     opts = collector_options(kind, options)
     if kind == "single" and workers != 1:
         raise ValueError(f"collector=single runs one env; got collector.workers={workers} "

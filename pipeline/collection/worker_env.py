@@ -16,6 +16,8 @@ import numpy as np
 import torch
 from torchrl.envs import EnvBase
 
+from envs.checks import check_int
+
 
 def worker_seed(seed: int, worker: int) -> int:
     """Worker `worker`'s seed: `SeedSequence(seed).spawn(n)[worker]`, the same for any worker count n >= worker + 1.
@@ -23,8 +25,7 @@ def worker_seed(seed: int, worker: int) -> int:
     Seeds of different workers are statistically independent (NumPy's spawn keys), and a run's seed fixes them all,
     so a run is reproducible for a given worker count.
     """
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed must be a non-negative int; got {seed!r}")
+    check_int("seed", seed, 0)
     return int(np.random.SeedSequence(int(seed), spawn_key=(int(worker),)).generate_state(1)[0])
 
 

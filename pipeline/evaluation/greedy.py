@@ -18,6 +18,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 from tqdm import tqdm
 
+from envs.checks import check_int
 from modules import make_policy
 from pipeline.collection.env_factory import EnvFactory
 
@@ -42,8 +43,7 @@ def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase, *,
                     episodes: int = 200, seed: int = 0, greedy_masked: bool = True,
                     progress: bool = False) -> Evaluation:
     """Run `episodes` decision maps of world `world_seed` with the greedy policy of `q_network` (no correction)."""
-    if isinstance(episodes, bool) or not isinstance(episodes, int) or episodes < 1:
-        raise ValueError(f"evaluation.episodes must be a positive int; got {episodes!r}")
+    check_int("evaluation.episodes", episodes, 1)
     env = env_factory.with_env(seed=int(world_seed), random_start=True)()
     env.set_seed(seed)
     core = env.base_env.core

@@ -11,12 +11,12 @@ config node in front of any field the dataclass's own message starts with (`gamm
 from __future__ import annotations
 
 import dataclasses
-import math
 import types
 import typing
 from collections.abc import Mapping, Sequence
-from numbers import Integral, Real
 from typing import Any, TypeVar
+
+from envs.checks import is_int, is_number
 
 T = TypeVar("T")
 
@@ -50,10 +50,10 @@ def check_value(key: str, value: Any, hint: Any) -> None:
         if not isinstance(value, bool):
             raise ValueError(f"{key} must be true or false; got {value!r}")
     elif hint is int:
-        if isinstance(value, bool) or not isinstance(value, Integral):
+        if not is_int(value):
             raise ValueError(f"{key} must be an int; got {value!r}")
     elif hint is float:
-        if isinstance(value, bool) or not isinstance(value, Real) or not math.isfinite(value):
+        if not is_number(value):
             raise ValueError(f"{key} must be a finite number; got {value!r}")
     elif hint is str:
         if not isinstance(value, str):

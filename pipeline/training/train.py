@@ -23,6 +23,7 @@ from tensordict import TensorDict
 from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
+from envs.checks import check_int, check_number
 from modules import LearnerConfig, make_policy
 from pipeline.collection.collectors import check_collector, make_collector
 from pipeline.collection.env_factory import EnvFactory
@@ -54,16 +55,11 @@ class TrainSettings:
 
     def __post_init__(self) -> None:
         for f in fields(self):
-            value = getattr(self, f.name)
-            if f.name in ("max_frames", "max_minutes") and value is None:
-                continue
             if f.name == "max_minutes":
-                if isinstance(value, bool) or not isinstance(value, (int, float)) or value <= 0:
-                    raise ValueError(f"train.max_minutes must be a positive number; got {value!r}")
+                check_number("train.max_minutes", self.max_minutes, positive=True, nullable=True)
                 continue
             minimum = 0 if f.name in ("warmup_frames", "updates_per_batch", "min_frames") else 1
-            if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-                raise ValueError(f"train.{f.name} must be an int >= {minimum}; got {value!r}")
+            check_int(f"train.{f.name}", getattr(self, f.name), minimum, nullable=f.name == "max_frames")
 
 
 @dataclass(frozen=True)
