@@ -211,3 +211,28 @@ def test_grid_only_factory_gives_the_pipelines_blank_image_and_passes_check_env_
     assert not env.base_env.core.sim.connected
     with pytest.raises(ValueError, match="weather='fog15' needs camera frames; env.render=false"):
         EnvFactory(env=cfg, weather="fog15")
+
+
+def test_make_env_is_the_env_the_pipeline_builds():
+    """The README's first example: `envs.make_env` gives the keys it lists, and the same observations as the env
+    every collector gets from `EnvFactory` (the same ForestEnv and image transforms; the factory adds counters)."""
+    from pipeline.collection.env_factory import EnvFactory
+
+    env = envs.make_env(seed=0, **SMALL)
+    pipeline_env = EnvFactory(env=EnvConfig(seed=0, **SMALL))()
+    actions = torch.tensor([0, 3, 0, 2, 1, 0])
+    tds = []
+    for e in (env, pipeline_env):
+        e.set_seed(0)
+        td = e.reset()
+        steps = []
+        for a in actions:
+            td["action"] = a
+            out, td = e.step_and_maybe_reset(td)
+            steps.append(out)
+        tds.append(torch.stack(steps))
+        e.close()
+    mine, theirs = tds
+    for key in ("pixels", "depth", "decision_map", "action_mask", "image", "position", "outcome"):
+        assert torch.equal(mine["next", key], theirs["next", key]), key
+    assert "step_count" not in mine["next"].keys() and "step_count" in theirs["next"].keys()

@@ -210,6 +210,26 @@ def test_settings_paper_is_learner_config_paper():
     assert cfg.setting == "paper" and cfg.algo.map_branch == "dense" and cfg.env.reachable_target is False
 
 
+def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():
+    # Each default is written in the YAML tree (what a user reads and overrides) and in its dataclass (what Python
+    # callers get); this keeps the two the same, field for field.
+    from hydra import compose, initialize_config_dir
+
+    from envs import EnvConfig
+    from modules import LearnerConfig, NetworkConfig
+    from pipeline.training.agent import agent_config
+    from pipeline.training.train import EvaluationSettings, RunSettings, TrainSettings
+
+    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
+        cfg = compose("eddqn_forest")
+    agent = agent_config(cfg)
+    assert agent.env == EnvConfig() and agent.learner == LearnerConfig()
+    # the one field whose recipe default departs from the network's: the visit plane (docs/architecture.md, Loops)
+    assert agent.network == NetworkConfig(visit_plane=True)
+    for node, cls in (("train", TrainSettings), ("evaluation", EvaluationSettings), ("run", RunSettings)):
+        assert cls(**cfg[node]) == cls(), node
+
+
 def test_a_resumed_run_continues_its_wandb_run_and_its_csv_logger(tmp_path):
     grid = ["env.render=false", "algo.image_branch=false", "evaluation.episodes=0"]
     run_dir = tmp_path / "run"
