@@ -214,6 +214,7 @@ def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():
     # Each default is written in the YAML tree (what a user reads and overrides) and in its dataclass (what Python
     # callers get); this keeps the two the same, field for field.
     from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
 
     from envs import EnvConfig
     from modules import LearnerConfig, NetworkConfig
@@ -228,6 +229,16 @@ def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():
     assert agent.network == NetworkConfig(visit_plane=True)
     for node, cls in (("train", TrainSettings), ("evaluation", EvaluationSettings), ("run", RunSettings)):
         assert cls(**cfg[node]) == cls(), node
+    from pipeline.collection.collectors import OPTIONS
+
+    for kind, defaults in OPTIONS.items():  # each collector file against the options' defaults
+        with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
+            node = OmegaConf.to_container(compose("eddqn_forest", overrides=[f"collector={kind}"]).collector)
+        options = {k: v for k, v in node.items() if k not in ("kind", "workers", "frames_per_batch")}
+        assert set(options) == set(defaults), kind
+        # slurm: submitit's parameters in the file, none by default
+        assert {k: v for k, v in options.items() if k != "slurm"} == {k: v for k, v in defaults.items()
+                                                                       if k != "slurm"}, kind
 
 
 def test_a_resumed_run_continues_its_wandb_run_and_its_csv_logger(tmp_path):
