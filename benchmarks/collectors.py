@@ -25,10 +25,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import torch  # noqa: E402
 
 from envs import EnvConfig  # noqa: E402
+from envs.factory import EnvFactory  # noqa: E402
 from modules import make_policy, make_q_network  # noqa: E402
 from pipeline.collection.collectors import make_collector  # noqa: E402
 from pipeline.collection.distributed import has_ray  # noqa: E402
-from pipeline.collection.env_factory import EnvFactory  # noqa: E402
 
 KINDS = {  # label: (kind, options)
     "multi_sync": ("multi_sync", {}),

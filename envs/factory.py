@@ -1,4 +1,5 @@
-"""Env factories that survive pickling and spawn: the pybullet client is created inside the process that steps."""
+"""The env every part of canopy builds (`envs.make_env`, the collectors, evaluation, missions): a factory that survives
+pickling and spawn, so that the pybullet client is created inside the process that steps."""
 
 from __future__ import annotations
 
@@ -6,17 +7,18 @@ from dataclasses import dataclass, field
 
 from torchrl.envs import InitTracker, RewardSum, StepCounter, Transform
 
-from envs import EnvConfig, ForestEnv, default_transforms
-from envs.transforms import BlankImage
+from envs.config import EnvConfig
+from envs.forest_env import ForestEnv
+from envs.recording import RecordedEnv
+from envs.transforms import BlankImage, default_transforms
 from envs.weather import Weather, weather_from_name
-from pipeline.training.env_replay import RecordedEnv
 
 
 class WeatherSeededEnv(RecordedEnv):
     """`TransformedEnv.set_seed` seeds only the base env; here the weather's particles follow the same seed, so
     that every collector worker (TorchRL seeds worker i from the run's seed) draws its own particle fields.
 
-    It records the current mission for an exact resume (pipeline/training/env_replay.py)."""
+    It records the current mission for an exact resume (envs/recording.py)."""
 
     def set_seed(self, seed: int | None = None, static_seed: bool = False) -> int | None:
         if seed is not None:

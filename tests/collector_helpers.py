@@ -14,8 +14,8 @@ import torch
 from torchrl.envs import Transform
 
 from envs import EnvConfig
+from envs.factory import EnvFactory
 from modules import make_policy, make_q_network
-from pipeline.collection.env_factory import EnvFactory
 from pipeline.collection.worker_env import worker_seed
 
 SMALL = EnvConfig(mission_distance=30, view_distance=10, max_steps=8)

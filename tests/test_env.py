@@ -197,8 +197,8 @@ def test_random_starts_can_chain_decision_maps_into_one_mission():
 
 
 def test_grid_only_factory_gives_the_pipelines_blank_image_and_passes_check_env_specs():
+    from envs.factory import EnvFactory
     from envs.transforms import default_transforms
-    from pipeline.collection.env_factory import EnvFactory
 
     cfg = EnvConfig(mission_distance=30.0, view_distance=15.0, render=False)
     env = EnvFactory(env=cfg)()
@@ -214,11 +214,12 @@ def test_grid_only_factory_gives_the_pipelines_blank_image_and_passes_check_env_
 
 
 def test_make_env_is_the_env_the_pipeline_builds():
-    """The README's first example: `envs.make_env` gives the keys it lists, and the same observations as the env
-    every collector gets from `EnvFactory` (the same ForestEnv and image transforms; the factory adds counters)."""
-    from pipeline.collection.env_factory import EnvFactory
+    """The README's first example: `envs.make_env` is the env every collector gets from `EnvFactory`, observation
+    for observation, with the keys the README lists."""
+    from envs.factory import EnvFactory
 
     env = envs.make_env(seed=0, **SMALL)
+    assert isinstance(env, TransformedEnv) and isinstance(envs.make_env(transforms=False, **SMALL), ForestEnv)
     pipeline_env = EnvFactory(env=EnvConfig(seed=0, **SMALL))()
     actions = torch.tensor([0, 3, 0, 2, 1, 0])
     tds = []
@@ -233,6 +234,6 @@ def test_make_env_is_the_env_the_pipeline_builds():
         tds.append(torch.stack(steps))
         e.close()
     mine, theirs = tds
-    for key in ("pixels", "depth", "decision_map", "action_mask", "image", "position", "outcome"):
+    assert set(mine.keys(True, True)) == set(theirs.keys(True, True))
+    for key in ("pixels", "depth", "decision_map", "action_mask", "image", "position", "outcome", "step_count"):
         assert torch.equal(mine["next", key], theirs["next", key]), key
-    assert "step_count" not in mine["next"].keys() and "step_count" in theirs["next"].keys()

@@ -5,7 +5,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 
 from envs import EnvConfig
-from pipeline.collection.env_factory import EnvFactory
+from envs.factory import EnvFactory
 from pipeline.evaluation.greedy import evaluate_greedy
 
 SMALL = dict(mission_distance=30.0, view_distance=10.0, render=False)

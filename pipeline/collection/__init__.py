@@ -1,11 +1,11 @@
-"""Collection: the env factory every collector builds its envs with, and the collectors by configuration
-(`collectors`: single, multi_sync, multi_async; `distributed`: torch.distributed and Ray), those with workers behind
-one guard (`collector_guard`), each worker's env seeded and reporting its failure (`worker_env`).
+"""Collection: the collectors by configuration (`collectors`: single, multi_sync, multi_async; `distributed`:
+torch.distributed and Ray) over envs from `envs.EnvFactory`, those with workers behind one guard
+(`collector_guard`), each worker's env seeded and reporting its failure (`worker_env`).
 
-TorchRL behaviours worked around here, checked against torchrl 0.15.0 (recheck each on an upgrade):
+TorchRL behaviours worked around for collection, checked against torchrl 0.15.0 (recheck each on an upgrade):
 
-- `TransformedEnv.set_seed` seeds only the base env: `env_factory.WeatherSeededEnv` seeds the weather's
-  particles too, so that each worker draws its own.
+- `TransformedEnv.set_seed` seeds only the base env: the envs every collector builds (`envs.EnvFactory`, a
+  `WeatherSeededEnv` in envs/factory.py) seed the weather's particles too, so that each worker draws its own.
 - Collectors with workers wait on them without a bound: their constructors rendezvous with the workers, a
   torch.distributed `update_policy_weights_` whose weights do not match waits for an acknowledgement forever, the
   async distributed loop polls a dead rank's status forever. `collector_guard` runs each such call in a helper

@@ -67,7 +67,7 @@ class WorkerEnvFactory:
     propagates, so the main process can name the cause when the worker dies.
     """
 
-    factory: object  # a picklable callable returning an EnvBase (pipeline.collection.env_factory.EnvFactory)
+    factory: object  # a picklable callable returning an EnvBase (envs.factory.EnvFactory)
     worker: int
     seed: int
     report_dir: str | None = None

@@ -19,8 +19,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type, step_mdp
 from tqdm import tqdm
 
 from envs.checks import check_int
+from envs.factory import EnvFactory
 from modules import make_policy
-from pipeline.collection.env_factory import EnvFactory
 
 
 @dataclass(frozen=True)

@@ -20,10 +20,10 @@ from torchrl.envs import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from envs import Outcome
+from envs.factory import EnvFactory
 from envs.metrics import path_length, shortest_path_length, spl
 from envs.navigation import move_vector
 from modules import action_counts
-from pipeline.collection.env_factory import EnvFactory
 from pipeline.training.replay import NOT_REPLAYED, as_sequences
 
 

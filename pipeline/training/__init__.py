@@ -6,6 +6,7 @@
 - `replay`: the replay buffer (uniform, or slices for DRQN*). `episodes`: the success-streak criterion.
 - `checkpoint`: sealed, verified torchrl.checkpoint directories; `TrainingDiverged`.
 - `run_dir`: run directories (metrics.csv, summary.json) and their one-writer lock. `loggers`: wandb/csv/tensorboard.
-- `env_replay`: the env's record since its mission began, for an exact resume of the single-process collector.
+- `env_replay`: the single-process collector's checkpoint (its carrier and the env's record, envs/recording.py),
+  for an exact resume.
 - `config_check`: config values against their annotations, one line naming the key (used by every recipe).
 """

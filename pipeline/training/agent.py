@@ -11,8 +11,8 @@ import torch
 from omegaconf import DictConfig, OmegaConf
 
 from envs import EnvConfig
+from envs.factory import EnvFactory
 from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network, recurrent_algo
-from pipeline.collection.env_factory import EnvFactory
 from pipeline.training.checkpoint import ReplayState, TrainCheckpoint
 from pipeline.training.config_check import build, check_fields, check_value, prefixed
 from pipeline.training.replay import NOT_REPLAYED, make_replay_buffer

@@ -24,9 +24,9 @@ from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
 from envs.checks import check_int, check_number
+from envs.factory import EnvFactory
 from modules import LearnerConfig, make_policy
 from pipeline.collection.collectors import check_collector, make_collector
-from pipeline.collection.env_factory import EnvFactory
 from pipeline.evaluation.greedy import evaluate_greedy
 from pipeline.training.agent import AgentConfig, agent_config, build_agent, network_config, not_replayed
 from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
