@@ -10,7 +10,7 @@ from torchrl.envs import EnvBase
 
 from envs.config import EnvConfig
 from envs.core import NavigationCore
-from envs.navigation import MAP_SIZE, Action, Outcome
+from envs.navigation import MAP_SIZE, Action, Outcome, SearchArea
 
 
 class ForestEnv(EnvBase):
@@ -94,6 +94,16 @@ class ForestEnv(EnvBase):
             done=torch.tensor([terminated or truncated], device=self.device),
         )
         return TensorDict(out, batch_size=self.batch_size, device=self.device)
+
+    @property
+    def search_area(self) -> SearchArea:
+        """T_sa of the current mission (after a reset)."""
+        return self.core.navigator.area
+
+    @property
+    def blocked(self) -> np.ndarray:
+        """The world's true obstacle grid, for metrics and figures (the agent learns obstacles only by sensing)."""
+        return self.core.blocked
 
     def _set_seed(self, seed: int | None) -> None:
         self.core.seed(self.config.seed if seed is None else int(seed))

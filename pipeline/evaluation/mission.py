@@ -179,12 +179,12 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
     report.sim_time_s = float(nxt.get("sim_time", torch.tensor(float(report.steps))))
     report.collisions = int(nxt.get("collisions", torch.zeros((), dtype=torch.int64)))
     report.path_length = path_length(report.route)
-    core = env.base_env.core
-    area = core.navigator.area
-    report.shortest_path = shortest_path_length(core.blocked, report.start, report.goal,
+    forest = env.base_env
+    area = forest.search_area
+    report.shortest_path = shortest_path_length(forest.blocked, report.start, report.goal,
                                                 (area.x0, area.y0, area.x1, area.y1))
     report.spl = spl([report.success], [report.shortest_path], [report.path_length]) if report.success else 0.0
-    report.truth = core.blocked
+    report.truth = forest.blocked
     env.close()
     return report
 
