@@ -15,7 +15,7 @@ from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_lear
 from pipeline.checkpoint import ReplayState, TrainCheckpoint
 from pipeline.config_check import build, check_fields, prefixed
 from pipeline.env_factory import EnvFactory
-from pipeline.replay import NOT_REPLAYED, make_replay_buffer
+from pipeline.replay import NOT_REPLAYED, bf16_stored_keys, make_replay_buffer
 from pipeline.run_dir import RunDirectory
 
 AGENT_COMPONENTS = ("loss", "optimizer", "replay")
@@ -94,7 +94,8 @@ def build_agent(cfg: DictConfig, device: torch.device | str = "cpu") -> Agent:
     proof.close()
     learner = make_learner(algo, q_net, config=lcfg, action_spec=action_spec, device=device)
     sequence_length = lcfg.sequence_length if recurrent else None
-    replay = make_replay_buffer(lcfg.buffer_size, lcfg.batch_size, sequence_length=sequence_length)
+    replay = make_replay_buffer(lcfg.buffer_size, lcfg.batch_size, sequence_length=sequence_length,
+                                bf16_keys=bf16_stored_keys(q_net.in_keys, learner.precision))
     return Agent(cfg, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
 
 

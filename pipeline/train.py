@@ -50,7 +50,7 @@ class TrainSettings:
     max_minutes: float | None = None
     updates_per_batch: int = 4
     warmup_frames: int = 64
-    checkpoint_every: int = 25
+    checkpoint_every: int = 250
     log_images_every: int = 50
 
     def __post_init__(self) -> None:

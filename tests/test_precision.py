@@ -153,3 +153,42 @@ def test_unknown_precisions_are_rejected():
         LearnerConfig(precision="fp16")
     with pytest.raises(ValueError, match="resolved to fp32 or bf16"):
         autocast("auto", "cpu")
+
+
+def test_a_bf16_learner_replays_frames_stored_in_bf16_with_identical_updates(tmp_path):
+    """The replay keeps frames in bf16 under bf16 precision (half the memory and checkpoint) and the learner's
+    updates are bit-identical to those from an fp32 replay, because autocast rounds the frame to bf16 anyway."""
+    from pipeline.checkpoint import ReplayState
+    from pipeline.replay import bf16_stored_keys, make_replay_buffer
+
+    torch.manual_seed(0)
+    net = make_q_network("ddqn")
+    bf16, twin = (make_learner("ddqn", copy.deepcopy(net), config=LearnerConfig(precision="bf16")) for _ in range(2))
+    keys = bf16_stored_keys(bf16.loss.value_network.in_keys, bf16.precision)
+    assert keys == ("image", ("next", "image"))
+    assert bf16_stored_keys(bf16.loss.value_network.in_keys, "fp32") == ()
+    packed, plain = make_replay_buffer(16, 8, bf16_keys=keys), make_replay_buffer(16, 8)
+    data = _batch(8)
+    packed.extend(data.clone())
+    plain.extend(data.clone())
+    assert packed.storage[:8]["image"].dtype == packed.storage[:8]["next", "image"].dtype == torch.bfloat16
+    assert packed.storage[:8]["decision_map"].dtype == torch.float32
+    index = torch.arange(8)
+    sampled = packed[index]
+    assert sampled["image"].dtype == torch.float32  # sampled back as fp32 (bf16 → fp32 is exact)
+    assert torch.equal(sampled["image"], data["image"].to(torch.bfloat16).float())
+    for step in range(3):
+        losses = []
+        for learner, replay in ((bf16, packed), (twin, plain)):
+            torch.manual_seed(step)  # the same dropout mask for both
+            losses.append(learner.update(replay[index]))
+        assert torch.equal(*losses)
+    for a, b in zip(bf16.loss.value_network_params.values(True, True),
+                    twin.loss.value_network_params.values(True, True), strict=True):
+        assert torch.equal(a, b)
+    # A checkpoint of the bf16 replay restores it unchanged.
+    state = ReplayState(packed).state_dict()
+    restored = make_replay_buffer(16, 8, bf16_keys=keys)
+    ReplayState(restored).load_state_dict(state)
+    assert restored.storage[:8]["image"].dtype == torch.bfloat16
+    assert torch.equal(restored.storage[:8]["image"], packed.storage[:8]["image"])

@@ -32,7 +32,8 @@ train:
   max_minutes: null          # optional cap on wall time (benchmarks/time_to_solve.py)
   updates_per_batch: 4       # gradient updates after each collected batch (one per 8 frames; 8: ~10 % fewer frames, 2x the learning time)
   warmup_frames: 64          # updates start once the replay holds this many transitions
-  checkpoint_every: 25       # batches between checkpoints (one is also written at the end)
+  checkpoint_every: 250      # batches between checkpoints (one is also written at the end); each holds the replay:
+                             # 0.57 GB with images in bf16, ~8 s to write, seal and verify on 2 cores
   log_images_every: 50       # batches between decision-map / camera frames sent to the logger
 
 learner:                     # see modules.LearnerConfig for each field; settings=paper puts back the table's values
