@@ -117,8 +117,9 @@ def alternate(candidates: dict[str, Callable[[], float]], rounds: int, unit: str
 
 
 def compare_precisions(net: torch.nn.Module, batch: TensorDict, args: argparse.Namespace) -> None:
-    """ms/update of fp32, bf16 and bf16 + channels_last learners from one initial network, alternating rounds."""
-    variants = {"fp32": ("fp32", False), "bf16": ("bf16", False), "bf16+cl": ("bf16", True)}
+    """ms/update of fp32 and bf16 learners, each with contiguous and channels_last conv weights, from one initial
+    network, alternating rounds."""
+    variants = {"fp32": ("fp32", False), "fp32+cl": ("fp32", True), "bf16": ("bf16", False), "bf16+cl": ("bf16", True)}
     learners = {
         name: make_learner(
             "eddqn",

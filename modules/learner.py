@@ -64,9 +64,10 @@ def make_learner(
 
     ``device``: where the loss (online and target networks) lives; it is moved there, and ``config.precision``
     ``auto`` is resolved for it (default: the device of ``q_network``'s parameters). Move the learner elsewhere
-    later and its autocast no longer matches: pass the final device here. With bf16 the network's conv weights
-    are stored channels_last (``channels_last=None``; ``True`` / ``False`` force it either way) and its outputs
-    are cast to fp32 (a forward hook); ``q_network`` is shared with the policy, so acting gets both too.
+    later and its autocast no longer matches: pass the final device here. With bf16, and in fp32 on a CPU when
+    the network has the image branch, the conv weights are stored channels_last (``channels_last=None``;
+    ``True`` / ``False`` force it either way); with bf16 the outputs are also cast to fp32 (a forward hook).
+    ``q_network`` is shared with the policy, so acting gets both too.
     """
     config = LearnerConfig() if config is None else config
     q_network = make_q_network(algo) if q_network is None else q_network
@@ -76,7 +77,11 @@ def make_learner(
     precision = resolve_precision(config.precision, device)
     if precision == "bf16":
         float_outputs(q_network)
-    if precision == "bf16" if channels_last is None else channels_last:
+    if channels_last is None:
+        # channels_last pays for the 84×84 image branch: on CPUs without native bf16 fp32 updates and acting are
+        # ~1.45× faster with it (benchmarks/learner.py); the map-only network's 10×10 convs are left as they are.
+        channels_last = precision == "bf16" or (device.type == "cpu" and "image" in list(q_network.in_keys))
+    if channels_last:
         use_channels_last(q_network)  # before the loss clones θ̂, so that the target copy is channels_last too
     loss = make_loss(algo, q_network, config=config, action_spec=action_spec).to(device)
     # foreach: one kernel per step over all parameters instead of one per tensor (torch's CUDA default, not its CPU

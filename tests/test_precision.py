@@ -100,11 +100,32 @@ def test_bf16_update_keeps_fp32_parameters_and_adam_state():
     assert convs and all(p.is_contiguous(memory_format=torch.channels_last) for p in convs)
 
 
-def test_fp32_learner_is_left_as_it_was():
+def test_fp32_learner_keeps_fp32_and_stores_the_image_convs_channels_last_on_cpu():
     fp32, _ = _learners()
     assert fp32.precision == "fp32"
-    assert all(p.is_contiguous() for p in fp32.loss.value_network_params.values(True, True))
+    params = list(fp32.loss.value_network_params.values(True, True))
+    assert all(p.dtype == torch.float32 for p in params)
+    convs = [p for p in params if p.ndim == 4 and p.shape[1] > 1]
+    assert convs and all(p.is_contiguous(memory_format=torch.channels_last) for p in convs)
     assert not any(m._forward_hooks for m in fp32.loss.value_network.modules())  # no cast hook
+    # The layout changes the kernels, not the function: Q-values within fp32 rounding of contiguous weights.
+    torch.manual_seed(0)
+    contiguous = make_learner("eddqn", make_q_network("eddqn"), config=LearnerConfig(precision="fp32"),
+                              channels_last=False)
+    assert all(p.is_contiguous() for p in contiguous.loss.value_network_params.values(True, True))
+    batch = _batch()
+    with torch.no_grad():
+        nets = [fp32.loss.value_network.eval(), contiguous.loss.value_network.eval()]
+        q_cl, q = (net(batch.clone())["action_value"] for net in nets)
+    assert torch.allclose(q_cl, q, rtol=1e-4, atol=1e-5 * q.abs().max().item())
+
+
+def test_map_only_fp32_learner_is_left_as_it_was():
+    from modules import NetworkConfig
+
+    net = make_q_network("ddqn", network=NetworkConfig(image_branch=False, visit_plane=True))
+    learner = make_learner("ddqn", net, config=LearnerConfig(precision="fp32"))
+    assert all(p.is_contiguous() for p in learner.loss.value_network_params.values(True, True))
 
 
 def test_drqn_bf16_update_is_finite():
