@@ -15,7 +15,7 @@ from envs.factory import EnvFactory
 from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network, recurrent_algo
 from pipeline.training.checkpoint import ReplayState, TrainCheckpoint
 from pipeline.training.config_check import build, check_fields, check_value, prefixed
-from pipeline.training.replay import NOT_REPLAYED, make_replay_buffer
+from pipeline.training.replay import NOT_REPLAYED, bf16_stored_keys, make_replay_buffer
 from pipeline.training.run_dir import RunDirectory
 
 AGENT_COMPONENTS = ("loss", "optimizer", "replay")
@@ -134,7 +134,8 @@ def build_agent(cfg: DictConfig, device: torch.device | str = "cpu", config: Age
     proof.close()
     learner = make_learner(algo, q_net, config=lcfg, action_spec=action_spec, device=device)
     sequence_length = lcfg.sequence_length if recurrent else None
-    replay = make_replay_buffer(lcfg.buffer_size, lcfg.batch_size, sequence_length=sequence_length)
+    replay = make_replay_buffer(lcfg.buffer_size, lcfg.batch_size, sequence_length=sequence_length,
+                                bf16_keys=bf16_stored_keys(q_net.in_keys, learner.precision))
     return Agent(cfg, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
 
 
