@@ -19,51 +19,24 @@ import argparse
 import tempfile
 from pathlib import Path
 
-import torch
 from hydra import compose, initialize_config_dir
-from torchrl.envs import ExplorationType, set_exploration_type
 
-from envs.metrics import path_length, shortest_path_length, spl
 from modules import make_policy
-from pipeline.evaluation.mission import mission_spec
+from pipeline.evaluation.mission import MissionReport, mission_spec, run_mission
 from pipeline.training.agent import Agent, load_agent
 from pipeline.training.train import train
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
 
-def greedy_mission(agent: Agent, name: str, max_decision_maps: int) -> dict:
-    """A computer-vision flight of mission `name` with the greedy policy (ε = 0, masked as in training)."""
+def greedy_mission(agent: Agent, name: str, max_decision_maps: int) -> MissionReport:
+    """A computer-vision flight of mission `name` with the greedy policy (ε = 0, masked as in training), no
+    correction and no online learning."""
     spec = mission_spec(name)
     policy = make_policy(agent.q_net, epsilon=0.0, correction=False, greedy_masked=agent.learner_cfg.greedy_masked,
                          action_spec=agent.action_spec)
-    env = agent.env_factory.with_env(random_start=False, mission_distance=spec.distance, mode="computer_vision",
-                                     domain=spec.domain)()
-    env.set_seed(0)
-    td = env.reset()
-    core = env.base_env.core
-    start = td["position"].tolist()
-    route = [start]
-    optimum = core.navigator.steps_to(core.navigator.target, ~core.blocked)
-    maps, steps, success = [], 0, False
-    with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():
-        while len(maps) < max_decision_maps:
-            out, td = env.step_and_maybe_reset(policy(td))
-            steps += 1
-            route.append(out["next", "position"].tolist())
-            if bool(out["next", "done"]):
-                maps.append((steps, optimum))
-                if out["next", "position"].tolist() == out["next", "goal"].tolist():
-                    success = True
-                    break
-                steps, optimum = 0, core.navigator.steps_to(core.navigator.target, ~core.blocked)
-    area = core.navigator.area
-    shortest = shortest_path_length(core.blocked, start, core.navigator.goal.tolist(),
-                                    (area.x0, area.y0, area.x1, area.y1))
-    env.close()
-    return {"success": success, "maps": len(maps), "steps": sum(s for s, _ in maps), "shortest": shortest,
-            "map_optima": sum(o or 0 for _, o in maps), "spl": spl([success], [shortest], [path_length(route)]),
-            "per_map": " ".join(f"{s}/{o}" for s, o in maps)}
+    factory = agent.env_factory.with_env(mode="computer_vision", domain=spec.domain)
+    return run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=0)
 
 
 def main() -> None:
@@ -97,11 +70,12 @@ def main() -> None:
             _, agent = load_agent(run)
             for name in filter(None, args.missions.split(",")):
                 m = greedy_mission(agent, name, args.max_decision_maps)
-                print(f"  {name}: {'success' if m['success'] else 'failed'}, {m['maps']} maps, {m['steps']} steps "
-                      f"(sum of per-map optima {m['map_optima']}, shortest {m['shortest']:.0f}), SPL {m['spl']:.2f}",
-                      flush=True)
+                optima = sum(o or 0 for o in m.optimal_steps_per_map)
+                print(f"  {name}: {'success' if m.success else 'failed'}, {m.decision_maps} maps, {m.steps} steps "
+                      f"(sum of per-map optima {optima}, shortest {m.shortest_path:.0f}), SPL {m.spl:.2f}", flush=True)
                 if args.per_map:
-                    print(f"    steps/optimum per map: {m['per_map']}", flush=True)
+                    pairs = zip(m.steps_per_map, m.optimal_steps_per_map, strict=True)
+                    print(f"    steps/optimum per map: {' '.join(f'{s}/{o}' for s, o in pairs)}", flush=True)
         print(f"run directory: {run}")
 
 

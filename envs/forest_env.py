@@ -105,6 +105,12 @@ class ForestEnv(EnvBase):
         """The world's true obstacle grid, for metrics and figures (the agent learns obstacles only by sensing)."""
         return self.core.blocked
 
+    def map_optimum(self) -> int | None:
+        """Fewest moves from the UAV to T_cell through truly free cells of m̂ ∩ T_sa (BFS on the true grid; None
+        when none reaches it): the reference for a decision map's steps, which only the generator can know."""
+        nav = self.core.navigator
+        return nav.steps_to(nav.target, ~self.core.blocked)
+
     def _set_seed(self, seed: int | None) -> None:
         self.core.seed(self.config.seed if seed is None else int(seed))
 

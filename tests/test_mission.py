@@ -33,6 +33,13 @@ def test_mission_learns_online_and_its_counters_add_up(trained_run):
     assert report.sim_time_s == pytest.approx(report.steps)  # computer-vision mode: 1 s per move
     assert report.shortest_path >= 138  # ŝ and ĝ sit ~70 cells apart along each axis: ~140 moves at least
     assert report.spl == 0.0 and not report.success
+    # Each map's optimum (BFS on the true grid inside m̂ ∩ T_sa from where the map began) is a lower bound on the
+    # steps of any map that reached its T_cell, and no map of a solvable mission needs more than m̂'s 100 cells.
+    optima = report.optimal_steps_per_map
+    assert len(optima) == 3 and all(isinstance(o, int) and 1 <= o < 100 for o in optima)
+    solved = [(s, o) for s, o, r in zip(report.steps_per_map, optima, report.reward_per_map, strict=True) if r > 0]
+    assert all(s >= o for s, o in solved)
+    assert json.loads(json.dumps(report.to_dict()))["optimal_steps_per_map"] == optima
 
 
 def test_mission_recipe_writes_a_report_and_an_updated_checkpoint(trained_run, tmp_path):

@@ -46,8 +46,7 @@ def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase, *,
     check_int("evaluation.episodes", episodes, 1)
     env = env_factory.with_env(seed=int(world_seed), random_start=True)()
     env.set_seed(seed)
-    core = env.base_env.core
-    free = ~core.blocked
+    forest = env.base_env
     policy = make_policy(q_network, epsilon=0.0, greedy_masked=greedy_masked)
     successes, steps, optimal, success_steps, success_optimal, unreachable = 0, [], [], 0, 0, 0
     bar = tqdm(total=episodes, desc="evaluate (greedy)", unit="map", disable=not progress, dynamic_ncols=True)
@@ -55,8 +54,7 @@ def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase, *,
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
             for _ in range(episodes):
                 td = env.reset()
-                nav = core.navigator
-                best = nav.steps_to(nav.target, free)
+                best = forest.map_optimum()
                 n = 0
                 while True:
                     td = env.step(policy(td))

@@ -79,6 +79,7 @@ class MissionReport:
     route: list[list[int]] = field(default_factory=list)
     blocked: list[list[int]] = field(default_factory=list)
     steps_per_map: list[int] = field(default_factory=list)
+    optimal_steps_per_map: list[int | None] = field(default_factory=list)  # BFS on the true grid, per map
     reward_per_map: list[float] = field(default_factory=list)
     truth: np.ndarray | None = field(default=None, repr=False)  # the world's true obstacle grid, for figures
 
@@ -127,6 +128,8 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
     td = env.reset()
     report.start, report.goal = td["position"].tolist(), td["goal"].tolist()
     report.route.append(report.start)
+    forest = env.base_env
+    map_optimum = forest.map_optimum()
     map_steps, map_reward = 0, 0.0
     episode: list[TensorDictBase] = []
     bar = tqdm(total=max_decision_maps, desc=label or f"mission F{distance:.0f}", unit="map",
@@ -157,6 +160,7 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                 bar.update(1)
                 bar.set_postfix(steps=report.steps, obstacles=report.obstacles)
                 report.steps_per_map.append(map_steps)
+                report.optimal_steps_per_map.append(map_optimum)
                 report.reward_per_map.append(map_reward)
                 map_steps, map_reward = 0, 0.0
                 if learner is not None and replay is not None:
@@ -174,12 +178,12 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                 if bool(nxt.get("battery", torch.ones(())) <= 0):
                     report.battery_depleted = True
                     break
+                map_optimum = forest.map_optimum()  # of the decision map generated where this one ended
     report.reward = float(sum(report.reward_per_map))
     report.wall_time_s = time.perf_counter() - started
     report.sim_time_s = float(nxt.get("sim_time", torch.tensor(float(report.steps))))
     report.collisions = int(nxt.get("collisions", torch.zeros((), dtype=torch.int64)))
     report.path_length = path_length(report.route)
-    forest = env.base_env
     area = forest.search_area
     report.shortest_path = shortest_path_length(forest.blocked, report.start, report.goal,
                                                 (area.x0, area.y0, area.x1, area.y1))
