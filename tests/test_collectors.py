@@ -160,7 +160,8 @@ FAULT_SCRIPT = textwrap.dedent("""
     ("distributed", {"sync": True}, True, False, "worker 1 died: killed by signal SIGKILL"),
     ("multi_async", {}, False, False,
      "worker 1 failed: its env raised RuntimeError: simulated env failure after 40 steps"),
-    ("distributed", {"sync": True, "timeout_s": 8}, False, True, "took longer than collector.timeout_s=8 s"),
+    # 20 s: longer than a loaded machine's start-up (8 s was not), so that the hang this catches is the worker's
+    ("distributed", {"sync": True, "timeout_s": 20}, False, True, "took longer than collector.timeout_s=20 s"),
 ], ids=["distributed-raise", "distributed-kill", "multi_async-raise", "distributed-hang"])
 def test_failing_worker_ends_the_process_with_one_line_and_no_hang(kind, options, kill, hang, expected):
     script = FAULT_SCRIPT.format(tests=str(TESTS), kill=kill, hang=hang, kind=kind,
