@@ -17,7 +17,7 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli.command_line import RUN_ERRORS, check_command_line, exit_status  # noqa: E402
+from pipeline.cli.command_line import RUN_ERRORS, check_command_line, end_process, exit_status  # noqa: E402
 from pipeline.cli.recipe import report_training, start_training  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
@@ -28,7 +28,7 @@ def main(cfg: DictConfig) -> None:
     try:
         t = start_training(cfg)  # train to the criterion (or a cap); summary.json, checkpoint/
     except RUN_ERRORS as err:  # one line: exit 2 for a bad config, 3 when the run stopped (a worker, a NaN)
-        sys.exit(exit_status(err))
+        end_process(exit_status(err))
     try:
         report_training(t)  # curves, the evaluation mission, the summary lines
     finally:
@@ -39,5 +39,5 @@ if __name__ == "__main__":
     try:
         check_command_line(CONFIG_DIR, "eddqn_forest")  # hydra's own refusals as one line, exit 2
     except ValueError as err:
-        sys.exit(exit_status(err))
+        end_process(exit_status(err))
     main()

@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli.command_line import check_command_line, exit_status  # noqa: E402
+from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
 from pipeline.cli.mission_recipe import fly_mission, prepare_mission  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
@@ -29,7 +29,7 @@ def main(cfg: DictConfig) -> None:
     try:
         job = prepare_mission(cfg)  # the config checked, the agent loaded, the mission directory locked
     except ValueError as err:  # a bad value, a damaged checkpoint, a directory in use: one line, exit 2
-        sys.exit(exit_status(err))
+        end_process(exit_status(err))
     fly_mission(cfg, job)
 
 
@@ -37,5 +37,5 @@ if __name__ == "__main__":
     try:
         check_command_line(CONFIG_DIR, "mission")  # hydra's own refusals as one line, exit 2
     except ValueError as err:
-        sys.exit(exit_status(err))
+        end_process(exit_status(err))
     main()

@@ -20,7 +20,7 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli.command_line import check_command_line, exit_status  # noqa: E402
+from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
 from pipeline.cli.tables_recipe import fly_tests, plan_paper_tables, print_tables  # noqa: E402
 from pipeline.training.train import train  # noqa: E402
 
@@ -33,13 +33,13 @@ def main(cfg: DictConfig) -> None:
     try:
         plan = plan_paper_tables(cfg)  # algorithms and tests checked; one training run per seed and algorithm
     except ValueError as err:
-        sys.exit(exit_status(err))
+        end_process(exit_status(err))
     for run in plan.runs:  # none with tables_only=true
         t0 = time.perf_counter()
         try:  # the main recipe's config, from the same search path as this one
             t = train(compose("eddqn_forest", overrides=run.overrides))
         except ValueError as err:  # a bad preset override or a run directory in use: one line, exit 2
-            sys.exit(exit_status(err))
+            end_process(exit_status(err))
         try:
             fly_tests(cfg, plan, run, time.perf_counter() - t0)
         finally:
@@ -51,5 +51,5 @@ if __name__ == "__main__":
     try:
         check_command_line(CONFIG_DIR, "paper_tables")  # hydra's own refusals as one line, exit 2
     except ValueError as err:
-        sys.exit(exit_status(err))
+        end_process(exit_status(err))
     main()

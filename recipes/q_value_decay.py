@@ -32,7 +32,7 @@ from tqdm import tqdm  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from modules import LearnerConfig, check_algo, make_learner, make_q_network  # noqa: E402
-from pipeline.cli.command_line import check_command_line, exit_status  # noqa: E402
+from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
 from pipeline.training.agent import learner_config  # noqa: E402
 from pipeline.training.config_check import check_config, check_value, unknown_keys  # noqa: E402
 from pipeline.training.loggers import RunLogger, check_logger  # noqa: E402
@@ -124,7 +124,7 @@ def main(cfg: DictConfig) -> None:
         config = check(cfg)
         run = RunDirectory.create(cfg.run.root, "q_value_decay", cfg.seed, cfg.run.dir)
     except ValueError as err:
-        sys.exit(exit_status(err))
+        end_process(exit_status(err))
     run.write_config(OmegaConf.to_yaml(cfg))
     torch.manual_seed(cfg.seed)  # network initialisation and dropout
     generator = torch.Generator().manual_seed(cfg.seed)  # samples and mini-batch order
@@ -197,5 +197,5 @@ if __name__ == "__main__":
     try:
         check_command_line(CONFIG_DIR, "q_value_decay")  # hydra's own refusals as one line, exit 2
     except ValueError as err:
-        sys.exit(exit_status(err))
+        end_process(exit_status(err))
     main()

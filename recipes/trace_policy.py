@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli.command_line import check_command_line, exit_status  # noqa: E402
+from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
 from pipeline.evaluation.policy_trace import format_trace, trace_episodes, write_trace_csv  # noqa: E402
 from pipeline.training.agent import load_agent  # noqa: E402
 from pipeline.training.config_check import check_config  # noqa: E402
@@ -36,7 +36,7 @@ def main(cfg: DictConfig) -> None:
         traces = trace_episodes(agent, episodes=int(cfg.episodes), epsilon=cfg.epsilon,
                                 correction=bool(cfg.correction), seed=int(cfg.seed), max_steps=cfg.max_steps)
     except ValueError as err:
-        sys.exit(exit_status(err))
+        end_process(exit_status(err))
     print(format_trace(traces))
     if cfg.csv:
         write_trace_csv(traces, Path(cfg.csv))
@@ -47,5 +47,5 @@ if __name__ == "__main__":
     try:
         check_command_line(CONFIG_DIR, "trace_policy")  # hydra's own refusals as one line, exit 2
     except ValueError as err:
-        sys.exit(exit_status(err))
+        end_process(exit_status(err))
     main()

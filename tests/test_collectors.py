@@ -18,7 +18,7 @@ import torch
 from collector_helpers import FailingFactory, mark_weights, q_policy, small_factory
 from tensordict import TensorDict
 
-from pipeline.collection.collector_guard import Backend, CollectorError, GuardedCollector
+from pipeline.collection.collector_guard import Backend, CollectorError, GuardedCollector, stranded_threads
 from pipeline.collection.collectors import collector_options, make_collector
 from pipeline.collection.distributed import has_ray, has_submitit
 from pipeline.collection.worker_env import WorkerEnvFactory, read_report, worker_seed
@@ -147,10 +147,11 @@ FAULT_SCRIPT = textwrap.dedent("""
                                    options={options!r})
         for batch in collector:
             collector.update_policy_weights_(net)
-    except CollectorError as err:
-        print("error:", err, flush=True)
-        print("seconds:", round(time.monotonic() - started, 1), flush=True)
-        sys.exit(3)
+    except CollectorError as err:  # as a recipe ends (os._exit where a start-up thread was left running)
+        from pipeline.cli.command_line import end_process
+        print("error:", err)
+        print("seconds:", round(time.monotonic() - started, 1))
+        end_process(3)
 """)
 
 
@@ -329,6 +330,58 @@ def test_guard_times_out_on_a_stuck_batch_and_names_a_dead_worker():
     with pytest.raises(CollectorError, match="collector=fake: worker 0 died: killed by signal SIGKILL"):
         for _ in guard:
             time.sleep(0.5)
+
+
+class StuckStartBackend(FakeBackend):
+    """A backend whose start-up never returns on its own (a rendezvous that waits for a worker that never comes)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.release = threading.Event()
+
+    def start(self):
+        self.release.wait(60)
+
+
+def test_a_start_up_given_up_on_is_stranded_until_it_returns():
+    _, policy = q_policy()
+    backend = StuckStartBackend()
+    with pytest.raises(CollectorError, match=r"collector=fake: starting the workers took longer than "
+                                             r"collector.timeout_s=0.5 s"):
+        GuardedCollector(backend, policy, timeout_s=0.5)
+    [thread] = stranded_threads()
+    assert thread.name == "canopy-fake-collector"
+    backend.release.set()
+    thread.join(5)
+    assert stranded_threads() == []
+
+
+STRANDED_SCRIPT = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {tests!r})
+    from collector_helpers import q_policy
+    from test_collectors import StuckStartBackend
+    from pipeline.cli.command_line import end_process, exit_status
+    from pipeline.collection.collector_guard import CollectorError, GuardedCollector
+    print("before", end="")  # unflushed on purpose: os._exit must not lose it
+    try:
+        GuardedCollector(StuckStartBackend(), q_policy()[1], timeout_s=0.5)
+    except CollectorError as err:
+        end_process(exit_status(err))
+""")
+
+
+def test_a_recipe_with_a_stranded_start_up_ends_with_its_status_and_its_line():
+    """The path a recipe takes when a torch.distributed start-up outlasts collector.timeout_s: exit 3 after the one
+    line, through os._exit while the start-up thread still runs (sys.exit there ended in SIGABRT on a loaded
+    machine), with everything printed before it still written."""
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=os.pathsep.join([str(ROOT), str(TESTS)]))
+    proc = subprocess.run([sys.executable, "-c", STRANDED_SCRIPT.format(tests=str(TESTS))], capture_output=True,
+                          text=True, timeout=60, cwd=ROOT, env=env)
+    assert proc.returncode == 3, proc.stderr[-2000:]
+    assert proc.stdout == "before"
+    [line] = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    assert line.startswith("error: collector=fake: starting the workers took longer than collector.timeout_s=0.5 s")
 
 
 # --- seeds, options, reports ------------------------------------------------------------------------------------

@@ -1,6 +1,6 @@
 """What the recipes (recipes/*.py, the only code that ends the process) share to turn errors into one line and an
 exit status: 2 for a bad config, checkpoint or run directory, 3 for a run that stopped (a collector worker failed,
-training diverged). Library code raises; a recipe catches what `exit_status` knows and calls `sys.exit` with it.
+training diverged). Library code raises; a recipe catches what `exit_status` knows and ends with `end_process`.
 
 Command-line overrides are checked before hydra runs a recipe, so that hydra's own refusals (a key that is not in
 the config, a group option that does not exist, an override it cannot parse) are one line and exit 2 like every
@@ -12,12 +12,14 @@ overrides the command line goes to hydra untouched.
 
 from __future__ import annotations
 
+import os
 import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
-from pipeline.collection.collector_guard import CollectorError
+from pipeline.collection.collector_guard import CollectorError, stranded_threads
 from pipeline.training.checkpoint import TrainingDiverged
 
 RUN_ERRORS = (ValueError, CollectorError, TrainingDiverged)
@@ -33,6 +35,20 @@ def exit_status(err: BaseException) -> int:
         return 3
     print(f"error: {err}", file=sys.stderr)
     return 3 if isinstance(err, TrainingDiverged) else 2
+
+
+def end_process(status: int) -> NoReturn:
+    """End the recipe's process with `status`.
+
+    `sys.exit`, unless a collector call was given up on at its deadline and its helper thread still runs (a
+    torch.distributed start-up that outlasted `collector.timeout_s`): the interpreter's exit would then destroy
+    the C++ threads under it and abort with SIGABRT after the one-line error, so the streams are flushed and the
+    process ends with `os._exit` (the workers are already killed; the run directory's lock is the kernel's)."""
+    if stranded_threads():
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    sys.exit(status)
 
 
 def hydra_error_line(err: BaseException) -> str:

@@ -41,6 +41,15 @@ class CollectorError(RuntimeError):
 
 
 _LIVE: weakref.WeakSet = weakref.WeakSet()  # guards not shut down yet
+_STRANDED: list[threading.Thread] = []  # helper threads given up on at a deadline, possibly still inside TorchRL
+
+
+def stranded_threads() -> list[threading.Thread]:
+    """Helper threads a deadline gave up on that are still running (e.g. inside TorchRL's torch.distributed
+    start-up: a TCPStore or gloo rendezvous). The interpreter's normal exit destroys the C++ threads under them,
+    which ends the process with SIGABRT ("terminate called without an active exception") instead of its exit
+    status; `pipeline.cli.command_line.end_process` ends such a process with `os._exit` instead."""
+    return [thread for thread in _STRANDED if thread.is_alive()]
 
 
 @atexit.register
@@ -246,6 +255,7 @@ class GuardedCollector:
                 if dead:
                     self._fail("; ".join(dead))
             if thread.is_alive() and time.monotonic() > deadline:
+                _STRANDED.append(thread)
                 dead = self.backend.failures()
                 self._fail("; ".join(dead) if dead else
                            f"{what} took longer than collector.timeout_s={timeout:g} s (a worker may be stuck)")
@@ -336,4 +346,4 @@ class MultiProcessBackend(Backend):
         shutil.rmtree(self.report_dir, ignore_errors=True)
 
 
-__all__ = ["Backend", "CollectorError", "GuardedCollector", "MultiProcessBackend"]
+__all__ = ["Backend", "CollectorError", "GuardedCollector", "MultiProcessBackend", "stranded_threads"]
