@@ -1,10 +1,38 @@
-"""Fixtures shared by several test modules."""
+"""Fixtures shared by several test modules, and how the suite shares the machine's cores.
 
+README's test command runs the modules on two pytest-xdist workers (`-n 2 --dist loadfile`: a module's tests and
+its module fixtures stay on one worker). Each worker then runs torch on one thread, and so do the processes it
+starts: two workers of two threads each on two cores make torch's OpenMP barriers wait for descheduled threads
+(5-10x slower, docs/results.md). Modules go out longest first (the learning test, the longest by far, starts at
+once on one worker), so that no long module is left running alone at the end; xdist would otherwise reorder them by
+their number of tests, which put the one-test learning module last.
+"""
+
+import os
 from pathlib import Path
 
 import pytest
+import torch
 
 from envs import ForestEnv
+
+# Longest first (learning ~360 s on one worker of `-n 2` on 2 cores; collectors, faults, pipeline 150-280 s each
+# in a serial run); the rest follow in their own order.
+LONGEST_MODULES = ("test_learning.py", "test_collectors.py", "test_faults.py", "test_pipeline.py",
+                   "test_policy_trace.py", "test_mission.py")
+
+
+def pytest_configure(config):
+    if hasattr(config.option, "loadscopereorder"):
+        config.option.loadscopereorder = False  # keep the order below (pytest-xdist >= 3.6 sorts by test count)
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        torch.set_num_threads(1)
+        os.environ["OMP_NUM_THREADS"] = "1"  # the collectors' worker processes, subprocess tests
+
+
+def pytest_collection_modifyitems(config, items):
+    rank = {name: i for i, name in enumerate(LONGEST_MODULES)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))  # stable: the rest keep their order
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL_FOREST = dict(mission_distance=30.0, view_distance=15.0)  # a 30 m mission: fast to build, still a real world

@@ -59,7 +59,7 @@ def collect(kind: str, options: dict, *, mark: bool = True, count: int = BATCHES
     net, policy = q_policy(seed=0)
     marked = torch.tensor([1.0, 2.0, 3.0, 4.0])
     collector = make_collector(kind, small_factory(), policy, frames_per_batch=FRAMES, workers=WORKERS, seed=0,
-                               options=dict(options, timeout_s=120))
+                               options=dict(options, timeout_s=240))  # Ray's start-up beside a busy test worker
     batches = []
     try:
         for batch in collector:
