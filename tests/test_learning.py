@@ -3,10 +3,12 @@
 This is the project's learning regression test, the way Tianshou's tests train CartPole to a threshold: the main
 recipe's defaults (reachable T_cell, neighbour sensing, the conv map branch with the visit plane, annealed ε over
 valid moves, a 20 000-transition replay, C = 100) with the image branch off and no rendering, on the default
-forest. Measured on 2 cores with 2 torch threads (docs/results.md): seed 0 reaches 50 consecutive successful
+forest. Measured on 2 cores (docs/results.md): with 2 torch threads seed 0 reaches 50 consecutive successful
 decision maps after 20 156 frames; its greedy policy there succeeded on 88-90 % of an unseen forest's maps, so the
 test trains on to the default train.min_frames (30 000) as the main job does, where it succeeds on 97 % (100 maps,
-path ratio 1.04; the 32 000-frame cap ends it). A change that breaks
+path ratio 1.04; the 32 000-frame cap ends it). Under README's parallel test command it runs on one thread
+(tests/conftest.py), where float sums come out in another order: criterion at 21 285 frames, 97 %, path ratio
+1.17, ~390 s. A change that breaks
 learning anywhere on the path (env, network, loss, replay, collector, loop) fails here.
 """
 
