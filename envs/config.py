@@ -34,6 +34,9 @@ class EnvConfig:
     max_steps: int = 100  # step limit per decision map; running out ends the episode as a failure (truncated)
     reachable_target: bool = True  # T_cell among cells reachable through truly free cells (False: the paper's rule)
     sense_neighbours: bool = True  # on arrival, blocked neighbour cells are recorded in M (False: only bumped ones)
+    loop_limit: int | None = None  # a decision map also fails once the UAV enters one of its cells more than this many
+    # times (a loop); None: only max_steps ends it (the paper). Missions set 3 (pipeline.evaluation.mission)
+    retarget_failed: bool = False  # a failed decision map's T_cell is not chosen again in the mission (paper: False)
     render: bool = True  # False: grid-only, no pybullet; pixels are a constant black frame (a map-only ablation)
     width: int = 84  # native camera width (px)
     height: int = 84  # native camera height (px)
@@ -50,7 +53,7 @@ class EnvConfig:
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
         check_int("seed", self.seed)
-        for name in ("random_start", "reachable_target", "sense_neighbours", "render"):
+        for name in ("random_start", "reachable_target", "sense_neighbours", "retarget_failed", "render"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false; got {getattr(self, name)!r}")
         check_number("mission_distance", self.mission_distance, positive=True)
@@ -60,6 +63,7 @@ class EnvConfig:
             check_int(name, getattr(self, name), 1)
         if self.world_size is not None:
             check_int("world_size", self.world_size, 1)
+        check_int("loop_limit", self.loop_limit, 1, nullable=True)
         for name in ("view_distance", "altitude", "proximity"):
             check_number(name, getattr(self, name), positive=True)
         if not 0 < self.fov < 180:

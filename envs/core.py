@@ -109,7 +109,8 @@ class NavigationCore:
         cfg = self.config
         return Navigator(tuple(start), tuple(goal), self.probe, cfg.rewards, cfg.max_steps, area,
                          free=~self.blocked if cfg.reachable_target else None,
-                         sense_neighbours=cfg.sense_neighbours)
+                         sense_neighbours=cfg.sense_neighbours, loop_limit=cfg.loop_limit,
+                         retarget_failed=cfg.retarget_failed)
 
     def _new_mission(self) -> None:
         cfg, size = self.config, self.world.size

@@ -22,6 +22,12 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
 - Sensing: with `sense_neighbours` the probe is asked about the four neighbours of each cell the UAV arrives
   at, and the blocked ones are recorded in M ("observed obstacles are initially recorded in m̂"; "any object
   detected within a distance of less than 1 m"); without it only a cell the UAV bumps into is recorded.
+- Failed decision maps (mission rules, departures from the paper, off by default): with `loop_limit` a decision
+  map also ends as a failure once the UAV enters one of its cells more than that many times (it is looping: the
+  step limit would only repeat the loop), and with `retarget_failed` a failed decision map's T_cell is left out of
+  the T_cell choices for the rest of the mission. Without the second, the next m̂ is generated around the cell
+  the loop ended on, towards the same T_cell with the same known obstacles: the same state, so the same loop
+  (docs/results.md, "Why missions repeat a failed map").
 - Constraints: a move outside T_sa or outside m̂ is *invalid* and a move into an obstacle (a known P_o cell, or
   one the probe finds within 1 m) is *blocked*; both are hard constraints (the move is voided) with rewards
   -0.75 and -1.5. Revisiting a route cell is a soft constraint (-0.25). A free cell costs -0.04; T_cell pays +1.
@@ -153,9 +159,12 @@ class Navigator:
 
     def __init__(self, start: tuple[int, int], goal: tuple[int, int], probe: Callable[[np.ndarray], bool],
                  rewards: RewardTable | None = None, max_steps: int = 100, area: SearchArea | None = None, *,
-                 free: np.ndarray | None = None, sense_neighbours: bool = False) -> None:
+                 free: np.ndarray | None = None, sense_neighbours: bool = False, loop_limit: int | None = None,
+                 retarget_failed: bool = False) -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be a positive int; got {max_steps!r}")
+        if loop_limit is not None and loop_limit < 1:
+            raise ValueError(f"loop_limit must be null or a positive int; got {loop_limit!r}")
         self.start = np.asarray(start, dtype=np.int64)
         self.goal = np.asarray(goal, dtype=np.int64)
         self.area = area or SearchArea.from_diagonal(tuple(self.start), tuple(self.goal))
@@ -167,6 +176,9 @@ class Navigator:
         self.max_steps = max_steps
         self.free = None if free is None else np.asarray(free, dtype=bool)  # true occupancy, world [x, y]
         self.sense_neighbours = bool(sense_neighbours)
+        self.loop_limit = loop_limit
+        self.retarget_failed = bool(retarget_failed)
+        self.failed_targets: set[tuple[int, int]] = set()  # T_cells of failed decision maps (retarget_failed)
         # Global map M over T_sa: known obstacles P_o, the route P_r and visits per route cell.
         self.obstacles = np.zeros(self.area.shape, dtype=bool)
         self.route = np.zeros(self.area.shape, dtype=bool)
@@ -282,6 +294,9 @@ class Navigator:
         ok = inside & ~obstacle & ~(cells == self.position).all(1)
         if self.free is not None:  # only cells the UAV can actually get to
             ok &= self.reachable().reshape(-1)
+        if self.failed_targets:  # not a T_cell this mission already failed at, while another cell is left
+            fresh = ok & np.array([(int(x), int(y)) not in self.failed_targets for x, y in cells])
+            ok = fresh if fresh.any() else ok
         if not ok.any():  # boxed in: T_cell stays put and the step limit ends the episode
             self.target = self.position.copy()
             return
@@ -351,6 +366,9 @@ class Navigator:
             self._arrive(cell)
         self.steps += 1
         reached = outcome is Outcome.REACHED
+        looping = self.loop_limit is not None and self.visits[self._index(self.position)] > self.loop_limit
+        truncated = not reached and (self.steps >= self.max_steps or looping)
+        if truncated and self.retarget_failed:
+            self.failed_targets.add((int(self.target[0]), int(self.target[1])))
         return StepResult(outcome=outcome, reward=self.rewards(outcome), reached_target=reached,
-                          reached_goal=bool((self.position == self.goal).all()),
-                          truncated=not reached and self.steps >= self.max_steps)
+                          reached_goal=bool((self.position == self.goal).all()), truncated=truncated)

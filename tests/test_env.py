@@ -196,6 +196,35 @@ def test_random_starts_can_chain_decision_maps_into_one_mission():
         EnvConfig(maps_per_mission=0)
 
 
+def test_a_mission_that_loops_on_a_decision_map_fails_it_and_aims_elsewhere_next():
+    from envs import NavigationCore
+    from envs.config import EnvConfig
+
+    def loop_once(**rules):
+        """The 100 m mission's first decision map, looped between two cells until it ends; then the next one."""
+        core = NavigationCore(EnvConfig(render=False, random_start=False, **rules))
+        core.reset()
+        nav = core.navigator
+        start, target = nav.position.copy(), nav.target.copy()
+        action = int(np.flatnonzero(nav.action_mask())[0])
+        back = {0: 1, 1: 0, 2: 3, 3: 2}[action]
+        steps = 0
+        while True:  # out and back: the same two cells until the map is over
+            _, _, terminated, truncated, _ = core.step(action if steps % 2 == 0 else back)
+            steps += 1
+            assert not terminated
+            if truncated:
+                break
+        core.reset()  # the next decision map, generated where the loop ended
+        return steps, start, target, core.navigator
+
+    steps, start, target, nav = loop_once(loop_limit=3, retarget_failed=True)
+    assert steps == 6  # the start cell entered a 4th time
+    assert (nav.position == start).all() and not (nav.target == target).all()
+    steps, start, target, nav = loop_once()  # the paper: the step limit, then the same map again
+    assert steps == 100 and (nav.position == start).all() and (nav.target == target).all()
+
+
 def test_grid_only_factory_gives_the_pipelines_blank_image_and_passes_check_env_specs():
     from envs.factory import EnvFactory
     from envs.transforms import default_transforms

@@ -215,3 +215,57 @@ def test_visit_counts_restart_with_each_decision_map_while_the_route_persists():
     visits = nav.visit_map()
     assert visits.sum() == 1 and visits[nav.map_index(nav.position)] == 1
     assert nav.is_route(np.array([2, 2])) and nav.is_route(np.array([3, 2]))  # M keeps the route
+
+
+# --- a mission's rules for a failed decision map: the loop limit and retargeting -------------------------------
+def test_a_two_cell_loop_ends_the_decision_map_once_a_cell_is_entered_past_the_loop_limit():
+    blocked = set()
+    nav = Navigator((2, 2), (12, 12), probe=lambda c: tuple(int(v) for v in c) in blocked, loop_limit=3)
+    # (2, 2) starts at 1 visit; F/B alternate (3, 2) and (2, 2): visits 1, 2, 2, 3, 3, then (2, 2) a 4th time.
+    out = [nav.step(a) for a in (F, B, F, B, F, B)]
+    assert [o.truncated for o in out] == [False] * 5 + [True]
+    assert nav.steps == 6 and not out[-1].reached_target
+    paper = make_nav()  # no loop limit: only max_steps (100) ends it
+    assert not any(paper.step(a).truncated for a in (F, B) * 10)
+
+
+def test_voided_moves_do_not_count_as_visits_towards_the_loop_limit():
+    nav = Navigator((2, 2), (12, 12), probe=lambda c: False, loop_limit=1)
+    out = [nav.step(B) for _ in range(5)]  # (1, 2) lies outside T_sa: invalid, the UAV stays on its 1 visit
+    assert [o.outcome for o in out] == [Outcome.INVALID] * 5 and not any(o.truncated for o in out)
+
+
+def test_a_failed_t_cell_is_not_chosen_again_with_retarget_failed():
+    # m̂ ∩ T_sa is x in [2, 7], y in [2, 6]; T_cell (7, 6). The map fails at its step limit back on (2, 2).
+    def failed(retarget):
+        nav = Navigator((2, 2), (12, 12), probe=lambda c: False, max_steps=2, retarget_failed=retarget)
+        assert nav.target.tolist() == [7, 6]
+        assert [r.truncated for r in (nav.step(F), nav.step(B))] == [False, True]
+        nav.new_decision_map()
+        return nav
+
+    assert failed(False).target.tolist() == [7, 6]  # the paper: the same m̂, the same T_cell
+    nav = failed(True)
+    # Left out (7, 6): (6, 6) and (7, 5) tie at sqrt(85) from ĝ; (6, 6) is closer to the UAV (sqrt(32) < sqrt(34)).
+    assert nav.failed_targets == {(7, 6)} and nav.target.tolist() == [6, 6]
+
+
+def test_retargeting_falls_back_to_a_failed_t_cell_when_no_other_cell_can_be_reached():
+    # Walls leave (3, 2) the only cell the UAV at (2, 2) can reach: it stays T_cell after failing.
+    walls = [(2, 3), (3, 3), (4, 2)]
+    blocked = {tuple(c) for c in walls}
+    nav = Navigator((2, 2), (12, 12), probe=lambda c: tuple(int(v) for v in c) in blocked, max_steps=1,
+                    free=_free_grid(walls), retarget_failed=True)
+    assert nav.target.tolist() == [3, 2]
+    assert nav.step(B).truncated  # invalid (outside T_sa), and the step limit of 1
+    nav.new_decision_map()
+    assert nav.failed_targets == {(3, 2)} and nav.target.tolist() == [3, 2]
+
+
+def test_loop_limit_and_retarget_failed_are_checked():
+    with pytest.raises(ValueError, match="loop_limit must be null or an int >= 1; got 0"):
+        EnvConfig(loop_limit=0)
+    with pytest.raises(ValueError, match="retarget_failed must be true or false; got 'maybe'"):
+        EnvConfig(retarget_failed="maybe")
+    with pytest.raises(ValueError, match="loop_limit must be null or a positive int; got 0"):
+        Navigator((2, 2), (12, 12), probe=lambda c: False, loop_limit=0)

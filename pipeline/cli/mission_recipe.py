@@ -16,7 +16,8 @@ from pipeline.training.config_check import check_config
 from pipeline.training.run_dir import RunDirectory
 
 MISSION_KEYS = {"checkpoint": str, "mission": str, "mode": str, "seed": int, "learn": bool, "correction": bool,
-                "max_decision_maps": int, "max_steps": int | None, "video": bool, "out": str | None,
+                "max_decision_maps": int, "max_steps": int | None, "loop_limit": int | None,
+                "retarget_failed": bool, "video": bool, "out": str | None,
                 "progress": bool}  # recipes/config/mission.yaml
 
 
@@ -29,6 +30,8 @@ def check_mission_config(cfg: DictConfig) -> None:
         raise ValueError(f"max_decision_maps must be an int >= 1; got {cfg.max_decision_maps!r}")
     if cfg.max_steps is not None and cfg.max_steps < 1:
         raise ValueError(f"max_steps must be null or an int >= 1; got {cfg.max_steps!r}")
+    if cfg.loop_limit is not None and cfg.loop_limit < 1:
+        raise ValueError(f"loop_limit must be null or an int >= 1; got {cfg.loop_limit!r}")
     mission_spec(str(cfg.mission))
 
 
@@ -60,7 +63,8 @@ def fly_mission(cfg: DictConfig, job: MissionJob) -> MissionReport:
         frames: list | None = [] if cfg.video else None
         report = fly(agent, spec, mode=str(cfg.mode), seed=int(cfg.seed), learn=bool(cfg.learn),
                      correction=bool(cfg.correction), max_decision_maps=int(cfg.max_decision_maps),
-                     max_steps=cfg.max_steps, frames=frames, progress=bool(cfg.progress))
+                     max_steps=cfg.max_steps, loop_limit=cfg.loop_limit,
+                     retarget_failed=bool(cfg.retarget_failed), frames=frames, progress=bool(cfg.progress))
         write_report(report, spec, agent, out, frames)
     except BaseException:
         job.directory.release()

@@ -45,6 +45,12 @@ MISSIONS = {m.name: m for m in (
     MissionSpec("P400", 400.0, domain="plain"), MissionSpec("S400", 400.0, domain="savanna"),
     MissionSpec("P100", 100.0, domain="plain"), MissionSpec("S100", 100.0, domain="savanna"),
 )}
+LOOP_LIMIT = 3
+"""Missions end a decision map as failed once the UAV enters one of its cells a fourth time (envs.EnvConfig.loop_limit)
+and do not choose that map's T_cell again (`retarget_failed`): without these a looping policy spends the whole step
+limit and then meets the same decision map again (docs/results.md, "Why missions repeat a failed map"). Both are
+departures from the paper; `loop_limit=None, retarget_failed=False` is its rule."""
+
 TEST_SEQUENCE = ("F100", "F400", "s15", "d15", "f15", "s30", "d30", "f30", "P400", "S400")
 """Tests I–X in the paper's order (Table test_sequence); the model keeps learning from one to the next."""
 
@@ -112,8 +118,11 @@ class MissionReport:
 def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distance: float = 100.0,
                 max_decision_maps: int = 60, seed: int = 0, learner=None, replay=None,
                 sequence_length: int | None = None, frames: list | None = None, progress: bool = False,
-                label: str | None = None) -> MissionReport:
+                label: str | None = None, loop_limit: int | None = LOOP_LIMIT,
+                retarget_failed: bool = True) -> MissionReport:
     """Fly one mission; `frames`, when a list, receives the camera frames for a video.
+
+    `loop_limit` and `retarget_failed` are the mission's rules for a failed decision map (see `LOOP_LIMIT`).
 
     With `learner` and `replay`, each finished decision map goes to the replay and one mini-batch update follows
     (DRQN*: slices of `sequence_length`). `progress` draws a bar over the decision maps (a 400 m multirotor
@@ -121,7 +130,8 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
     """
     if max_decision_maps < 1:
         raise ValueError(f"max_decision_maps must be a positive int; got {max_decision_maps!r}")
-    env = env_factory.with_env(random_start=False, mission_distance=float(distance))()
+    env = env_factory.with_env(random_start=False, mission_distance=float(distance), loop_limit=loop_limit,
+                               retarget_failed=retarget_failed)()
     env.set_seed(seed)
     report = MissionReport(distance=float(distance))
     started = time.perf_counter()

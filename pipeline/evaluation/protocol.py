@@ -17,15 +17,18 @@ import torch
 from omegaconf import OmegaConf
 
 from modules import make_policy
-from pipeline.evaluation.mission import TEST_SEQUENCE, MissionReport, MissionSpec, mission_spec, run_mission
+from pipeline.evaluation.mission import LOOP_LIMIT, TEST_SEQUENCE, MissionReport, MissionSpec, mission_spec, run_mission
 from pipeline.evaluation.plots import route_map, write_gif
 from pipeline.training.agent import Agent
 
 
 def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
         correction: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
-        frames: list | None = None, progress: bool = False) -> MissionReport:
-    """One mission of `spec` with `agent`, which keeps learning when `learn` (its learner and replay change)."""
+        loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = True, frames: list | None = None,
+        progress: bool = False) -> MissionReport:
+    """One mission of `spec` with `agent`, which keeps learning when `learn` (its learner and replay change).
+
+    `max_steps`, `loop_limit` and `retarget_failed` end and follow a failed decision map (see `run_mission`)."""
     changes = {"mode": mode, "domain": spec.domain}
     if max_steps is not None:
         changes["max_steps"] = int(max_steps)
@@ -36,7 +39,7 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
     return run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
                        learner=agent.learner if learn else None, replay=agent.replay if learn else None,
                        sequence_length=agent.sequence_length, frames=frames, progress=progress,
-                       label=f"mission {spec.name}")
+                       label=f"mission {spec.name}", loop_limit=loop_limit, retarget_failed=retarget_failed)
 
 
 def write_mission_json(path: Path, report: MissionReport, mission: str, algo: str) -> None:
@@ -67,7 +70,8 @@ def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Pa
 
 def run_sequence(agent: Agent, out: Path, *, tests: Sequence[str] = TEST_SEQUENCE, mode: str = "multirotor",
                  seed: int = 0, learn: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
-                 progress=None, bars: bool = False) -> list[MissionReport]:
+                 loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = True, progress=None,
+                 bars: bool = False) -> list[MissionReport]:
     """Fly `tests` in order with `agent` (which learns from each mission when `learn`); write each report.
 
     `progress(name, report)` is called after each test; `bars` draws a progress bar over each test's decision maps.
@@ -76,7 +80,7 @@ def run_sequence(agent: Agent, out: Path, *, tests: Sequence[str] = TEST_SEQUENC
     reports = []
     for index, spec in enumerate(specs):
         report = fly(agent, spec, mode=mode, seed=seed + index, learn=learn, max_decision_maps=max_decision_maps,
-                     max_steps=max_steps, progress=bars)
+                     max_steps=max_steps, loop_limit=loop_limit, retarget_failed=retarget_failed, progress=bars)
         last = index == len(specs) - 1
         write_report(report, spec, agent, Path(out) / f"{index + 1:02d}-{spec.name}", frames=None,
                      save_checkpoint=last)

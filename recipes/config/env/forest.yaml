@@ -9,6 +9,8 @@ maps_per_mission: 1          # with random_start: decision maps chained from one
 max_steps: 100
 reachable_target: true      # T_cell among cells reachable through free ones (false: the paper's rule, 27 % unsolvable)
 sense_neighbours: true      # blocked neighbour cells recorded in M on arrival (false: only cells bumped into)
+loop_limit: null             # training: only max_steps ends a decision map (missions set their own rules)
+retarget_failed: false      # training: each decision map is a fresh mission, so there is nothing to retarget
 render: true                # false: grid-only, no pybullet (a constant black frame; pair with algo.image_branch=false)
 width: 84
 height: 84

@@ -13,6 +13,9 @@ env:
   sense_neighbours: false
 train:
   min_frames: 0              # stop at the first 50 in a row
+evaluation:
+  loop_limit: null           # a looping decision map runs to its step limit
+  retarget_failed: false     # and the next one may aim at the same T_cell
 learner:
   buffer_size: 800
   target_update_interval: 10
