@@ -36,7 +36,7 @@ class EnvConfig:
     sense_neighbours: bool = True  # on arrival, blocked neighbour cells are recorded in M (False: only bumped ones)
     loop_limit: int | None = None  # a decision map also fails once the UAV enters one of its cells more than this many
     # times (a loop); None: only max_steps ends it (the paper). Missions set 3 (pipeline.evaluation.mission)
-    retarget_failed: bool = False  # a failed decision map's T_cell is not chosen again in the mission (paper: False)
+    retarget_failed: bool = False  # failed maps' T_cells are not chosen again until a map succeeds (paper: False)
     render: bool = True  # False: grid-only, no pybullet; pixels are a constant black frame (a map-only ablation)
     width: int = 84  # native camera width (px)
     height: int = 84  # native camera height (px)

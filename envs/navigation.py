@@ -24,10 +24,10 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
   detected within a distance of less than 1 m"); without it only a cell the UAV bumps into is recorded.
 - Failed decision maps (mission rules, departures from the paper, off by default): with `loop_limit` a decision
   map also ends as a failure once the UAV enters one of its cells more than that many times (it is looping: the
-  step limit would only repeat the loop), and with `retarget_failed` a failed decision map's T_cell is left out of
-  the T_cell choices for the rest of the mission. Without the second, the next m̂ is generated around the cell
-  the loop ended on, towards the same T_cell with the same known obstacles: the same state, so the same loop
-  (docs/results.md, "Why missions repeat a failed map").
+  step limit would only repeat the loop), and with `retarget_failed` the T_cells of failed decision maps are left
+  out of the T_cell choice until a decision map succeeds (so ĝ, too, is only set aside for a detour). Without
+  the second, the next m̂ is generated around the cell the loop ended on, towards the same T_cell with the same
+  known obstacles: the same state, so the same loop (docs/results.md, "Why missions repeat a failed map").
 - Constraints: a move outside T_sa or outside m̂ is *invalid* and a move into an obstacle (a known P_o cell, or
   one the probe finds within 1 m) is *blocked*; both are hard constraints (the move is voided) with rewards
   -0.75 and -1.5. Revisiting a route cell is a soft constraint (-0.25). A free cell costs -0.04; T_cell pays +1.
@@ -178,7 +178,7 @@ class Navigator:
         self.sense_neighbours = bool(sense_neighbours)
         self.loop_limit = loop_limit
         self.retarget_failed = bool(retarget_failed)
-        self.failed_targets: set[tuple[int, int]] = set()  # T_cells of failed decision maps (retarget_failed)
+        self.failed_targets: set[tuple[int, int]] = set()  # T_cells failed at since the last success (retarget)
         # Global map M over T_sa: known obstacles P_o, the route P_r and visits per route cell.
         self.obstacles = np.zeros(self.area.shape, dtype=bool)
         self.route = np.zeros(self.area.shape, dtype=bool)
@@ -370,5 +370,7 @@ class Navigator:
         truncated = not reached and (self.steps >= self.max_steps or looping)
         if truncated and self.retarget_failed:
             self.failed_targets.add((int(self.target[0]), int(self.target[1])))
+        elif reached:
+            self.failed_targets.clear()
         return StepResult(outcome=outcome, reward=self.rewards(outcome), reached_target=reached,
                           reached_goal=bool((self.position == self.goal).all()), truncated=truncated)

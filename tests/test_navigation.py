@@ -269,3 +269,19 @@ def test_loop_limit_and_retarget_failed_are_checked():
         EnvConfig(retarget_failed="maybe")
     with pytest.raises(ValueError, match="loop_limit must be null or a positive int; got 0"):
         Navigator((2, 2), (12, 12), probe=lambda c: False, loop_limit=0)
+
+
+def test_a_success_puts_the_failed_t_cells_back_so_the_goal_is_only_set_aside_for_a_detour():
+    # ĝ = (5, 4) lies inside the first m̂ (forward +x, left +y), so it is T_cell; the map fails at its step limit.
+    nav = Navigator((2, 2), (5, 4), probe=lambda c: False, max_steps=2, retarget_failed=True,
+                    area=SearchArea(0, 0, 8, 8))
+    assert nav.target.tolist() == [5, 4]
+    assert [nav.step(F).truncated, nav.step(B).truncated] == [False, True]
+    nav.new_decision_map()
+    # ĝ left out: (4, 4), (5, 3), (6, 4), (5, 5) are 1 from it; (4, 4) is closest to the UAV (sqrt(8)).
+    assert nav.failed_targets == {(5, 4)} and nav.target.tolist() == [4, 4]
+    nav.max_steps = 100
+    results = [nav.step(a) for a in (F, F, L, L)]  # (2, 2) -> (4, 2) -> (4, 4)
+    assert results[-1].reached_target and nav.failed_targets == set()
+    nav.new_decision_map()
+    assert nav.target.tolist() == [5, 4]  # ĝ again, from the detour's end
