@@ -27,7 +27,7 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
   step limit would only repeat the loop), and with `retarget_failed` the T_cells of failed decision maps are left
   out of the T_cell choice until a decision map succeeds (so ĝ, too, is only set aside for a detour). Without
   the second, the next m̂ is generated around the cell the loop ended on, towards the same T_cell with the same
-  known obstacles: the same state, so the same loop (docs/results.md, "Why missions repeat a failed map").
+  known obstacles: the same state, so the same loop (docs/results.md, "Failed decision maps in missions").
 - Constraints: a move outside T_sa or outside m̂ is *invalid* and a move into an obstacle (a known P_o cell, or
   one the probe finds within 1 m) is *blocked*; both are hard constraints (the move is voided) with rewards
   -0.75 and -1.5. Revisiting a route cell is a soft constraint (-0.25). A free cell costs -0.04; T_cell pays +1.
