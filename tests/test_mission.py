@@ -66,3 +66,37 @@ def test_unknown_mission_is_named(trained_run):
                            "mission=F999"], capture_output=True, text=True, timeout=120, cwd=ROOT)
     assert proc.returncode == 2
     assert any(line.startswith("error: mission must be one of F100, F400") for line in proc.stderr.splitlines())
+
+
+class OutAndBack(torch.nn.Module):
+    """A policy that loops: the first valid move, then straight back, forever (the two-cell loop of docs/results.md)."""
+
+    def __init__(self):
+        super().__init__()
+        self.back = None
+
+    def forward(self, td):
+        mask = td["action_mask"]
+        if self.back is not None and bool(mask[self.back]):
+            action, self.back = self.back, None
+        else:
+            action = int(torch.nonzero(mask)[0])
+            self.back = {0: 1, 1: 0, 2: 3, 3: 2}[action]
+        td["action"] = torch.tensor(action)
+        td["explored"], td["corrected"] = torch.tensor(False), torch.tensor(False)
+        return td
+
+
+@pytest.mark.parametrize("rules, steps", [
+    (dict(), [6, 6, 6]),  # the mission defaults: the start cell's 4th entry ends each map
+    (dict(loop_limit=None, retarget_failed=False), [100, 100, 100]),  # the paper's rule: the step limit
+])
+def test_a_mission_cuts_a_looping_decision_map_short(rules, steps):
+    from envs import EnvConfig
+    from envs.factory import EnvFactory
+    from pipeline.evaluation.mission import run_mission
+
+    factory = EnvFactory(EnvConfig(render=False))
+    report = run_mission(factory, OutAndBack(), distance=100.0, max_decision_maps=3, **rules)
+    assert report.steps_per_map == steps and not report.success
+    assert report.route[0] == report.route[-1]  # every map ended back where the mission started
