@@ -7,15 +7,18 @@ from __future__ import annotations
 import os
 import signal
 import socket
+import threading
 import time
 from dataclasses import dataclass, field
 
 import torch
+from tensordict import TensorDict
 from torchrl.envs import Transform
 
 from envs import EnvConfig
 from envs.factory import EnvFactory
 from modules import make_policy, make_q_network
+from pipeline.collection.collector_guard import Backend
 from pipeline.collection.worker_env import worker_seed
 
 SMALL = EnvConfig(mission_distance=30, view_distance=10, max_steps=8)
@@ -93,3 +96,47 @@ class FailingFactory:
     def with_env(self, **changes):
         return FailingFactory(self.factory.with_env(**changes), self.steps, self.kill, self.hang, self.worker,
                               self.seed, self.home)
+
+
+# --- backends without processes, for the guard's own tests ---------------------------------------------------
+class FakeBackend(Backend):
+    kind = "fake"
+
+    def __init__(self, hang_after: int | None = None, die_after: int | None = None) -> None:
+        self.hang_after, self.die_after = hang_after, die_after
+        self.sent: list = []
+        self.produced = 0
+        self.killed = threading.Event()
+
+    def batches(self):
+        while True:
+            if self.hang_after is not None and self.produced >= self.hang_after:
+                self.killed.wait(60)
+                return
+            self.produced += 1
+            yield TensorDict({"x": torch.full((4,), float(self.produced))}, [4])
+
+    def send_weights(self, weights):
+        self.sent.append(weights.clone())
+
+    def failures(self, fresh=False):
+        if self.die_after is not None and self.produced > self.die_after:
+            return ["worker 0 died: killed by signal SIGKILL"]
+        return []
+
+    def close(self):
+        pass
+
+    def kill(self):
+        self.killed.set()
+
+
+class StuckStartBackend(FakeBackend):
+    """A backend whose start-up never returns on its own (a rendezvous that waits for a worker that never comes)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.release = threading.Event()
+
+    def start(self):
+        self.release.wait(60)

@@ -9,16 +9,15 @@ import re
 import subprocess
 import sys
 import textwrap
-import threading
 import time
 from pathlib import Path
 
 import pytest
 import torch
-from collector_helpers import FailingFactory, mark_weights, q_policy, small_factory
+from collector_helpers import FailingFactory, FakeBackend, StuckStartBackend, mark_weights, q_policy, small_factory
 from tensordict import TensorDict
 
-from pipeline.collection.collector_guard import Backend, CollectorError, GuardedCollector, stranded_threads
+from pipeline.collection.collector_guard import CollectorError, GuardedCollector, stranded_threads
 from pipeline.collection.collectors import collector_options, make_collector
 from pipeline.collection.distributed import has_ray, has_submitit
 from pipeline.collection.worker_env import WorkerEnvFactory, read_report, worker_seed
@@ -264,39 +263,7 @@ def test_ray_worker_whose_env_raises_is_named_with_its_cause(local_ray):
     assert str(info.value) == "collector=ray: worker 1 failed: RuntimeError: simulated env failure after 40 steps"
 
 
-# --- the guard itself, on a backend without processes -----------------------------------------------------------
-class FakeBackend(Backend):
-    kind = "fake"
-
-    def __init__(self, hang_after: int | None = None, die_after: int | None = None) -> None:
-        self.hang_after, self.die_after = hang_after, die_after
-        self.sent: list = []
-        self.produced = 0
-        self.killed = threading.Event()
-
-    def batches(self):
-        while True:
-            if self.hang_after is not None and self.produced >= self.hang_after:
-                self.killed.wait(60)
-                return
-            self.produced += 1
-            yield TensorDict({"x": torch.full((4,), float(self.produced))}, [4])
-
-    def send_weights(self, weights):
-        self.sent.append(weights.clone())
-
-    def failures(self, fresh=False):
-        if self.die_after is not None and self.produced > self.die_after:
-            return ["worker 0 died: killed by signal SIGKILL"]
-        return []
-
-    def close(self):
-        pass
-
-    def kill(self):
-        self.killed.set()
-
-
+# --- the guard itself, on a backend without processes (collector_helpers.FakeBackend) --------------------------
 def test_guard_sends_weights_every_sync_every_batches_as_policy_weights():
     net, policy = q_policy()
     backend = FakeBackend()
@@ -332,35 +299,24 @@ def test_guard_times_out_on_a_stuck_batch_and_names_a_dead_worker():
             time.sleep(0.5)
 
 
-class StuckStartBackend(FakeBackend):
-    """A backend whose start-up never returns on its own (a rendezvous that waits for a worker that never comes)."""
-
-    def __init__(self) -> None:
-        super().__init__()
-        self.release = threading.Event()
-
-    def start(self):
-        self.release.wait(60)
-
-
 def test_a_start_up_given_up_on_is_stranded_until_it_returns():
     _, policy = q_policy()
     backend = StuckStartBackend()
+    earlier = set(stranded_threads())  # the registry is process-wide: only this test's thread counts here
     with pytest.raises(CollectorError, match=r"collector=fake: starting the workers took longer than "
                                              r"collector.timeout_s=0.5 s"):
         GuardedCollector(backend, policy, timeout_s=0.5)
-    [thread] = stranded_threads()
+    [thread] = set(stranded_threads()) - earlier
     assert thread.name == "canopy-fake-collector"
     backend.release.set()
     thread.join(5)
-    assert stranded_threads() == []
+    assert thread not in stranded_threads()
 
 
 STRANDED_SCRIPT = textwrap.dedent("""
     import sys
     sys.path.insert(0, {tests!r})
-    from collector_helpers import q_policy
-    from test_collectors import StuckStartBackend
+    from collector_helpers import StuckStartBackend, q_policy
     from pipeline.cli.command_line import end_process, exit_status
     from pipeline.collection.collector_guard import CollectorError, GuardedCollector
     print("before", end="")  # unflushed on purpose: os._exit must not lose it
