@@ -40,13 +40,15 @@ def main() -> None:
     parser.add_argument("--rules", type=parse_rules, default=parse_rules("none:0,2:1,3:1,4:1"),
                         help="comma-separated <loop_limit|none>:<retarget 0|1> pairs")
     parser.add_argument("--max-decision-maps", type=int, default=400)
+    parser.add_argument("--epsilon", type=float, default=None, help="the mission's ε (default: the run's "
+                        "learner.epsilon_mission, the paper's 0.05)")
     args = parser.parse_args()
     spec = mission_spec(args.mission)
     for loop_limit, retarget in args.rules:
         _, agent = load_agent(args.checkpoint)  # afresh: the flight before learned online
         started = time.perf_counter()
         r = fly(agent, spec, mode=args.mode, seed=0, learn=True, max_decision_maps=args.max_decision_maps,
-                loop_limit=loop_limit, retarget_failed=retarget)
+                loop_limit=loop_limit, retarget_failed=retarget, epsilon=args.epsilon)
         per_map = " ".join(f"{s}/{'-' if o is None else o}" for s, o in zip(r.steps_per_map, r.optimal_steps_per_map))
         print(f"{spec.name} loop_limit={loop_limit} retarget_failed={retarget}: "
               f"{'success' if r.success else 'failed'}, {r.decision_maps} maps, {r.steps} steps, SPL {r.spl:.3f}, "
