@@ -42,6 +42,21 @@ def test_mission_learns_online_and_its_counters_add_up(trained_run):
     assert json.loads(json.dumps(report.to_dict()))["optimal_steps_per_map"] == optima
 
 
+def test_a_missions_epsilon_can_be_overridden(trained_run):
+    from pipeline.evaluation.mission import mission_spec
+    from pipeline.evaluation.protocol import fly
+    from pipeline.training.agent import load_agent
+
+    _, agent = load_agent(trained_run)
+    assert agent.learner_cfg.epsilon_mission == 0.05  # the paper's, from the run's config
+    every = fly(agent, mission_spec("F100"), mode="computer_vision", learn=False, max_decision_maps=2, max_steps=8,
+                epsilon=1.0)
+    none = fly(agent, mission_spec("F100"), mode="computer_vision", learn=False, max_decision_maps=2, max_steps=8,
+               epsilon=0.0)
+    assert every.random == every.steps and every.predictions == 0
+    assert none.random == 0 and none.predictions == none.steps
+
+
 def test_mission_recipe_writes_a_report_and_an_updated_checkpoint(trained_run, tmp_path):
     out = tmp_path / "mission"
     env = dict(os.environ, MPLBACKEND="Agg", OMP_NUM_THREADS="1")
