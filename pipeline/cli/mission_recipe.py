@@ -8,6 +8,7 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
+from envs.checks import check_int
 from envs.config import MODES
 from pipeline.evaluation.mission import MissionReport, MissionSpec, mission_spec
 from pipeline.evaluation.protocol import fly, write_report
@@ -30,8 +31,7 @@ def check_mission_config(cfg: DictConfig) -> None:
         raise ValueError(f"max_decision_maps must be an int >= 1; got {cfg.max_decision_maps!r}")
     if cfg.max_steps is not None and cfg.max_steps < 1:
         raise ValueError(f"max_steps must be null or an int >= 1; got {cfg.max_steps!r}")
-    if cfg.loop_limit is not None and cfg.loop_limit < 1:
-        raise ValueError(f"loop_limit must be null or an int >= 1; got {cfg.loop_limit!r}")
+    check_int("loop_limit", cfg.loop_limit, 1, nullable=True)
     mission_spec(str(cfg.mission))
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from omegaconf import DictConfig
 
 from modules import make_policy
-from pipeline.evaluation.mission import LOOP_LIMIT, run_mission
+from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED, run_mission
 from pipeline.evaluation.plots import route_map, training_curves, write_gif
 from pipeline.evaluation.protocol import write_mission_json
 from pipeline.training.train import Training, train
@@ -61,7 +61,7 @@ def report_training(t: Training) -> None:
                          sequence_length=t.sequence_length, frames=frames, progress=bool(t.cfg.run.progress),
                          label=f"evaluation mission F{float(ev.mission_distance):.0f}",
                          loop_limit=ev.get("loop_limit", LOOP_LIMIT),  # a run from before these keys
-                         retarget_failed=bool(ev.get("retarget_failed", True)))
+                         retarget_failed=bool(ev.get("retarget_failed", RETARGET_FAILED)))
     route_map(report, report.truth, run.path / "mission_route.png")
     write_mission_json(run.path / "mission.json", report, f"F{report.distance:.0f}", t.algo)
     if frames:

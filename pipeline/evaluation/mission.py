@@ -51,6 +51,7 @@ LOOP_LIMIT = 3
 (`retarget_failed`): without these a looping policy spends the whole step limit and then meets the same decision
 map again (docs/results.md, "Failed decision maps in missions"). Both are departures from the paper;
 `loop_limit=None, retarget_failed=False` is its rule."""
+RETARGET_FAILED = True
 
 TEST_SEQUENCE = ("F100", "F400", "s15", "d15", "f15", "s30", "d30", "f30", "P400", "S400")
 """Tests I–X in the paper's order (Table test_sequence); the model keeps learning from one to the next."""
@@ -120,7 +121,7 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                 max_decision_maps: int = 60, seed: int = 0, learner=None, replay=None,
                 sequence_length: int | None = None, frames: list | None = None, progress: bool = False,
                 label: str | None = None, loop_limit: int | None = LOOP_LIMIT,
-                retarget_failed: bool = True) -> MissionReport:
+                retarget_failed: bool = RETARGET_FAILED) -> MissionReport:
     """Fly one mission; `frames`, when a list, receives the camera frames for a video.
 
     `loop_limit` and `retarget_failed` are the mission's rules for a failed decision map (see `LOOP_LIMIT`).

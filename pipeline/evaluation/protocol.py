@@ -17,14 +17,22 @@ import torch
 from omegaconf import OmegaConf
 
 from modules import make_policy
-from pipeline.evaluation.mission import LOOP_LIMIT, TEST_SEQUENCE, MissionReport, MissionSpec, mission_spec, run_mission
+from pipeline.evaluation.mission import (
+    LOOP_LIMIT,
+    RETARGET_FAILED,
+    TEST_SEQUENCE,
+    MissionReport,
+    MissionSpec,
+    mission_spec,
+    run_mission,
+)
 from pipeline.evaluation.plots import route_map, write_gif
 from pipeline.training.agent import Agent
 
 
 def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
         correction: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
-        loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = True, epsilon: float | None = None,
+        loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = RETARGET_FAILED, epsilon: float | None = None,
         frames: list | None = None, progress: bool = False) -> MissionReport:
     """One mission of `spec` with `agent`, which keeps learning when `learn` (its learner and replay change).
 
@@ -72,7 +80,7 @@ def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Pa
 
 def run_sequence(agent: Agent, out: Path, *, tests: Sequence[str] = TEST_SEQUENCE, mode: str = "multirotor",
                  seed: int = 0, learn: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
-                 loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = True, progress=None,
+                 loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = RETARGET_FAILED, progress=None,
                  bars: bool = False) -> list[MissionReport]:
     """Fly `tests` in order with `agent` (which learns from each mission when `learn`); write each report.
 

@@ -28,7 +28,7 @@ from envs.factory import EnvFactory
 from modules import LearnerConfig, make_policy
 from pipeline.collection.collectors import check_collector, make_collector
 from pipeline.evaluation.greedy import evaluate_greedy
-from pipeline.evaluation.mission import LOOP_LIMIT
+from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED
 from pipeline.training.agent import AgentConfig, agent_config, build_agent, network_config, not_replayed
 from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
 from pipeline.training.config_check import build as build_settings
@@ -75,7 +75,7 @@ class EvaluationSettings:
     learn: bool = False
     video: bool = True
     loop_limit: int | None = LOOP_LIMIT
-    retarget_failed: bool = True
+    retarget_failed: bool = RETARGET_FAILED
 
     def __post_init__(self) -> None:
         if self.episodes < 0:
@@ -84,8 +84,7 @@ class EvaluationSettings:
             raise ValueError(f"mission_distance must be a number of metres >= 2; got {self.mission_distance!r}")
         if self.max_decision_maps < 1:
             raise ValueError(f"max_decision_maps must be an int >= 1; got {self.max_decision_maps!r}")
-        if self.loop_limit is not None and self.loop_limit < 1:
-            raise ValueError(f"loop_limit must be null or an int >= 1; got {self.loop_limit!r}")
+        check_int("loop_limit", self.loop_limit, 1, nullable=True)
 
 
 @dataclass(frozen=True)
