@@ -14,8 +14,12 @@ from the same initial network: fp32, bf16 with contiguous conv weights, and bf16
 times one-frame acting forwards (batch 1, eval, no grad) of the network in fp32 / bf16, each with and without
 channels_last.
 
+The order part times the image branch as built (each stage pools, then applies its ReLU) against the same
+weights in Table network_structure's order (conv → ReLU → pool): the values and gradients are the same bit for bit
+(tests/test_networks.py), so only the time differs; updates under ``learner.precision=auto``, then one-frame acting.
+
     python benchmarks/learner.py [--batch-size 32] [--rounds 4] [--updates 5] [--frames 50] [--threads N]
-        [--part all|torchrl|precision]
+        [--part all|torchrl|precision|order]
 """
 
 from __future__ import annotations
@@ -176,6 +180,50 @@ def compare_acting(net: torch.nn.Module, args: argparse.Namespace) -> None:
         print(f"{name:8s} {value:7.2f} ms/frame   speed-up over fp32 x{ms['fp32'] / value:.2f}")
 
 
+def table_order(net: torch.nn.Module) -> torch.nn.Module:
+    """A copy of ``net`` whose image branch runs conv → ReLU → pool per stage, as Table network_structure lists."""
+    net = copy.deepcopy(net)
+    branch = net.module.encoder.image_branch
+    for i in (0, 3, 6):
+        branch[i + 1], branch[i + 2] = branch[i + 2], branch[i + 1]
+    return net
+
+
+def compare_stage_order(net: torch.nn.Module, batch: TensorDict, args: argparse.Namespace) -> None:
+    """ms/update and ms/frame of the image branch as built (pool, then ReLU) against the table's order."""
+    nets = {"table order": table_order(net), "pool first": copy.deepcopy(net)}
+    learners = {name: make_learner("eddqn", n, config=LearnerConfig(batch_size=args.batch_size))
+                for name, n in nets.items()}
+    runners = {name: (lambda lr=lr: timed(lambda b: lr.update(b.clone(False)), batch, args.updates))
+               for name, lr in learners.items()}
+    for run in runners.values():
+        run()  # warm-up
+    precision = next(iter(learners.values())).precision
+    print(f"\nstage order, update ({precision}), batch {args.batch_size}, {torch.get_num_threads()} threads")
+    ms = alternate(runners, args.rounds, "update", args.updates)
+    frame = synthetic_batch(1, args.seed).exclude("next")
+
+    def acting(module: torch.nn.Module) -> Callable[[], float]:
+        def run() -> float:
+            start = time.perf_counter()
+            with torch.no_grad(), autocast(precision, "cpu"):
+                for _ in range(args.frames):
+                    module(frame.clone(False))
+            return time.perf_counter() - start
+
+        return run
+
+    actors = {name: acting(n.eval()) for name, n in nets.items()}  # the learners share (and formatted) them
+    for run in actors.values():
+        run()
+    print(f"stage order, acting, one frame, {args.frames} frames per round")
+    frame_ms = alternate(actors, args.rounds, "frame", args.frames)
+    base, base_frame = ms["table order"], frame_ms["table order"]
+    for name in nets:
+        print(f"{name:12s} {ms[name]:7.1f} ms/update (x{base / ms[name]:.2f})  {frame_ms[name]:6.2f} ms/frame "
+              f"(x{base_frame / frame_ms[name]:.2f})")
+
+
 def compare_torchrl_and_plain(
     net: torch.nn.Module, batch: TensorDict, config: LearnerConfig, args: argparse.Namespace
 ) -> None:
@@ -223,7 +271,7 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=5, help="updates per path per round")
     parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     parser.add_argument("--frames", type=int, default=50, help="acting forwards per variant per round")
-    parser.add_argument("--part", choices=("all", "torchrl", "precision"), default="all")
+    parser.add_argument("--part", choices=("all", "torchrl", "precision", "order"), default="all")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     if args.threads:
@@ -238,6 +286,8 @@ def main() -> None:
     if args.part in ("all", "precision"):
         compare_precisions(net, batch, args)
         compare_acting(net, args)
+    if args.part in ("all", "order"):
+        compare_stage_order(net, batch, args)
 
 
 if __name__ == "__main__":

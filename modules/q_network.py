@@ -37,19 +37,24 @@ class ImageBranch(nn.Sequential):
 
     Dropout 0.5 follows the first dense layer ("A dropout of 0.5 follows the first dense layer of size
     256"). Expects ``(N, 1, H, W)``.
+
+    Each stage pools before its ReLU. The two commute exactly (ReLU is monotone, so the largest of four values
+    stays the largest; non-overlapping 2×2 windows route each gradient to the same element either way), so the
+    values and gradients are the table's conv → ReLU → pool bit for bit, but the ReLU and its backward run on a
+    quarter of the elements: on the 32 × 77 × 77 first stage that is ~20 % of a CPU update (docs/results.md).
     """
 
     def __init__(self, image_size: int = 84, dropout: float = 0.5) -> None:
         convs = nn.Sequential(
             nn.Conv2d(1, 32, kernel_size=8),
-            nn.ReLU(),
             nn.MaxPool2d(2),
+            nn.ReLU(),
             nn.Conv2d(32, 64, kernel_size=4),
-            nn.ReLU(),
             nn.MaxPool2d(2),
+            nn.ReLU(),
             nn.Conv2d(64, 64, kernel_size=3),
-            nn.ReLU(),
             nn.MaxPool2d(2),
+            nn.ReLU(),
             nn.Flatten(),
         )
         # Sized by a dry run rather than by hand so that another image_size also works.

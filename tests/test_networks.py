@@ -24,10 +24,11 @@ def _obs(*batch: int, seed: int = 0) -> TensorDict:
 def test_image_branch_layer_shapes_follow_keras_valid_padding():
     # Keras defaults: conv stride 1 'valid' (out = in - k + 1), pool 2 with stride 2 (out = floor(in / 2)).
     # 84 -conv8-> 77 -pool-> 38 -conv4-> 35 -pool-> 17 -conv3-> 15 -pool-> 7; 7 * 7 * 64 = 3136.
+    # Each stage pools before its ReLU (exactly the table's conv -> ReLU -> pool: next test).
     expected = [
-        (32, 77, 77), (32, 77, 77), (32, 38, 38),
-        (64, 35, 35), (64, 35, 35), (64, 17, 17),
-        (64, 15, 15), (64, 15, 15), (64, 7, 7),
+        (32, 77, 77), (32, 38, 38), (32, 38, 38),
+        (64, 35, 35), (64, 17, 17), (64, 17, 17),
+        (64, 15, 15), (64, 7, 7), (64, 7, 7),
         (3136,), (256,), (256,), (256,), (10,), (10,),
     ]  # fmt: skip
     branch = DualBranchQNet().module.encoder.image_branch
@@ -38,6 +39,33 @@ def test_image_branch_layer_shapes_follow_keras_valid_padding():
         shapes.append(tuple(x.shape[1:]))
     assert shapes == expected
 
+
+
+def table_order(branch: torch.nn.Sequential) -> torch.nn.Sequential:
+    """The same layers (shared weights) in Table network_structure's order: conv -> ReLU -> pool per stage."""
+    layers = list(branch)
+    for i in (0, 3, 6):
+        layers[i + 1], layers[i + 2] = layers[i + 2], layers[i + 1]
+    assert [type(m).__name__ for m in layers[:3]] == ["Conv2d", "ReLU", "MaxPool2d"]
+    return torch.nn.Sequential(*layers)
+
+
+def test_pooling_before_relu_gives_the_tables_values_and_gradients_bit_for_bit():
+    torch.manual_seed(0)
+    branch = DualBranchQNet().module.encoder.image_branch.eval()
+    x = torch.randn(4, 1, 84, 84)  # about half of every conv output negative: ReLU matters at each stage
+    grads = []
+    for net in (branch, table_order(branch)):
+        net.zero_grad()
+        out = net(x)
+        (out * torch.arange(1.0, 11.0)).sum().backward()
+        grads.append((out.detach(), [p.grad.clone() for p in branch.parameters()]))
+    (ours, our_grads), (table, table_grads) = grads
+    assert torch.equal(ours, table)
+    assert all(torch.equal(a, b) for a, b in zip(our_grads, table_grads, strict=True))
+    assert ours.abs().sum() > 0 and our_grads[0].abs().sum() > 0  # not trivially equal (all zero)
+    # The parameters keep their indices, so checkpoints written with the table's order load unchanged.
+    assert list(branch.state_dict()) == list(table_order(branch).state_dict())
 
 def test_map_branch_concatenation_and_output_shapes():
     net = DualBranchQNet(network=PAPER_TABLE).module
