@@ -27,10 +27,8 @@ def check_mission_config(cfg: DictConfig) -> None:
     check_config(cfg, MISSION_KEYS, required={"checkpoint": "runs/<run>"})
     if cfg.mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}; got {cfg.mode!r}")
-    if cfg.max_decision_maps < 1:
-        raise ValueError(f"max_decision_maps must be an int >= 1; got {cfg.max_decision_maps!r}")
-    if cfg.max_steps is not None and cfg.max_steps < 1:
-        raise ValueError(f"max_steps must be null or an int >= 1; got {cfg.max_steps!r}")
+    check_int("max_decision_maps", cfg.max_decision_maps, 1)
+    check_int("max_steps", cfg.max_steps, 1, nullable=True)
     check_int("loop_limit", cfg.loop_limit, 1, nullable=True)
     mission_spec(str(cfg.mission))
 

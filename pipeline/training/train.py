@@ -78,12 +78,10 @@ class EvaluationSettings:
     retarget_failed: bool = RETARGET_FAILED
 
     def __post_init__(self) -> None:
-        if self.episodes < 0:
-            raise ValueError(f"episodes must be an int >= 0; got {self.episodes!r}")
+        check_int("episodes", self.episodes, 0)
         if self.mission_distance < 2:
             raise ValueError(f"mission_distance must be a number of metres >= 2; got {self.mission_distance!r}")
-        if self.max_decision_maps < 1:
-            raise ValueError(f"max_decision_maps must be an int >= 1; got {self.max_decision_maps!r}")
+        check_int("max_decision_maps", self.max_decision_maps, 1)
         check_int("loop_limit", self.loop_limit, 1, nullable=True)
 
 
