@@ -35,7 +35,7 @@ from tensordict import TensorDict
 
 from modules import LearnerConfig, make_learner, make_q_network
 from modules.precision import autocast, use_channels_last
-from modules.q_network import DualBranchTorchNet
+from modules.q_network import DualBranchTorchNet, table_order
 
 
 def synthetic_batch(batch_size: int, seed: int) -> TensorDict:
@@ -180,18 +180,11 @@ def compare_acting(net: torch.nn.Module, args: argparse.Namespace) -> None:
         print(f"{name:8s} {value:7.2f} ms/frame   speed-up over fp32 x{ms['fp32'] / value:.2f}")
 
 
-def table_order(net: torch.nn.Module) -> torch.nn.Module:
-    """A copy of ``net`` whose image branch runs conv → ReLU → pool per stage, as Table network_structure lists."""
-    net = copy.deepcopy(net)
-    branch = net.module.encoder.image_branch
-    for i in (0, 3, 6):
-        branch[i + 1], branch[i + 2] = branch[i + 2], branch[i + 1]
-    return net
-
-
 def compare_stage_order(net: torch.nn.Module, batch: TensorDict, args: argparse.Namespace) -> None:
     """ms/update and ms/frame of the image branch as built (pool, then ReLU) against the table's order."""
-    nets = {"table order": table_order(net), "pool first": copy.deepcopy(net)}
+    nets = {"table order": copy.deepcopy(net), "pool first": copy.deepcopy(net)}
+    encoder = nets["table order"].module.encoder
+    encoder.image_branch = table_order(encoder.image_branch)
     learners = {name: make_learner("eddqn", n, config=LearnerConfig(batch_size=args.batch_size))
                 for name, n in nets.items()}
     runners = {name: (lambda lr=lr: timed(lambda b: lr.update(b.clone(False)), batch, args.updates))
@@ -213,7 +206,7 @@ def compare_stage_order(net: torch.nn.Module, batch: TensorDict, args: argparse.
 
         return run
 
-    actors = {name: acting(n.eval()) for name, n in nets.items()}  # the learners share (and formatted) them
+    actors = {name: acting(n.eval()) for name, n in nets.items()}  # the learners' own networks, channels_last
     for run in actors.values():
         run()
     print(f"stage order, acting, one frame, {args.frames} frames per round")

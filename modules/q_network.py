@@ -41,7 +41,8 @@ class ImageBranch(nn.Sequential):
     Each stage pools before its ReLU. The two commute exactly (ReLU is monotone, so the largest of four values
     stays the largest; non-overlapping 2×2 windows route each gradient to the same element either way), so the
     values and gradients are the table's conv → ReLU → pool bit for bit, but the ReLU and its backward run on a
-    quarter of the elements: on the 32 × 77 × 77 first stage that is ~20 % of a CPU update (docs/results.md).
+    quarter of the elements, which saves ~20 % of an fp32 CPU update (the 32 × 77 × 77 first stage; docs/results.md).
+    :func:`table_order` gives the table's order on the same weights.
     """
 
     def __init__(self, image_size: int = 84, dropout: float = 0.5) -> None:
@@ -69,6 +70,15 @@ class ImageBranch(nn.Sequential):
             nn.ReLU(),
         )
 
+
+
+def table_order(branch: ImageBranch) -> nn.Sequential:
+    """The same layers (the same weights) in Table network_structure's order, conv → ReLU → pool per stage: the
+    reference :class:`ImageBranch`'s order is checked against (tests) and timed against (benchmarks/learner.py)."""
+    layers = list(branch)
+    for conv in (0, 3, 6):
+        layers[conv + 1], layers[conv + 2] = layers[conv + 2], layers[conv + 1]
+    return nn.Sequential(*layers)
 
 MAP_BRANCHES = ("conv", "dense")
 """Two readings of branch M: "preserves the original size through multiple convolutions and uses PReLU"

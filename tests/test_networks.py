@@ -7,7 +7,7 @@ from torchrl.envs.utils import step_mdp
 from torchrl.modules import set_recurrent_mode
 
 from modules import DRQNet, DualBranchQNet, NetworkConfig, make_q_network
-from modules.q_network import MAP_CODES, MapPlanes
+from modules.q_network import MAP_CODES, MapPlanes, table_order
 
 PAPER_TABLE = NetworkConfig(map_branch="dense")  # Table network_structure as listed
 
@@ -40,32 +40,25 @@ def test_image_branch_layer_shapes_follow_keras_valid_padding():
     assert shapes == expected
 
 
-
-def table_order(branch: torch.nn.Sequential) -> torch.nn.Sequential:
-    """The same layers (shared weights) in Table network_structure's order: conv -> ReLU -> pool per stage."""
-    layers = list(branch)
-    for i in (0, 3, 6):
-        layers[i + 1], layers[i + 2] = layers[i + 2], layers[i + 1]
-    assert [type(m).__name__ for m in layers[:3]] == ["Conv2d", "ReLU", "MaxPool2d"]
-    return torch.nn.Sequential(*layers)
-
-
 def test_pooling_before_relu_gives_the_tables_values_and_gradients_bit_for_bit():
     torch.manual_seed(0)
     branch = DualBranchQNet().module.encoder.image_branch.eval()
+    table = table_order(branch)
+    assert [type(m).__name__ for m in list(table)[:3]] == ["Conv2d", "ReLU", "MaxPool2d"]
     x = torch.randn(4, 1, 84, 84)  # about half of every conv output negative: ReLU matters at each stage
     grads = []
-    for net in (branch, table_order(branch)):
+    for net in (branch, table):
         net.zero_grad()
         out = net(x)
         (out * torch.arange(1.0, 11.0)).sum().backward()
         grads.append((out.detach(), [p.grad.clone() for p in branch.parameters()]))
-    (ours, our_grads), (table, table_grads) = grads
-    assert torch.equal(ours, table)
-    assert all(torch.equal(a, b) for a, b in zip(our_grads, table_grads, strict=True))
+    (ours, our_grads), (theirs, their_grads) = grads
+    assert torch.equal(ours, theirs)
+    assert all(torch.equal(a, b) for a, b in zip(our_grads, their_grads, strict=True))
     assert ours.abs().sum() > 0 and our_grads[0].abs().sum() > 0  # not trivially equal (all zero)
     # The parameters keep their indices, so checkpoints written with the table's order load unchanged.
-    assert list(branch.state_dict()) == list(table_order(branch).state_dict())
+    assert list(branch.state_dict()) == list(table.state_dict())
+
 
 def test_map_branch_concatenation_and_output_shapes():
     net = DualBranchQNet(network=PAPER_TABLE).module
