@@ -148,6 +148,19 @@ def compare_precisions(net: torch.nn.Module, batch: TensorDict, args: argparse.N
         print(f"{name:8s} {value:7.1f} ms/update  speed-up over fp32 x{ms['fp32'] / value:.2f}")
 
 
+def acting_runner(module: torch.nn.Module, precision: str, frame: TensorDict, frames: int) -> Callable[[], float]:
+    """A round of ``frames`` one-frame forwards of ``module`` (eval, no grad, ``precision``); returns seconds."""
+
+    def run() -> float:
+        start = time.perf_counter()
+        with torch.no_grad(), autocast(precision, "cpu"):
+            for _ in range(frames):
+                module(frame.clone(False))
+        return time.perf_counter() - start
+
+    return run
+
+
 def compare_acting(net: torch.nn.Module, args: argparse.Namespace) -> None:
     """ms per one-frame forward (batch 1, eval, no grad), fp32 / bf16, each with and without channels_last."""
     frame = synthetic_batch(1, args.seed).exclude("next")
@@ -161,17 +174,7 @@ def compare_acting(net: torch.nn.Module, args: argparse.Namespace) -> None:
         copy_ = copy.deepcopy(net).eval()
         nets[name] = (use_channels_last(copy_) if channels_last else copy_, precision)
 
-    def runner(module: torch.nn.Module, precision: str) -> Callable[[], float]:
-        def run() -> float:
-            start = time.perf_counter()
-            with torch.no_grad(), autocast(precision, "cpu"):
-                for _ in range(args.frames):
-                    module(frame.clone(False))
-            return time.perf_counter() - start
-
-        return run
-
-    runners = {name: runner(*v) for name, v in nets.items()}
+    runners = {name: acting_runner(module, precision, frame, args.frames) for name, (module, precision) in nets.items()}
     for run in runners.values():
         run()  # warm-up
     print(f"\nacting, one frame, {torch.get_num_threads()} threads, {args.rounds} rounds x {args.frames} frames")
@@ -195,18 +198,8 @@ def compare_stage_order(net: torch.nn.Module, batch: TensorDict, args: argparse.
     print(f"\nstage order, update ({precision}), batch {args.batch_size}, {torch.get_num_threads()} threads")
     ms = alternate(runners, args.rounds, "update", args.updates)
     frame = synthetic_batch(1, args.seed).exclude("next")
-
-    def acting(module: torch.nn.Module) -> Callable[[], float]:
-        def run() -> float:
-            start = time.perf_counter()
-            with torch.no_grad(), autocast(precision, "cpu"):
-                for _ in range(args.frames):
-                    module(frame.clone(False))
-            return time.perf_counter() - start
-
-        return run
-
-    actors = {name: acting(n.eval()) for name, n in nets.items()}  # the learners' own networks, channels_last
+    # the learners' own networks (channels_last where make_learner set it)
+    actors = {name: acting_runner(n.eval(), precision, frame, args.frames) for name, n in nets.items()}
     for run in actors.values():
         run()
     print(f"stage order, acting, one frame, {args.frames} frames per round")

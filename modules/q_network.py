@@ -71,7 +71,6 @@ class ImageBranch(nn.Sequential):
         )
 
 
-
 def table_order(branch: ImageBranch) -> nn.Sequential:
     """The same layers (the same weights) in Table network_structure's order, conv → ReLU → pool per stage: the
     reference :class:`ImageBranch`'s order is checked against (tests) and timed against (benchmarks/learner.py)."""
@@ -79,6 +78,7 @@ def table_order(branch: ImageBranch) -> nn.Sequential:
     for conv in (0, 3, 6):
         layers[conv + 1], layers[conv + 2] = layers[conv + 2], layers[conv + 1]
     return nn.Sequential(*layers)
+
 
 MAP_BRANCHES = ("conv", "dense")
 """Two readings of branch M: "preserves the original size through multiple convolutions and uses PReLU"
