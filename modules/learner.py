@@ -13,6 +13,7 @@ from torchrl.data import TensorSpec
 from torchrl.objectives import HardUpdate
 
 from modules.algorithms import make_loss, make_q_network
+from modules.host_memory import keep_freed_memory
 from modules.losses import DQNStarLoss
 from modules.precision import PRECISIONS, autocast, float_outputs, resolve_precision, use_channels_last
 
@@ -137,8 +138,10 @@ def make_learner(
     later and its autocast no longer matches: pass the final device here. With bf16, and in fp32 on a CPU when
     the network has the image branch, the conv weights are stored channels_last (``channels_last=None``;
     ``True`` / ``False`` force it either way); with bf16 the outputs are also cast to fp32 (a forward hook).
-    ``q_network`` is shared with the policy, so acting gets both too.
+    ``q_network`` is shared with the policy, so acting gets both too. Building a learner also keeps freed host memory
+    in the process (:func:`modules.host_memory.keep_freed_memory`: fewer page faults per update, same values).
     """
+    keep_freed_memory()
     config = LearnerConfig() if config is None else config
     q_network = make_q_network(algo) if q_network is None else q_network
     if device is None:
