@@ -39,15 +39,17 @@ class Evaluation:
         return asdict(self)
 
 
-def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase, *, world_seed: int,
+def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase | None, *, world_seed: int,
                     episodes: int = 200, seed: int = 0, greedy_masked: bool = True,
-                    progress: bool = False) -> Evaluation:
-    """Run `episodes` decision maps of world `world_seed` with the greedy policy of `q_network` (no correction)."""
+                    progress: bool = False, policy: TensorDictModuleBase | None = None) -> Evaluation:
+    """Run `episodes` decision maps of world `world_seed` with the greedy policy of `q_network` (no correction), or
+    with `policy` in its place (e.g. :class:`modules.free_space_planner.FreeSpacePlanner`, a baseline)."""
     check_int("evaluation.episodes", episodes, 1)
     env = env_factory.with_env(seed=int(world_seed), random_start=True)()
     env.set_seed(seed)
     forest = env.base_env
-    policy = make_policy(q_network, epsilon=0.0, greedy_masked=greedy_masked)
+    if policy is None:
+        policy = make_policy(q_network, epsilon=0.0, greedy_masked=greedy_masked)
     successes, steps, optimal, success_steps, success_optimal, unreachable = 0, [], [], 0, 0, 0
     bar = tqdm(total=episodes, desc="evaluate (greedy)", unit="map", disable=not progress, dynamic_ncols=True)
     try:

@@ -1,0 +1,71 @@
+"""What the agent's sensing allows: the free-space planner (modules/free_space_planner.py) on the main job's env.
+
+The planner sees exactly the decision map the Q-network's map branch sees and plans a shortest path over it,
+taking every cell not known to be blocked as free. Prints, for the same protocol the trained models are measured
+with:
+
+1. the greedy evaluation: 200 decision maps of the unseen forest (seed 1000): success, steps / BFS optimum over
+   the true grid, path ratio;
+2. missions (default F100 and F400, multirotor, the missions' rules `loop_limit=3 retarget_failed=true`): steps,
+   SPL, each decision map's steps against its optimum, and the SPL a policy that took every map's optimum would
+   score on the same chain of maps (shortest path / Σ per-map optima).
+
+    python benchmarks/planner_baseline.py
+    python benchmarks/planner_baseline.py --missions F100 --mode computer_vision env.seed=1
+
+Trailing arguments are overrides of recipes/config/eddqn_forest.yaml (the env the planner runs in). Steps and
+SPL are the figures: the planner has no randomness, so a run repeats move for move.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from hydra import compose, initialize_config_dir
+
+from modules.free_space_planner import FreeSpacePlanner
+from pipeline.evaluation.greedy import evaluate_greedy
+from pipeline.evaluation.mission import mission_spec, run_mission
+from pipeline.training.agent import agent_config, env_factory
+
+CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=200, help="decision maps of the greedy evaluation")
+    parser.add_argument("--world-seed", type=int, default=1000, help="the evaluation's unseen forest")
+    parser.add_argument("--missions", default="F100,F400", help="comma-separated missions ('' for none)")
+    parser.add_argument("--mode", default="multirotor", choices=["multirotor", "computer_vision"])
+    parser.add_argument("--loop-limit", type=int, default=3, help="the missions' loop cut (0: none, the paper's)")
+    parser.add_argument("--no-retarget", action="store_true", help="the paper's rule: a failed T_cell comes back")
+    parser.add_argument("--max-decision-maps", type=int, default=400)
+    parser.add_argument("overrides", nargs="*", help="config overrides, e.g. env.seed=1")
+    args = parser.parse_args()
+    with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
+        cfg = compose("eddqn_forest", overrides=["env.render=false", *args.overrides])
+    factory = env_factory(agent_config(cfg))
+    planner = FreeSpacePlanner()
+
+    if args.episodes:
+        e = evaluate_greedy(factory, None, world_seed=args.world_seed, episodes=args.episodes, policy=planner)
+        print(f"greedy evaluation, forest seed {e.world_seed}, {e.episodes} maps: success {e.success_rate:.1%}, "
+              f"steps {e.steps_mean:.2f} / optimum {e.optimal_steps_mean:.2f}, path ratio {e.path_ratio:.3f}",
+              flush=True)
+    for name in filter(None, args.missions.split(",")):
+        spec = mission_spec(name)
+        mission_env = factory.with_env(mode=args.mode, domain=spec.domain, weather=spec.weather)
+        r = run_mission(mission_env, planner, distance=spec.distance, max_decision_maps=args.max_decision_maps,
+                        loop_limit=args.loop_limit or None, retarget_failed=not args.no_retarget)
+        optima = [o for o in r.optimal_steps_per_map if o is not None]
+        ceiling = r.shortest_path / sum(optima) if optima and len(optima) == len(r.steps_per_map) else None
+        per_map = " ".join(f"{s}/{'-' if o is None else o}" for s, o in zip(r.steps_per_map, r.optimal_steps_per_map))
+        print(f"{spec.name} ({args.mode}): {'success' if r.success else 'failed'}, {r.decision_maps} maps, "
+              f"{r.steps} steps, shortest path {r.shortest_path:.0f}, SPL {r.spl:.3f}; Σ per-map optima "
+              f"{sum(optima)}" + ("" if ceiling is None else f" (SPL of taking each optimum {min(ceiling, 1):.3f})")
+              + f"\n  steps/optimum per map: {per_map}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

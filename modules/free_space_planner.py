@@ -1,0 +1,91 @@
+"""A non-learning baseline policy: the shortest path to T_cell over m̂, cells not known to be blocked taken as free.
+
+This is the classic free-space assumption of navigation in unknown terrain (Koenig & Likhachev's D* Lite setting):
+plan over what is known, assume the rest is open, re-plan after every step. It reads the same decision map the
+Q-network's map branch reads and nothing else (no camera, no world), so it measures what the agent's sensing
+allows: where it takes more steps than the BFS optimum over the *true* grid (the evaluation's reference), the
+extra steps are the price of the obstacles m̂ does not show yet, and no map-only policy can avoid them on average.
+docs/results.md ("What the sensing allows") compares it with the trained models.
+
+Each step: a breadth-first distance from T_cell over the cells of m̂ that are neither known obstacles nor outside
+T_sa, then the valid move to the neighbour closest to T_cell; ties go to a cell not on the route (a revisit costs
+−0.25), then to the lower action index (forward, backward, left, right). Hand-written: no library plans on m̂.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModuleBase
+from tensordict.utils import NestedKey
+
+from modules.q_network import MAP_CODES, MAP_SIZE, NUM_ACTIONS
+
+OBSTACLE, OUTSIDE, CURRENT, ROUTE, TARGET, AVAILABLE = MAP_CODES
+# (row, column) step of each action in m̂: row 0 is the farthest ahead, column 0 the farthest left.
+ACTION_STEPS = ((-1, 0), (1, 0), (0, -1), (0, 1))
+UNREACHABLE = MAP_SIZE * MAP_SIZE
+
+
+def _is(decision_map: np.ndarray, code: float) -> np.ndarray:
+    return np.abs(decision_map - code) < 0.1  # codes lie >= 0.3 apart
+
+
+def distances_to_target(decision_map: np.ndarray) -> np.ndarray:
+    """(10, 10) fewest moves from each cell of m̂ to T_cell through cells not known to be blocked or outside T_sa
+    (``UNREACHABLE`` where none leads); the UAV's own cell counts as passable."""
+    passable = ~(_is(decision_map, OBSTACLE) | _is(decision_map, OUTSIDE))
+    dist = np.full((MAP_SIZE, MAP_SIZE), UNREACHABLE, dtype=np.int64)
+    targets = np.argwhere(_is(decision_map, TARGET))
+    if len(targets) == 0:  # T_cell is the UAV's own cell (boxed in): nothing to plan towards
+        return dist
+    queue = deque([tuple(targets[0])])
+    dist[queue[0]] = 0
+    while queue:
+        r, c = queue.popleft()
+        for dr, dc in ACTION_STEPS:
+            nr, nc = r + dr, c + dc
+            if 0 <= nr < MAP_SIZE and 0 <= nc < MAP_SIZE and passable[nr, nc] and dist[nr, nc] == UNREACHABLE:
+                dist[nr, nc] = dist[r, c] + 1
+                queue.append((nr, nc))
+    return dist
+
+
+def plan_action(decision_map: np.ndarray, action_mask: np.ndarray) -> int:
+    """The move of one decision map (see the module docstring)."""
+    dist = distances_to_target(decision_map)
+    here = np.argwhere(_is(decision_map, CURRENT))[0]
+    route = _is(decision_map, ROUTE)
+    best, best_key = None, None
+    for action, (dr, dc) in enumerate(ACTION_STEPS):
+        r, c = here[0] + dr, here[1] + dc
+        if not action_mask[action] or not (0 <= r < MAP_SIZE and 0 <= c < MAP_SIZE):
+            continue
+        key = (dist[r, c], bool(route[r, c]), action)
+        if best_key is None or key < best_key:
+            best, best_key = action, key
+    return int(np.flatnonzero(action_mask)[0]) if best is None else best
+
+
+class FreeSpacePlanner(TensorDictModuleBase):
+    """Writes ``action`` (and ``explored`` / ``corrected``, all false, for the mission tables) from
+    ``decision_map`` and ``action_mask``; works on a single observation or a batch of them."""
+
+    def __init__(self, decision_map_key: NestedKey = "decision_map", action_mask_key: NestedKey = "action_mask",
+                 action_key: NestedKey = "action") -> None:
+        super().__init__()
+        self.in_keys = [decision_map_key, action_mask_key]
+        self.out_keys = [action_key, "explored", "corrected"]
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        maps = tensordict.get(self.in_keys[0]).detach().cpu().numpy().reshape(-1, MAP_SIZE, MAP_SIZE)
+        masks = tensordict.get(self.in_keys[1]).detach().cpu().numpy().reshape(-1, NUM_ACTIONS)
+        actions = torch.tensor([plan_action(m, k) for m, k in zip(maps, masks)], dtype=torch.int64)
+        shape = tensordict.batch_size
+        tensordict.set(self.out_keys[0], actions.reshape(shape).to(tensordict.device))
+        tensordict.set("explored", torch.zeros(shape, dtype=torch.bool, device=tensordict.device))
+        tensordict.set("corrected", torch.zeros(shape, dtype=torch.bool, device=tensordict.device))
+        return tensordict
