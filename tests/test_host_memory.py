@@ -13,30 +13,37 @@ from tests.conftest import ROOT
 
 GLIBC = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
 
-# Six updates of the paper's network (image branch) at batch 16; prints the minor page faults of each update and a
-# digest of the weights after them. The process-wide setting is why this runs in fresh interpreters.
+# Two learners from the same initial weights, six updates each at batch 16 of the paper's network (image branch):
+# the first under glibc's defaults, the second after keep_freed_memory(). Prints each update's minor page faults and
+# a digest of each learner's weights. One fresh interpreter, because the setting is the whole process's.
 PROBE = """
-import hashlib, json, resource, sys, torch
+import hashlib, json, os, resource, sys, torch
 sys.path.insert(0, "benchmarks")
 from learner import synthetic_batch
-from modules import make_learner, make_q_network
-from modules.host_memory import keep_freed_memory
-torch.manual_seed(0)
-learner = make_learner("ddqn", make_q_network("ddqn"))
-batch = synthetic_batch(16, 0)
-faults = []
-for _ in range(6):
-    before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-    learner.update(batch)
-    faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
-weights = b"".join(p.detach().contiguous().numpy().tobytes() for p in learner.loss.parameters())
-print(json.dumps({"kept": keep_freed_memory(), "faults": faults, "weights": hashlib.sha256(weights).hexdigest()}))
+from modules import host_memory, make_learner, make_q_network
+
+def six_updates():
+    torch.manual_seed(0)
+    learner = make_learner("ddqn", make_q_network("ddqn"))
+    batch, faults = synthetic_batch(16, 0), []
+    for _ in range(6):
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        learner.update(batch)
+        faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
+    weights = b"".join(p.detach().contiguous().numpy().tobytes() for p in learner.loss.parameters())
+    return {"kept": host_memory.keep_freed_memory(), "faults": faults,
+            "weights": hashlib.sha256(weights).hexdigest()}
+
+os.environ[host_memory.OPT_OUT] = "0"  # make_learner leaves glibc alone
+default = six_updates()
+os.environ[host_memory.OPT_OUT] = "1"
+host_memory._applied = None  # as in a fresh process
+print(json.dumps({"default": default, "kept": six_updates()}))
 """
 
 
-def _probe(keep: bool) -> dict:
+def _probe() -> dict:
     env = {k: v for k, v in os.environ.items() if k not in host_memory.GLIBC_TUNING}
-    env[host_memory.OPT_OUT] = "1" if keep else "0"
     out = subprocess.run([sys.executable, "-c", PROBE], cwd=ROOT, env=env, capture_output=True, text=True,
                          check=True).stdout
     return json.loads(out.strip().splitlines()[-1])
@@ -44,7 +51,8 @@ def _probe(keep: bool) -> dict:
 
 @pytest.mark.skipif(not GLIBC, reason="the thresholds are glibc's")
 def test_kept_memory_stops_the_page_faults_of_each_update_and_changes_no_weight():
-    kept, handed_back = _probe(keep=True), _probe(keep=False)
+    probe = _probe()
+    kept, handed_back = probe["kept"], probe["default"]
     assert kept["kept"] and not handed_back["kept"]
     # The first updates map their ~60 MB of buffers in either way; from the fourth on, the kept pages are reused,
     # while glibc's defaults trim them and fault them in again (measured: ~0 against ~7 000 per update).
