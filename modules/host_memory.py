@@ -3,8 +3,9 @@
 One fp32 update of the image network allocates and frees about a dozen 1–24 MB buffers (activations, their
 gradients, the zero-filled input gradient of the first max-pool's backward). glibc serves blocks above its mmap
 threshold (128 KiB at start, raised up to 32 MiB by what is freed) with fresh ``mmap`` s, and trims the top of the
-heap once more than twice that is free, so each update page-faults those megabytes in again. On the 2-core Xeon of
-docs/results.md that was ~30 % of an image update and ~10 % of a map-only one ("Freed memory kept"). Raising
+heap once more than twice that is free, so each update page-faults those megabytes in again (~30 000 faults per
+batch-32 update). On the 2-core Xeon VM of docs/results.md ("Freed memory kept") that cost up to ~25 % of an image
+update and ~10 % of a map-only one when the host made faults expensive, and nothing when it was quiet. Raising
 ``M_MMAP_THRESHOLD`` to its maximum and ``M_TRIM_THRESHOLD`` to 1 GiB keeps the pages mapped between updates:
 the same arithmetic on the same values, bit for bit, with fewer page faults; the cost is that up to the peak of
 one update stays resident after it.
