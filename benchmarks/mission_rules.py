@@ -7,6 +7,7 @@ true grid inside m̂ ∩ T_sa from where the map began).
 
     python benchmarks/mission_rules.py runs/<run>                               # F100: the paper's rule vs 2, 3, 4
     python benchmarks/mission_rules.py runs/<run> --mission F400 --rules none:0,3:0,3:1
+    python benchmarks/mission_rules.py runs/<run> --rules 3:1 --seeds 0,1,2,3,4   # the spread over ε-draws
 
 Steps and SPL are the figures; wall times only mean something on a quiet machine.
 """
@@ -40,17 +41,20 @@ def main() -> None:
     parser.add_argument("--rules", type=parse_rules, default=parse_rules("none:0,2:1,3:1,4:1"),
                         help="comma-separated <loop_limit|none>:<retarget 0|1> pairs")
     parser.add_argument("--max-decision-maps", type=int, default=400)
+    parser.add_argument("--seeds", default="0", help="comma-separated mission seeds (the ε-draws; the route's "
+                        "start and goal are the world's)")
     parser.add_argument("--epsilon", type=float, default=None, help="the mission's ε (default: the run's "
                         "learner.epsilon_mission, the paper's 0.05)")
     args = parser.parse_args()
     spec = mission_spec(args.mission)
-    for loop_limit, retarget in args.rules:
+    seeds = [int(s) for s in args.seeds.split(",")]
+    for (loop_limit, retarget), seed in ((rule, seed) for rule in args.rules for seed in seeds):
         _, agent = load_agent(args.checkpoint)  # afresh: the flight before learned online
         started = time.perf_counter()
-        r = fly(agent, spec, mode=args.mode, seed=0, learn=True, max_decision_maps=args.max_decision_maps,
+        r = fly(agent, spec, mode=args.mode, seed=seed, learn=True, max_decision_maps=args.max_decision_maps,
                 loop_limit=loop_limit, retarget_failed=retarget, epsilon=args.epsilon)
         per_map = " ".join(f"{s}/{'-' if o is None else o}" for s, o in zip(r.steps_per_map, r.optimal_steps_per_map))
-        print(f"{spec.name} loop_limit={loop_limit} retarget_failed={retarget}: "
+        print(f"{spec.name} seed {seed} loop_limit={loop_limit} retarget_failed={retarget}: "
               f"{'success' if r.success else 'failed'}, {r.decision_maps} maps, {r.steps} steps, SPL {r.spl:.3f}, "
               f"wall {time.perf_counter() - started:.0f} s\n  steps/optimum per map: {per_map}", flush=True)
 
