@@ -43,6 +43,7 @@ def main() -> None:
     parser.add_argument("--max-decision-maps", type=int, default=400)
     parser.add_argument("--seeds", default="0", help="comma-separated mission seeds (the ε-draws; the route's "
                         "start and goal are the world's)")
+    parser.add_argument("--no-learn", action="store_true", help="fly without learning online (the paper learns)")
     parser.add_argument("--epsilon", type=float, default=None, help="the mission's ε (default: the run's "
                         "learner.epsilon_mission, the paper's 0.05)")
     args = parser.parse_args()
@@ -51,8 +52,9 @@ def main() -> None:
     for (loop_limit, retarget), seed in ((rule, seed) for rule in args.rules for seed in seeds):
         _, agent = load_agent(args.checkpoint)  # afresh: the flight before learned online
         started = time.perf_counter()
-        r = fly(agent, spec, mode=args.mode, seed=seed, learn=True, max_decision_maps=args.max_decision_maps,
-                loop_limit=loop_limit, retarget_failed=retarget, epsilon=args.epsilon)
+        r = fly(agent, spec, mode=args.mode, seed=seed, learn=not args.no_learn,
+                max_decision_maps=args.max_decision_maps, loop_limit=loop_limit, retarget_failed=retarget,
+                epsilon=args.epsilon)
         per_map = " ".join(f"{s}/{'-' if o is None else o}" for s, o in zip(r.steps_per_map, r.optimal_steps_per_map))
         print(f"{spec.name} seed {seed} loop_limit={loop_limit} retarget_failed={retarget}: "
               f"{'success' if r.success else 'failed'}, {r.decision_maps} maps, {r.steps} steps, SPL {r.spl:.3f}, "
