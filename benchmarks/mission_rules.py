@@ -8,6 +8,7 @@ true grid inside m̂ ∩ T_sa from where the map began).
     python benchmarks/mission_rules.py runs/<run>                               # F100: the paper's rule vs 2, 3, 4
     python benchmarks/mission_rules.py runs/<run> --mission F400 --rules none:0,3:0,3:1
     python benchmarks/mission_rules.py runs/<run> --rules 3:1 --seeds 0,1,2,3,4   # the spread over ε-draws
+    python benchmarks/mission_rules.py runs/<run> --rules 3:1 --route-memory mission  # m̂ drawing the whole route
 
 Steps and SPL are the figures; wall times only mean something on a quiet machine.
 """
@@ -46,6 +47,8 @@ def main() -> None:
     parser.add_argument("--no-learn", action="store_true", help="fly without learning online (the paper learns)")
     parser.add_argument("--epsilon", type=float, default=None, help="the mission's ε (default: the run's "
                         "learner.epsilon_mission, the paper's 0.05)")
+    parser.add_argument("--route-memory", default=None, choices=["decision_map", "mission"],
+                        help="the route m̂ shows (default: the run's env.route_memory)")
     args = parser.parse_args()
     spec = mission_spec(args.mission)
     seeds = [int(s) for s in args.seeds.split(",")]
@@ -54,7 +57,7 @@ def main() -> None:
         started = time.perf_counter()
         r = fly(agent, spec, mode=args.mode, seed=seed, learn=not args.no_learn,
                 max_decision_maps=args.max_decision_maps, loop_limit=loop_limit, retarget_failed=retarget,
-                epsilon=args.epsilon)
+                epsilon=args.epsilon, route_memory=args.route_memory)
         per_map = " ".join(f"{s}/{'-' if o is None else o}" for s, o in zip(r.steps_per_map, r.optimal_steps_per_map))
         print(f"{spec.name} seed {seed} loop_limit={loop_limit} retarget_failed={retarget}: "
               f"{'success' if r.success else 'failed'}, {r.decision_maps} maps, {r.steps} steps, SPL {r.spl:.3f}, "

@@ -8,7 +8,7 @@ from numbers import Integral
 
 from envs.checks import check_int, check_number
 from envs.multirotor import MultirotorConfig
-from envs.navigation import RewardTable
+from envs.navigation import ROUTE_MEMORIES, RewardTable
 from envs.worlds import DOMAINS
 
 MODES = ("computer_vision", "multirotor")  # teleports vs quadrotor physics (envs/modes.py)
@@ -37,6 +37,8 @@ class EnvConfig:
     loop_limit: int | None = None  # a decision map also fails once the UAV enters one of its cells more than this many
     # times (a loop); None: only max_steps ends it (the paper). Missions set 3 (pipeline.evaluation.mission)
     retarget_failed: bool = False  # failed maps' T_cells are not chosen again until a map succeeds (paper: False)
+    route_memory: str = "decision_map"  # the route m̂ shows and revisits count: this decision map's, or the whole
+    # mission's ("mission", the earlier literal reading); the same in training from random starts (envs.navigation)
     render: bool = True  # False: grid-only, no pybullet; pixels are a constant black frame (a map-only ablation)
     width: int = 84  # native camera width (px)
     height: int = 84  # native camera height (px)
@@ -50,6 +52,8 @@ class EnvConfig:
     def __post_init__(self) -> None:
         if self.domain not in DOMAINS:
             raise ValueError(f"domain must be one of {', '.join(DOMAINS)}; got {self.domain!r}")
+        if self.route_memory not in ROUTE_MEMORIES:
+            raise ValueError(f"route_memory must be one of {', '.join(ROUTE_MEMORIES)}; got {self.route_memory!r}")
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
         check_int("seed", self.seed)

@@ -110,7 +110,7 @@ class NavigationCore:
         return Navigator(tuple(start), tuple(goal), self.probe, cfg.rewards, cfg.max_steps, area,
                          free=~self.blocked if cfg.reachable_target else None,
                          sense_neighbours=cfg.sense_neighbours, loop_limit=cfg.loop_limit,
-                         retarget_failed=cfg.retarget_failed)
+                         retarget_failed=cfg.retarget_failed, route_memory=cfg.route_memory)
 
     def _new_mission(self) -> None:
         cfg, size = self.config, self.world.size

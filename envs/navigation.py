@@ -16,9 +16,16 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
   cells *reachable* from the UAV through free cells of m̂ ∩ T_sa, so every decision map can be solved; without
   it (the paper's literal rule) about a quarter of the forest's T_cells cannot be reached or are obstacles
   (docs/results.md). The agent still learns of obstacles only through the probe.
-  Reaching T_cell ends the decision-map episode; the next m̂ is generated around the new position. M (known
-  obstacles P_o and the route P_r) persists across decision maps for the whole mission; how often each cell was
-  entered (the visit plane's input) is counted per decision map.
+  Reaching T_cell ends the decision-map episode; the next m̂ is generated around the new position. M's known
+  obstacles P_o persist across decision maps for the whole mission; how often each cell was entered (the visit
+  plane's input) is counted per decision map.
+- The route P_r (`route_memory`): "m̂ records the UAV navigation within the local environment, while [M] is the
+  representation of this navigation within the search area". With `decision_map` (canopy's default) m̂ shows,
+  and the revisit penalty counts, the route flown since this m̂ was generated; with `mission` (the earlier,
+  literal reading) every cell flown since the mission began. The two differ only when decision maps chain (a
+  mission): a training episode from a random start is one decision map either way, so with `mission` a mission
+  shows the policy states it never trained on, e.g. the whole way it came drawn as route cells with no visits,
+  and the way out of a dead end priced as revisits (docs/results.md, "The route a decision map shows").
 - Sensing: with `sense_neighbours` the probe is asked about the four neighbours of each cell the UAV arrives
   at, and the blocked ones are recorded in M ("observed obstacles are initially recorded in m̂"; "any object
   detected within a distance of less than 1 m"); without it only a cell the UAV bumps into is recorded.
@@ -87,6 +94,8 @@ class Outcome(IntEnum):
     INVALID = 4
     REACHED = 5
 
+
+ROUTE_MEMORIES = ("decision_map", "mission")  # what P_r in m̂ covers (see the module docstring)
 
 # Cell codes of m̂ as grey levels (the paper's Fig. map_m: black obstacles, dark grey the UAV, medium grey the
 # route, light grey T_cell), then scaled to [-1, 1] by v / 127.5 - 1.
@@ -160,7 +169,7 @@ class Navigator:
     def __init__(self, start: tuple[int, int], goal: tuple[int, int], probe: Callable[[np.ndarray], bool],
                  rewards: RewardTable | None = None, max_steps: int = 100, area: SearchArea | None = None, *,
                  free: np.ndarray | None = None, sense_neighbours: bool = False, loop_limit: int | None = None,
-                 retarget_failed: bool = False) -> None:
+                 retarget_failed: bool = False, route_memory: str = "mission") -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be a positive int; got {max_steps!r}")
         if loop_limit is not None and loop_limit < 1:
@@ -178,8 +187,11 @@ class Navigator:
         self.sense_neighbours = bool(sense_neighbours)
         self.loop_limit = loop_limit
         self.retarget_failed = bool(retarget_failed)
+        if route_memory not in ROUTE_MEMORIES:
+            raise ValueError(f"route_memory must be one of {', '.join(ROUTE_MEMORIES)}; got {route_memory!r}")
+        self.route_memory = route_memory
         self.failed_targets: set[tuple[int, int]] = set()  # T_cells failed at since the last success (retarget)
-        # Global map M over T_sa: known obstacles P_o, the route P_r and visits per route cell.
+        # Global map M over T_sa: known obstacles P_o, the route P_r (see route_memory) and visits per route cell.
         self.obstacles = np.zeros(self.area.shape, dtype=bool)
         self.route = np.zeros(self.area.shape, dtype=bool)
         self.visits = np.zeros(self.area.shape, dtype=np.int64)
@@ -229,6 +241,9 @@ class Navigator:
         # saturate them into states a decision-map episode in training never shows.
         self.visits[:] = 0
         self.visits[self._index(self.position)] = 1
+        if self.route_memory == "decision_map":  # m̂'s route starts afresh where this map begins
+            self.route[:] = False
+            self.route[self._index(self.position)] = True
         self.decision_maps += 1
         self._choose_target()
 

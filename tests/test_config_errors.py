@@ -57,6 +57,7 @@ def compose_config(name: str, *overrides: str):
     ("evaluation.loop_limit=0", "evaluation.loop_limit must be null or an int >= 1; got 0"),
     ("evaluation.retarget_failed=2", "evaluation.retarget_failed must be true or false; got 2"),
     ("env.loop_limit=0", "env.loop_limit must be null or an int >= 1; got 0"),
+    ("env.route_memory=global", "env.route_memory must be one of decision_map, mission; got 'global'"),
     ("run.progress=3", "run.progress must be true or false; got 3"),
     ("+run.name=x", "unknown run option(s) name; allowed:"),
     ("logger.mode=live", "logger.mode must be one of offline, online; got 'live'"),
@@ -147,6 +148,7 @@ def test_good_overrides_and_hydra_flags_pass_the_command_line_check():
     (["checkpoint=r", "loop_limit=0"], "loop_limit must be null or an int >= 1; got 0"),
     (["checkpoint=r", "retarget_failed=maybe"], "retarget_failed must be true or false; got 'maybe'"),
     (["checkpoint=r", "learn=sometimes"], "learn must be true or false; got 'sometimes'"),
+    (["checkpoint=r", "route_memory=global"], "route_memory must be null or one of decision_map, mission; got 'global'"),
     (["checkpoint=r", "mission=F999"], "mission must be one of"),
     (["checkpoint=r", "+speed=3"], "unknown option(s) speed; allowed:"),
 ])

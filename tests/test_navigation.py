@@ -217,6 +217,40 @@ def test_visit_counts_restart_with_each_decision_map_while_the_route_persists():
     assert nav.is_route(np.array([2, 2])) and nav.is_route(np.array([3, 2]))  # M keeps the route
 
 
+def test_route_memory_decision_map_shows_only_the_route_flown_since_this_map_began():
+    def flown(route_memory):  # (2, 2) -> (3, 2) -> (4, 2) in the first map, then a new m̂ around (4, 2)
+        nav = Navigator((2, 2), (12, 12), probe=lambda c: False, route_memory=route_memory)
+        nav.step(F)
+        nav.step(F)
+        nav.new_decision_map()
+        return nav
+
+    def move_to(nav, cell):  # the action that leads from the UAV's cell to the neighbour `cell` in m̂'s frame
+        return next(a for a in Action if (nav.position + nav.move_vector(a) == cell).all())
+
+    behind, here = np.array([3, 2]), np.array([4, 2])
+    mission, local = flown("mission"), flown("decision_map")
+    assert mission.position.tolist() == local.position.tolist() == [4, 2] and local.in_window(behind)
+    # The whole mission's route (the earlier reading): medium grey, and flying back into it is a revisit (-0.25).
+    assert mission.decision_map()[mission.map_index(behind)] == MAP_CODE["route"]
+    back = mission.step(move_to(mission, behind))
+    assert back.outcome is Outcome.REVISIT and back.reward == pytest.approx(-0.25)
+    # This map's route only: the cell behind reads available, as in a training episode of one map, and costs -0.04.
+    assert local.decision_map()[local.map_index(behind)] == MAP_CODE["available"]
+    back = local.step(move_to(local, behind))
+    assert back.outcome is Outcome.VALID and back.reward == pytest.approx(-0.04)
+    # A cell flown in this map is route under both: returning to where the map began is a revisit.
+    assert local.step(move_to(local, here)).outcome is Outcome.REVISIT
+    assert local.is_route(here) and local.is_route(behind)
+
+
+def test_route_memory_is_checked():
+    with pytest.raises(ValueError, match="route_memory must be one of decision_map, mission; got 'global'"):
+        EnvConfig(route_memory="global")
+    with pytest.raises(ValueError, match="route_memory must be one of decision_map, mission; got 'map'"):
+        Navigator((2, 2), (12, 12), probe=lambda c: False, route_memory="map")
+
+
 # --- a mission's rules for a failed decision map: the loop limit and retargeting -------------------------------
 def test_a_two_cell_loop_ends_the_decision_map_once_a_cell_is_entered_past_the_loop_limit():
     blocked = set()

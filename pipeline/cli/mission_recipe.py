@@ -10,6 +10,7 @@ from omegaconf import DictConfig
 
 from envs.checks import check_int
 from envs.config import MODES
+from envs.navigation import ROUTE_MEMORIES
 from pipeline.evaluation.mission import MissionReport, MissionSpec, mission_spec
 from pipeline.evaluation.protocol import fly, write_report
 from pipeline.training.agent import Agent, load_agent
@@ -18,7 +19,7 @@ from pipeline.training.run_dir import RunDirectory
 
 MISSION_KEYS = {"checkpoint": str, "mission": str, "mode": str, "seed": int, "learn": bool, "correction": bool,
                 "max_decision_maps": int, "max_steps": int | None, "loop_limit": int | None,
-                "retarget_failed": bool, "video": bool, "out": str | None,
+                "retarget_failed": bool, "route_memory": str | None, "video": bool, "out": str | None,
                 "progress": bool}  # recipes/config/mission.yaml
 
 
@@ -30,6 +31,8 @@ def check_mission_config(cfg: DictConfig) -> None:
     check_int("max_decision_maps", cfg.max_decision_maps, 1)
     check_int("max_steps", cfg.max_steps, 1, nullable=True)
     check_int("loop_limit", cfg.loop_limit, 1, nullable=True)
+    if cfg.route_memory is not None and cfg.route_memory not in ROUTE_MEMORIES:
+        raise ValueError(f"route_memory must be null or one of {', '.join(ROUTE_MEMORIES)}; got {cfg.route_memory!r}")
     mission_spec(str(cfg.mission))
 
 
@@ -62,7 +65,8 @@ def fly_mission(cfg: DictConfig, job: MissionJob) -> MissionReport:
         report = fly(agent, spec, mode=str(cfg.mode), seed=int(cfg.seed), learn=bool(cfg.learn),
                      correction=bool(cfg.correction), max_decision_maps=int(cfg.max_decision_maps),
                      max_steps=cfg.max_steps, loop_limit=cfg.loop_limit,
-                     retarget_failed=bool(cfg.retarget_failed), frames=frames, progress=bool(cfg.progress))
+                     retarget_failed=bool(cfg.retarget_failed), route_memory=cfg.route_memory, frames=frames,
+                     progress=bool(cfg.progress))
         write_report(report, spec, agent, out, frames)
     except BaseException:
         job.directory.release()

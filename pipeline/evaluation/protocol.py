@@ -33,14 +33,17 @@ from pipeline.training.agent import Agent
 def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
         correction: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
         loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = RETARGET_FAILED, epsilon: float | None = None,
-        frames: list | None = None, progress: bool = False) -> MissionReport:
+        route_memory: str | None = None, frames: list | None = None, progress: bool = False) -> MissionReport:
     """One mission of `spec` with `agent`, which keeps learning when `learn` (its learner and replay change).
 
     `max_steps`, `loop_limit` and `retarget_failed` end and follow a failed decision map (see `run_mission`);
-    `epsilon` overrides the agent's `learner.epsilon_mission` (the paper's 0.05)."""
+    `epsilon` overrides the agent's `learner.epsilon_mission` (the paper's 0.05), `route_memory` its
+    `env.route_memory` (which route m̂ shows: envs.navigation); None keeps the run's."""
     changes = {"mode": mode, "domain": spec.domain}
     if max_steps is not None:
         changes["max_steps"] = int(max_steps)
+    if route_memory is not None:
+        changes["route_memory"] = str(route_memory)
     factory = agent.env_factory.with_env(weather=spec.weather, **changes)
     epsilon = agent.learner_cfg.epsilon_mission if epsilon is None else float(epsilon)
     policy = make_policy(agent.q_net, epsilon=epsilon, correction=correction,

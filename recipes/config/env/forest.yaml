@@ -11,6 +11,7 @@ reachable_target: true      # T_cell among cells reachable through free ones (fa
 sense_neighbours: true      # blocked neighbour cells recorded in M on arrival (false: only cells bumped into)
 loop_limit: null             # training: only max_steps ends a decision map (missions set their own rules)
 retarget_failed: false      # training: each decision map is a fresh mission, so there is nothing to retarget
+route_memory: decision_map   # the route m̂ shows (and revisits count): this decision map's | mission (the whole way)
 render: true                # false: grid-only, no pybullet (a constant black frame; pair with algo.image_branch=false)
 width: 84
 height: 84

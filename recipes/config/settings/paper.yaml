@@ -11,6 +11,7 @@ algo:
 env:
   reachable_target: false
   sense_neighbours: false
+  route_memory: mission      # m̂ shows every cell flown since the mission began (the earlier literal reading)
 train:
   min_frames: 0              # stop at the first 50 in a row
 evaluation:
