@@ -22,16 +22,16 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
-from modules.q_network import MAP_CODES, MAP_SIZE, NUM_ACTIONS
+from modules.q_network import CODE_TOLERANCE, MAP_CODES, MAP_SIZE, NUM_ACTIONS
 
-OBSTACLE, OUTSIDE, CURRENT, ROUTE, TARGET, AVAILABLE = MAP_CODES
+OBSTACLE, OUTSIDE, CURRENT, ROUTE, TARGET = MAP_CODES[:5]  # the sixth, available, is what the rest is
 # (row, column) step of each action in m̂: row 0 is the farthest ahead, column 0 the farthest left.
 ACTION_STEPS = ((-1, 0), (1, 0), (0, -1), (0, 1))
 UNREACHABLE = MAP_SIZE * MAP_SIZE
 
 
 def _is(decision_map: np.ndarray, code: float) -> np.ndarray:
-    return np.abs(decision_map - code) < 0.1  # codes lie >= 0.3 apart
+    return np.abs(decision_map - code) < CODE_TOLERANCE
 
 
 def distances_to_target(decision_map: np.ndarray) -> np.ndarray:

@@ -92,6 +92,9 @@ MAP_CODES = tuple(v / 127.5 - 1.0 for v in (0, 40, 90, 150, 200, 255))
 Fig. map_m scaled to [-1, 1]); the env writes them (``envs.navigation.MAP_CODE``, checked equal in the tests;
 modules do not import envs)."""
 
+CODE_TOLERANCE = 0.1
+"""A value is a cell of kind k when it lies within this of ``MAP_CODES[k]`` (the codes lie >= 0.3 apart)."""
+
 VISIT_CAP = 8
 """Visit counts are clipped here and scaled to [0, 1] for the visit plane."""
 
@@ -144,8 +147,7 @@ class MapPlanes(nn.Module):
         self.planes = len(MAP_CODES) + int(visit_plane)
 
     def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None) -> torch.Tensor:
-        # Codes lie >= 0.3 apart (MAP_CODES), so a tolerance of 0.1 separates them.
-        planes = ((decision_map.unsqueeze(1) - self.codes).abs() < 0.1).to(decision_map.dtype)
+        planes = ((decision_map.unsqueeze(1) - self.codes).abs() < CODE_TOLERANCE).to(decision_map.dtype)
         if self.visit_plane:
             planes = torch.cat([planes, (visits.clamp(0, VISIT_CAP) / VISIT_CAP).unsqueeze(1)], dim=1)
         return planes
