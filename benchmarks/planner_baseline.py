@@ -12,9 +12,11 @@ with:
 
     python benchmarks/planner_baseline.py
     python benchmarks/planner_baseline.py --missions F100 --mode computer_vision env.seed=1
+    python benchmarks/planner_baseline.py --episodes 0 --missions F100 --epsilon 0.05 --seeds 0,1,2,3,4
 
 Trailing arguments are overrides of recipes/config/eddqn_forest.yaml (the env the planner runs in). Steps and
-SPL are the figures: the planner has no randomness, so a run repeats move for move.
+SPL are the figures: the planner alone has no randomness, so a run repeats move for move; `--epsilon` adds the
+missions' random valid moves (drawn from torch's generator, seeded per mission seed).
 """
 
 from __future__ import annotations
@@ -24,7 +26,13 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
+import torch
+from tensordict.nn import TensorDictSequential
+from torchrl.data import Categorical
+
+from modules.exploration import ValidEGreedyModule
 from modules.free_space_planner import FreeSpacePlanner
+from modules.q_network import NUM_ACTIONS
 from pipeline.evaluation.greedy import evaluate_greedy
 from pipeline.evaluation.mission import mission_spec, run_mission
 from pipeline.training.agent import agent_config, env_factory
@@ -41,6 +49,9 @@ def main() -> None:
     parser.add_argument("--loop-limit", type=int, default=3, help="the missions' loop cut (0: none, the paper's)")
     parser.add_argument("--no-retarget", action="store_true", help="the paper's rule: a failed T_cell comes back")
     parser.add_argument("--max-decision-maps", type=int, default=400)
+    parser.add_argument("--epsilon", type=float, default=0.0, help="missions only: a random valid move with this "
+                        "probability (the trained models fly with the paper's 0.05); 0: the planner alone")
+    parser.add_argument("--seeds", default="0", help="comma-separated mission seeds (the ε-draws)")
     parser.add_argument("overrides", nargs="*", help="config overrides, e.g. env.seed=1")
     args = parser.parse_args()
     with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
@@ -53,15 +64,21 @@ def main() -> None:
         print(f"greedy evaluation, forest seed {e.world_seed}, {e.episodes} maps: success {e.success_rate:.1%}, "
               f"steps {e.steps_mean:.2f} / optimum {e.optimal_steps_mean:.2f}, path ratio {e.path_ratio:.3f}",
               flush=True)
-    for name in filter(None, args.missions.split(",")):
+    # The models' missions draw ε among the valid moves (modules.make_policy); the same module on the planner.
+    policy = planner if args.epsilon == 0 else TensorDictSequential(
+        planner, ValidEGreedyModule(Categorical(NUM_ACTIONS), args.epsilon)).eval()
+    seeds = [int(s) for s in args.seeds.split(",")]
+    for name, seed in ((name, seed) for name in filter(None, args.missions.split(",")) for seed in seeds):
         spec = mission_spec(name)
         mission_env = factory.with_env(mode=args.mode, domain=spec.domain, weather=spec.weather)
-        r = run_mission(mission_env, planner, distance=spec.distance, max_decision_maps=args.max_decision_maps,
-                        loop_limit=args.loop_limit or None, retarget_failed=not args.no_retarget)
+        torch.manual_seed(seed)  # the ε-draws, as pipeline.evaluation.protocol.fly seeds them
+        r = run_mission(mission_env, policy, distance=spec.distance, max_decision_maps=args.max_decision_maps,
+                        seed=seed, loop_limit=args.loop_limit or None, retarget_failed=not args.no_retarget)
         optima = [o for o in r.optimal_steps_per_map if o is not None]
         ceiling = r.shortest_path / sum(optima) if optima and len(optima) == len(r.steps_per_map) else None
         per_map = " ".join(f"{s}/{'-' if o is None else o}" for s, o in zip(r.steps_per_map, r.optimal_steps_per_map))
-        print(f"{spec.name} ({args.mode}): {'success' if r.success else 'failed'}, {r.decision_maps} maps, "
+        print(f"{spec.name} ({args.mode}, seed {seed}, ε {args.epsilon:g}): {'success' if r.success else 'failed'}, "
+              f"{r.decision_maps} maps, "
               f"{r.steps} steps, shortest path {r.shortest_path:.0f}, SPL {r.spl:.3f}; Σ per-map optima "
               f"{sum(optima)}" + ("" if ceiling is None else f" (SPL of taking each optimum {min(ceiling, 1):.3f})")
               + f"\n  steps/optimum per map: {per_map}", flush=True)
