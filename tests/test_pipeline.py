@@ -208,6 +208,7 @@ def test_settings_paper_is_learner_config_paper():
         cfg = compose("eddqn_forest", overrides=["settings=paper"])
     assert learner_config(cfg) == LearnerConfig.paper()
     assert cfg.setting == "paper" and cfg.algo.map_branch == "dense" and cfg.env.reachable_target is False
+    assert cfg.env.route_memory == "mission"  # m̂ draws the whole way flown (the earlier literal reading)
 
 
 def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():
