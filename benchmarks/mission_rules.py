@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import time
 
+from envs.navigation import ROUTE_MEMORIES
 from pipeline.evaluation.mission import mission_spec
 from pipeline.evaluation.protocol import fly
 from pipeline.training.agent import load_agent
@@ -47,7 +48,7 @@ def main() -> None:
     parser.add_argument("--no-learn", action="store_true", help="fly without learning online (the paper learns)")
     parser.add_argument("--epsilon", type=float, default=None, help="the mission's ε (default: the run's "
                         "learner.epsilon_mission, the paper's 0.05)")
-    parser.add_argument("--route-memory", default=None, choices=["decision_map", "mission"],
+    parser.add_argument("--route-memory", default=None, choices=ROUTE_MEMORIES,
                         help="the route m̂ shows (default: the run's env.route_memory)")
     args = parser.parse_args()
     spec = mission_spec(args.mission)
