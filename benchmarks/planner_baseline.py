@@ -24,9 +24,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-
 import torch
+from hydra import compose, initialize_config_dir
 from tensordict.nn import TensorDictSequential
 from torchrl.data import Categorical
 
