@@ -148,7 +148,8 @@ def test_good_overrides_and_hydra_flags_pass_the_command_line_check():
     (["checkpoint=r", "loop_limit=0"], "loop_limit must be null or an int >= 1; got 0"),
     (["checkpoint=r", "retarget_failed=maybe"], "retarget_failed must be true or false; got 'maybe'"),
     (["checkpoint=r", "learn=sometimes"], "learn must be true or false; got 'sometimes'"),
-    (["checkpoint=r", "route_memory=global"], "route_memory must be null or one of decision_map, mission; got 'global'"),
+    (["checkpoint=r", "route_memory=global"],
+     "route_memory must be null or one of decision_map, mission; got 'global'"),
     (["checkpoint=r", "mission=F999"], "mission must be one of"),
     (["checkpoint=r", "+speed=3"], "unknown option(s) speed; allowed:"),
 ])
