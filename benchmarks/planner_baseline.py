@@ -13,6 +13,7 @@ with:
     python benchmarks/planner_baseline.py
     python benchmarks/planner_baseline.py --missions F100 --mode computer_vision env.seed=1
     python benchmarks/planner_baseline.py --episodes 0 --missions F100 --epsilon 0.05 --seeds 0,1,2,3,4
+    python benchmarks/planner_baseline.py --missions "" --near-goal-starts 1   # a mission's last maps (ĝ in m̂)
 
 Trailing arguments are overrides of recipes/config/eddqn_forest.yaml (the env the planner runs in). Steps and
 SPL are the figures: the planner alone has no randomness, so a run repeats move for move; `--epsilon` adds the
@@ -43,6 +44,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=200, help="decision maps of the greedy evaluation")
     parser.add_argument("--world-seed", type=int, default=1000, help="the evaluation's unseen forest")
+    parser.add_argument("--near-goal-starts", type=float, default=0.0, help="the evaluation's fraction of maps "
+                        "that start within 4 cells of ĝ (1.0: a mission's last maps only)")
     parser.add_argument("--missions", default="F100,F400", help="comma-separated missions ('' for none)")
     parser.add_argument("--mode", default="multirotor", choices=["multirotor", "computer_vision"])
     parser.add_argument("--loop-limit", type=int, default=3, help="the missions' loop cut (0: none, the paper's)")
@@ -59,7 +62,8 @@ def main() -> None:
     planner = FreeSpacePlanner()
 
     if args.episodes:
-        e = evaluate_greedy(factory, None, world_seed=args.world_seed, episodes=args.episodes, policy=planner)
+        e = evaluate_greedy(factory, None, world_seed=args.world_seed, episodes=args.episodes, policy=planner,
+                            near_goal_starts=args.near_goal_starts)
         print(f"greedy evaluation, forest seed {e.world_seed}, {e.episodes} maps: success {e.success_rate:.1%}, "
               f"steps {e.steps_mean:.2f} / optimum {e.optimal_steps_mean:.2f}, path ratio {e.path_ratio:.3f}",
               flush=True)

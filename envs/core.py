@@ -21,11 +21,15 @@ from scipy import ndimage
 
 from envs.config import EnvConfig
 from envs.modes import make_mover
-from envs.navigation import Navigator, Outcome, SearchArea
+from envs.navigation import AHEAD, LEFT_SPAN, Navigator, Outcome, SearchArea
 from envs.sim import Camera
 from envs.worlds import World, make_world
 
 STEP_SECONDS = 1.0  # world-clock time of one computer-vision step (a 1 m move): animals walk, rotors turn
+
+# A start at most this many cells from ĝ on both axes has ĝ in its first m̂: the heading points at ĝ, so ĝ lies
+# ahead (m̂ reaches AHEAD cells) and to one side (m̂ reaches LEFT_SPAN cells left, one more to the right).
+NEAR_GOAL_CELLS = min(AHEAD, LEFT_SPAN)
 
 
 @dataclass(frozen=True)
@@ -131,6 +135,11 @@ class NavigationCore:
             inner = self._free[area.x0:area.x1 + 1, area.y0:area.y1 + 1]
             ix, iy = np.nonzero(inner)
             goal = self._nearest_free(corner, area)
+            if cfg.near_goal_starts and self.rng.random() < cfg.near_goal_starts:  # no draw at 0: same missions
+                near = ((np.abs(ix + area.x0 - goal[0]) <= NEAR_GOAL_CELLS)
+                        & (np.abs(iy + area.y0 - goal[1]) <= NEAR_GOAL_CELLS))
+                if near.sum() > 1:  # some free cell besides ĝ itself
+                    ix, iy = ix[near], iy[near]
             for _ in range(100):  # a start from which some T_cell can be reached (almost every free cell)
                 k = int(self.rng.integers(len(ix)))
                 start = np.array([ix[k] + area.x0, iy[k] + area.y0], dtype=np.int64)

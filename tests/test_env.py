@@ -196,6 +196,34 @@ def test_random_starts_can_chain_decision_maps_into_one_mission():
         EnvConfig(maps_per_mission=0)
 
 
+def test_near_goal_starts_put_the_goal_in_the_first_decision_map():
+    from envs import NavigationCore
+    from envs.config import EnvConfig
+
+    def starts(**changes):
+        core = NavigationCore(EnvConfig(render=False, seed=1, **changes))
+        out = []
+        for _ in range(200):
+            core.reset()
+            nav = core.navigator
+            out.append((tuple(nav.start), tuple(nav.goal), tuple(nav.target)))
+        return out
+
+    def near(s, g):  # within 4 cells of ĝ on both axes
+        return max(abs(s[0] - g[0]), abs(s[1] - g[1])) <= 4
+
+    uniform, every, quarter = starts(), starts(near_goal_starts=1.0), starts(near_goal_starts=0.25)
+    assert sum(near(s, g) for s, g, _ in uniform) <= 6  # 1 of 200 here: ~0.5 % of a 71 x 71 square
+    # Every start near ĝ, and ĝ the first T_cell (the 10 x 10 m̂ holds it, and with reachable_target it is reachable
+    # or another cell is chosen: in a forest almost always ĝ).
+    assert all(near(s, g) and s != g for s, g, _ in every)
+    assert sum(t == g for _, g, t in every) >= 180  # 190 of 200 here
+    assert 30 <= sum(near(s, g) for s, g, _ in quarter) <= 70  # 46 here, 50 expected
+    assert starts(near_goal_starts=0.0) == uniform  # 0 draws nothing: the same missions as before the option
+    with pytest.raises(ValueError, match=r"near_goal_starts must be a number in \[0, 1\]; got 1.5"):
+        EnvConfig(near_goal_starts=1.5)
+
+
 def test_a_mission_that_loops_on_a_decision_map_fails_it_and_aims_elsewhere_next():
     from envs import NavigationCore
     from envs.config import EnvConfig

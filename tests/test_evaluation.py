@@ -44,3 +44,16 @@ def test_paper_rule_counts_unreachable_targets_and_bad_episode_counts_fail():
     assert report.unreachable > 0
     with pytest.raises(ValueError, match="evaluation.episodes must be an int >= 1; got 0"):
         evaluate_greedy(factory, HEURISTIC, world_seed=5, episodes=0)
+
+
+def test_evaluation_starts_are_uniform_unless_asked_for_a_missions_last_maps():
+    # A training env with near-goal starts is still evaluated from uniform starts (comparable across settings);
+    # near_goal_starts=1 evaluates maps that start within 4 cells of ĝ, so every optimum is at most 8 steps.
+    plain = dict(SMALL, domain="plain")
+    uniform = evaluate_greedy(EnvFactory(EnvConfig(**plain)), HEURISTIC, world_seed=5, episodes=40)
+    trained_near = evaluate_greedy(EnvFactory(EnvConfig(**plain, near_goal_starts=0.5)), HEURISTIC, world_seed=5,
+                                   episodes=40)
+    last_maps = evaluate_greedy(EnvFactory(EnvConfig(**plain)), HEURISTIC, world_seed=5, episodes=40,
+                                near_goal_starts=1.0)
+    assert trained_near == uniform
+    assert last_maps.optimal_steps_mean <= 8 < uniform.optimal_steps_mean

@@ -41,11 +41,15 @@ class Evaluation:
 
 def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase | None, *, world_seed: int,
                     episodes: int = 200, seed: int = 0, greedy_masked: bool = True,
-                    progress: bool = False, policy: TensorDictModuleBase | None = None) -> Evaluation:
+                    progress: bool = False, policy: TensorDictModuleBase | None = None,
+                    near_goal_starts: float = 0.0) -> Evaluation:
     """Run `episodes` decision maps of world `world_seed` with the greedy policy of `q_network` (no correction), or
-    with `policy` in its place (e.g. :class:`modules.free_space_planner.FreeSpacePlanner`, a baseline)."""
+    with `policy` in its place (e.g. :class:`modules.free_space_planner.FreeSpacePlanner`, a baseline).
+
+    Starts are uniform whatever the training env's `near_goal_starts`, so that evaluations compare across
+    training settings; `near_goal_starts=1.0` evaluates a mission's last decision maps instead (ĝ in m̂)."""
     check_int("evaluation.episodes", episodes, 1)
-    env = env_factory.with_env(seed=int(world_seed), random_start=True)()
+    env = env_factory.with_env(seed=int(world_seed), random_start=True, near_goal_starts=float(near_goal_starts))()
     env.set_seed(seed)
     forest = env.base_env
     if policy is None:
