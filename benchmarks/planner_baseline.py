@@ -46,6 +46,8 @@ def main() -> None:
     parser.add_argument("--world-seed", type=int, default=1000, help="the evaluation's unseen forest")
     parser.add_argument("--near-goal-starts", type=float, default=0.0, help="the evaluation's fraction of maps "
                         "that start within 4 cells of ĝ (1.0: a mission's last maps only)")
+    parser.add_argument("--min-detour", type=int, default=0, help="the evaluation's maps: optimum >= Manhattan + "
+                        "this (0: all maps)")
     parser.add_argument("--missions", default="F100,F400", help="comma-separated missions ('' for none)")
     parser.add_argument("--mode", default="multirotor", choices=["multirotor", "computer_vision"])
     parser.add_argument("--loop-limit", type=int, default=3, help="the missions' loop cut (0: none, the paper's)")
@@ -63,7 +65,7 @@ def main() -> None:
 
     if args.episodes:
         e = evaluate_greedy(factory, None, world_seed=args.world_seed, episodes=args.episodes, policy=planner,
-                            near_goal_starts=args.near_goal_starts)
+                            near_goal_starts=args.near_goal_starts, min_detour=args.min_detour)
         print(f"greedy evaluation, forest seed {e.world_seed}, {e.episodes} maps: success {e.success_rate:.1%}, "
               f"steps {e.steps_mean:.2f} / optimum {e.optimal_steps_mean:.2f}, path ratio {e.path_ratio:.3f}",
               flush=True)

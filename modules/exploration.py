@@ -7,6 +7,10 @@ P_a ∪ P_r) and otherwise takes ``argmax_a q(s_t, m̂_t, a; θ)``. Eq. (epsilon
 The paper keeps ε = 0.1 from the first step; by default training anneals it from 1.0 over the first frames
 (TorchRL's ``EGreedyModule`` schedule), because a fresh network's greedy moves fill the replay with the same
 few loops (docs/results.md).
+
+``epsilon_revisit`` (off by default, a departure from the paper) raises ε in the steps that follow a revisit
+(the last move entered a route cell of this m̂ again): a greedy policy that rocks between two cells of a dead
+end then tries the other ways out more often in training, so that the replay holds what follows them.
 """
 
 from __future__ import annotations
@@ -47,10 +51,15 @@ class ValidEGreedyModule(EGreedyModule):
         explored_key: NestedKey = "explored",
         epsilon_start: float | None = None,
         anneal_frames: int = 0,
+        epsilon_revisit: float | None = None,
+        outcome_key: NestedKey = "outcome",
+        revisit_code: int = 2,
     ) -> None:
         start = epsilon if epsilon_start is None or anneal_frames == 0 else epsilon_start
         if start < epsilon:
             raise ValueError(f"epsilon_start ({start}) must be >= epsilon ({epsilon}): ε only decreases")
+        if epsilon_revisit is not None and not epsilon <= epsilon_revisit <= 1:
+            raise ValueError(f"epsilon_revisit must be in [epsilon ({epsilon}), 1] or null; got {epsilon_revisit}")
         super().__init__(
             spec.clone(),
             eps_init=float(start),
@@ -62,6 +71,10 @@ class ValidEGreedyModule(EGreedyModule):
         self.anneal = anneal_frames > 0
         self.explored_key = explored_key
         self.out_keys = [action_key, explored_key]
+        self.epsilon_revisit = epsilon_revisit
+        self.outcome_key, self.revisit_code = outcome_key, int(revisit_code)
+        if epsilon_revisit is not None:
+            self.in_keys = [*self.in_keys, outcome_key]
 
     def step(self, frames: int = 1) -> None:
         """Advance the schedule by ``frames`` (closed form of ``EGreedyModule.step``'s per-frame loop)."""
@@ -75,7 +88,27 @@ class ValidEGreedyModule(EGreedyModule):
         tensordict.set(self.action_key, torch.full_like(greedy, _NOT_DRAWN))
         super().forward(tensordict)
         drawn = tensordict.get(self.action_key)
+        if self.epsilon_revisit is not None:
+            drawn = self._redraw_after_revisits(tensordict, drawn)
         explored = drawn != _NOT_DRAWN
         tensordict.set(self.action_key, torch.where(explored, drawn, greedy))
         tensordict.set(self.explored_key, explored)
         return tensordict
+
+    def _redraw_after_revisits(self, tensordict: TensorDictBase, drawn: torch.Tensor) -> torch.Tensor:
+        """A second draw where the last move was a revisit and the first kept the greedy action, at the rate
+        that makes those steps explore with probability ``max(ε, epsilon_revisit)`` in all:
+        1 − (1 − ε)(1 − p) = ε_r gives p = (ε_r − ε) / (1 − ε). TorchRL's draw (mask included) does it, at p."""
+        eps = float(self.eps)
+        revisit = tensordict.get(self.outcome_key) == self.revisit_code
+        if eps >= self.epsilon_revisit or eps >= 1.0 or not bool(revisit.any()):
+            return drawn
+        p = (self.epsilon_revisit - eps) / (1.0 - eps)
+        tensordict.set(self.action_key, torch.full_like(drawn, _NOT_DRAWN))
+        self.eps.data.fill_(p)
+        try:
+            super().forward(tensordict)
+        finally:
+            self.eps.data.fill_(eps)
+        second = tensordict.get(self.action_key)
+        return torch.where((drawn == _NOT_DRAWN) & revisit.reshape(drawn.shape), second, drawn)

@@ -45,6 +45,9 @@ class LearnerConfig:
     """ε at the first training frame, annealed linearly to ``epsilon_train`` (the paper: a constant 0.1)."""
     epsilon_anneal_frames: int = 10_000
     """Training frames over which ε goes from ``epsilon_start`` to ``epsilon_train``; 0 keeps ε constant."""
+    epsilon_revisit: float | None = None
+    """ε in training steps that follow a revisit (``None``: ``epsilon_train`` there too, the paper). A departure
+    from the paper, off by default: a rocking greedy policy then tries the other ways out of a dead end."""
     greedy_masked: bool = True
     """The greedy action is the best *valid* move (the paper: argmax over all four, invalid ones punished)."""
     mask_next_action: bool = True
@@ -70,6 +73,9 @@ class LearnerConfig:
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1]; got {value}")
+        if self.epsilon_revisit is not None and not self.epsilon_train <= self.epsilon_revisit <= 1.0:
+            raise ValueError(f"epsilon_revisit must be in [epsilon_train ({self.epsilon_train}), 1] or null; "
+                             f"got {self.epsilon_revisit}")
         if isinstance(self.epsilon_anneal_frames, bool) or not isinstance(self.epsilon_anneal_frames, int) \
                 or self.epsilon_anneal_frames < 0:
             raise ValueError(f"epsilon_anneal_frames must be an int >= 0; got {self.epsilon_anneal_frames!r}")

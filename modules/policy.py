@@ -29,6 +29,8 @@ def make_policy(
     greedy_masked: bool = False,
     epsilon_start: float | None = None,
     anneal_frames: int = 0,
+    epsilon_revisit: float | None = None,
+    revisit_code: int = 2,
     action_spec: TensorSpec | None = None,
     action_mask_key: NestedKey = "action_mask",
     target_distance_key: NestedKey = "target_distance",
@@ -48,7 +50,7 @@ def make_policy(
     policy = TensorDictSequential(
         actor,
         ValidEGreedyModule(action_spec, epsilon, action_mask_key=action_mask_key, epsilon_start=epsilon_start,
-                           anneal_frames=anneal_frames),
+                           anneal_frames=anneal_frames, epsilon_revisit=epsilon_revisit, revisit_code=revisit_code),
         ActionControl(correction, action_mask_key=action_mask_key, target_distance_key=target_distance_key),
     )
     return policy.eval()

@@ -29,6 +29,8 @@ def compose_config(name: str, *overrides: str):
     ("learner.precision=fp8", "learner.precision must be one of auto, fp32, bf16; got 'fp8'"),
     ("learner.batch_size=0", "learner.batch_size must be a positive integer; got 0"),
     ("learner.batch_size=big", "learner.batch_size must be an int; got 'big'"),
+    ("learner.epsilon_revisit=0.05", "learner.epsilon_revisit must be in [epsilon_train (0.1), 1] or null; got 0.05"),
+    ("learner.epsilon_revisit=abc", "learner.epsilon_revisit must be a finite number (or null); got 'abc'"),
     ("learner.greedy_masked=maybe", "learner.greedy_masked must be true or false; got 'maybe'"),
     ("+learner.momentum=0.9", "unknown learner option(s) momentum; allowed:"),
     ("env.weather=rain", "env.weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, none; got 'rain'"),

@@ -57,3 +57,16 @@ def test_evaluation_starts_are_uniform_unless_asked_for_a_missions_last_maps():
                                 near_goal_starts=1.0)
     assert trained_near == uniform
     assert last_maps.optimal_steps_mean <= 8 < uniform.optimal_steps_mean
+
+
+def test_detour_maps_are_the_ones_a_straight_line_cannot_solve():
+    # min_detour=4 keeps maps whose BFS optimum exceeds the Manhattan distance to T_cell by >= 4 steps: walls in
+    # the way. Heading straight for T_cell solves most uniform maps of a forest and few of these (35 / 40 and
+    # 2 / 40 here); each kept optimum is >= 1 + 4 steps.
+    factory = EnvFactory(EnvConfig(domain="forest", **SMALL))
+    uniform = evaluate_greedy(factory, HEURISTIC, world_seed=5, episodes=40)
+    detour = evaluate_greedy(factory, HEURISTIC, world_seed=5, episodes=40, min_detour=4)
+    assert uniform.success_rate >= 0.75 and detour.success_rate <= 0.15
+    assert detour.optimal_steps_mean >= 5 and detour.optimal_steps_mean > uniform.optimal_steps_mean
+    with pytest.raises(ValueError, match="min_detour must be an int >= 0; got -1"):
+        evaluate_greedy(factory, HEURISTIC, world_seed=5, episodes=1, min_detour=-1)

@@ -1,5 +1,6 @@
 """Policy Setting (ε-greedy over valid moves, Algorithm 1) and the action-control correction."""
 
+import pytest
 import torch
 from tensordict import TensorDict
 from tensordict.nn import TensorDictModule
@@ -89,6 +90,31 @@ def test_epsilon_greedy_explores_at_rate_epsilon_and_keeps_the_greedy_action_oth
     )
     assert none["action"].tolist() == [1, 3]
     assert not none["explored"].any()
+
+
+def test_epsilon_revisit_explores_more_only_after_a_revisit_and_never_emits_a_masked_action():
+    # ε = 0.1, ε_revisit = 0.5: steps after a revisit (outcome 2) explore at 0.5 in all (a second draw at
+    # p = (0.5 - 0.1) / 0.9 = 4/9 where the first kept the greedy move), other steps at 0.1.
+    torch.manual_seed(2)
+    n = 40_000
+    outcome = torch.tensor([2, 1, 0, 3] * (n // 4))  # revisit, valid, reset, blocked
+    mask = torch.ones(n, 4, dtype=torch.bool)
+    mask[:, 3] = False
+    module = ValidEGreedyModule(Categorical(4), 0.1, epsilon_revisit=0.5, revisit_code=2)
+    out = module(TensorDict(action=torch.zeros(n, dtype=torch.long), action_mask=mask, outcome=outcome,
+                            batch_size=[n]))
+    explored = out["explored"].float()
+    assert abs(explored[outcome == 2].mean().item() - 0.5) < 0.015  # binomial sd 0.005
+    for other in (0, 1, 3):
+        assert abs(explored[outcome == other].mean().item() - 0.1) < 0.01
+    assert mask.gather(-1, out["action"].unsqueeze(-1)).all()
+    assert (out["action"][~out["explored"]] == 0).all()  # the greedy move wherever nothing was drawn
+    assert abs(float(module.eps) - 0.1) < 1e-7  # the second draw's rate does not leak into ε
+    # Without the option the module neither reads nor needs the outcome.
+    plain = ValidEGreedyModule(Categorical(4), 0.1)
+    assert "outcome" not in plain.in_keys and "outcome" in module.in_keys
+    with pytest.raises(ValueError, match=r"epsilon_revisit must be in \[epsilon \(0.1\), 1\] or null; got 0.05"):
+        ValidEGreedyModule(Categorical(4), 0.1, epsilon_revisit=0.05)
 
 
 def test_epsilon_greedy_single_env_step_leaves_the_env_spec_unmasked():

@@ -42,13 +42,17 @@ class Evaluation:
 def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase | None, *, world_seed: int,
                     episodes: int = 200, seed: int = 0, greedy_masked: bool = True,
                     progress: bool = False, policy: TensorDictModuleBase | None = None,
-                    near_goal_starts: float = 0.0) -> Evaluation:
+                    near_goal_starts: float = 0.0, min_detour: int = 0) -> Evaluation:
     """Run `episodes` decision maps of world `world_seed` with the greedy policy of `q_network` (no correction), or
     with `policy` in its place (e.g. :class:`modules.free_space_planner.FreeSpacePlanner`, a baseline).
 
     Starts are uniform whatever the training env's `near_goal_starts`, so that evaluations compare across
-    training settings; `near_goal_starts=1.0` evaluates a mission's last decision maps instead (ĝ in m̂)."""
+    training settings; `near_goal_starts=1.0` evaluates a mission's last decision maps instead (ĝ in m̂).
+    `min_detour` > 0 keeps only maps whose optimum exceeds the Manhattan distance to T_cell by at least that many
+    steps (walls in the way: the dead ends and pockets that missions lose their steps in); the others are
+    drawn and skipped unflown."""
     check_int("evaluation.episodes", episodes, 1)
+    check_int("min_detour", min_detour, 0)
     env = env_factory.with_env(seed=int(world_seed), random_start=True, near_goal_starts=float(near_goal_starts))()
     env.set_seed(seed)
     forest = env.base_env
@@ -61,6 +65,15 @@ def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase | N
             for _ in range(episodes):
                 td = env.reset()
                 best = forest.map_optimum()
+                for _ in range(10_000 if min_detour else 0):
+                    if best is not None and best - _manhattan_to_target(forest) >= min_detour:
+                        break
+                    td = env.reset()
+                    best = forest.map_optimum()
+                else:
+                    if min_detour:
+                        raise ValueError(f"no decision map with a detour of {min_detour} steps in 10 000 draws "
+                                         f"of world seed {world_seed}")
                 n = 0
                 while True:
                     td = env.step(policy(td))
@@ -87,3 +100,8 @@ def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase | N
         world_seed=int(world_seed), episodes=episodes, success_rate=successes / episodes,
         steps_mean=sum(steps) / len(steps), optimal_steps_mean=sum(optimal) / len(optimal) if optimal else None,
         path_ratio=success_steps / success_optimal if success_optimal else None, unreachable=unreachable)
+
+
+def _manhattan_to_target(forest) -> int:
+    nav = forest.core.navigator
+    return int(abs(nav.target - nav.position).sum())

@@ -25,6 +25,7 @@ from tqdm import tqdm
 
 from envs.checks import check_int, check_number
 from envs.factory import EnvFactory
+from envs.navigation import Outcome
 from modules import LearnerConfig, make_policy
 from pipeline.collection.collectors import check_collector, make_collector
 from pipeline.evaluation.greedy import evaluate_greedy
@@ -222,7 +223,8 @@ def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings:
     # ε anneals in each worker over its share of the frames (modules/exploration.py).
     policy = make_policy(acting_net, epsilon=learner_cfg.epsilon_train, correction=False, action_spec=action_spec,
                          greedy_masked=learner_cfg.greedy_masked, epsilon_start=learner_cfg.epsilon_start,
-                         anneal_frames=-(-learner_cfg.epsilon_anneal_frames // max(workers, 1)))
+                         anneal_frames=-(-learner_cfg.epsilon_anneal_frames // max(workers, 1)),
+                         epsilon_revisit=learner_cfg.epsilon_revisit, revisit_code=int(Outcome.REVISIT))
     col = cfg.collector
     collector = make_collector(str(col.kind), env_factory, policy, frames_per_batch=int(col.frames_per_batch),
                                workers=workers, seed=int(cfg.seed), options=_node(cfg, "collector"))

@@ -47,6 +47,7 @@ learner:                     # see modules.LearnerConfig for each field; setting
   epsilon_mission: 0.05
   epsilon_start: 1.0         # ε annealed from here to epsilon_train over epsilon_anneal_frames (paper: constant 0.1)
   epsilon_anneal_frames: 10000
+  epsilon_revisit: null      # ε in steps after a revisit (null: epsilon_train; a departure from the paper, off)
   greedy_masked: true        # greedy over the valid moves (paper: over all four, invalid ones punished)
   mask_next_action: true
   sequence_length: 8
