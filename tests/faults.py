@@ -116,7 +116,7 @@ def _nan_weight(checkpoint: Path) -> Path:
     path = next(checkpoint.glob("components/*-loss/state.pt"))
     state = torch.load(path, weights_only=True)
     key = next(k for k, v in state.items() if k.endswith("weight") and torch.is_tensor(v) and v.numel() > 1)
-    state[key].view(-1)[0] = float("nan")
+    state[key][(0,) * state[key].ndim] = float("nan")  # indexing, not view(-1): weights may be channels_last
     torch.save(state, path)
     table = json.loads((checkpoint / "checksums.json").read_text())
     data = path.read_bytes()
