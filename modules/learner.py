@@ -52,6 +52,9 @@ class LearnerConfig:
     """The greedy action is the best *valid* move (the paper: argmax over all four, invalid ones punished)."""
     mask_next_action: bool = True
     """The next-state argmax of the TD target only considers the next state's valid moves."""
+    n_steps: int = 1
+    """n-step TD targets (TorchRL's ``MultiStepTransform`` on the replay): rewards over n steps, then γ^n·v(s_{t+n})
+    (1: TD(0), the paper's)."""
     sequence_length: int = 8
     """DRQN* slice length sampled from the replay memory; not given in the paper."""
     loss_function: str = "l2"
@@ -81,7 +84,7 @@ class LearnerConfig:
             raise ValueError(f"epsilon_anneal_frames must be an int >= 0; got {self.epsilon_anneal_frames!r}")
         if not isinstance(self.greedy_masked, bool):
             raise ValueError(f"greedy_masked must be true or false; got {self.greedy_masked!r}")
-        for name in ("batch_size", "buffer_size", "target_update_interval", "sequence_length"):
+        for name in ("batch_size", "buffer_size", "target_update_interval", "sequence_length", "n_steps"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be a positive integer; got {getattr(self, name)}")
         if self.precision not in PRECISIONS:

@@ -135,7 +135,8 @@ def build_agent(cfg: DictConfig, device: torch.device | str = "cpu", config: Age
     learner = make_learner(algo, q_net, config=lcfg, action_spec=action_spec, device=device)
     sequence_length = lcfg.sequence_length if recurrent else None
     replay = make_replay_buffer(lcfg.buffer_size, lcfg.batch_size, sequence_length=sequence_length,
-                                bf16_keys=bf16_stored_keys(q_net.in_keys, learner.precision))
+                                bf16_keys=bf16_stored_keys(q_net.in_keys, learner.precision),
+                                n_steps=lcfg.n_steps, gamma=lcfg.gamma)
     return Agent(cfg, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
 
 

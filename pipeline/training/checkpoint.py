@@ -79,7 +79,9 @@ class ReplayState:
         if int(state["size"]) == 0:
             return
         data = TensorDict(dict(state["data"]), batch_size=[int(state["size"])]).unflatten_keys("/")
-        self.buffer.extend(data)
+        # Into the storage as saved, past the buffer's transforms: their inverses made these transitions once
+        # (an n-step sum must not be taken again; the bf16 cast is idempotent either way).
+        self.buffer.storage.set(torch.arange(len(data)), data)
         self.buffer._writer._cursor = int(state["cursor"])
 
 

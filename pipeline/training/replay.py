@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, RandomSampler, SliceSampler, TensorDictReplayBuffer
-from torchrl.envs.transforms import DTypeCastTransform
+from torchrl.envs.transforms import Compose, DTypeCastTransform, MultiStepTransform
 
 # What the learner never reads: the raw camera frames stay out of the replay (the network reads "image").
 NOT_REPLAYED = ("pixels", "depth", ("next", "pixels"), ("next", "depth"))
@@ -20,8 +20,33 @@ def bf16_stored_keys(in_keys, precision: str) -> tuple:
     return IMAGE_KEYS if precision == "bf16" and "image" in list(in_keys) else ()
 
 
+class MultiStepTargets(MultiStepTransform):
+    """TorchRL's ``MultiStepTransform`` (n-step transitions on ``extend``: the discounted reward of up to n steps,
+    the observation n steps on, ``steps_to_next_obs`` for the TD(0) estimator's γ^k), with the window's end flags.
+
+    The library's transform gathers every ``next`` entry from the window's last step *except* the done keys,
+    which stay those of the first step: a window that reaches T_cell before its n-th step then bootstraps from
+    the terminal observation as if it were not terminal (``terminated`` False, γ^k·v(s_T) added). Here each done
+    key is also copied under another name, which is gathered like any entry, and put back in its place."""
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase | None:
+        nxt = tensordict.get("next")
+        for key in self.done_keys:
+            nxt.set(_end_key(key), nxt.get(key))
+        out = super()._inv_call(tensordict)
+        if out is not None:
+            nxt = out.get("next")
+            for key in self.done_keys:
+                nxt.set(key, nxt.pop(_end_key(key)))
+        return out
+
+
+def _end_key(key: str) -> str:
+    return f"{key}_at_window_end"
+
+
 def make_replay_buffer(size: int = 800, batch_size: int = 32, *, sequence_length: int | None = None,
-                       bf16_keys: tuple = ()) -> TensorDictReplayBuffer:
+                       bf16_keys: tuple = (), n_steps: int = 1, gamma: float = 0.95) -> TensorDictReplayBuffer:
     """Uniform transitions (DQN*, DDQN*, EDDQN) or, with `sequence_length`, slices of episodes (DRQN*).
 
     DRQN* "extracts sequential episodes from random positions within the memory replay": a `SliceSampler`
@@ -30,6 +55,10 @@ def make_replay_buffer(size: int = 800, batch_size: int = 32, *, sequence_length
 
     `bf16_keys` are stored in bf16 and sampled as fp32 (TorchRL's `DTypeCastTransform`: its inverse runs on
     `extend`, its forward on `sample`); see `bf16_stored_keys`.
+
+    `n_steps` > 1 stores n-step transitions (`MultiStepTargets`, discounted by `gamma`): each `extend` must then be
+    one stretch of consecutive steps of one env (the single collector's batches), longer than `n_steps`; the last
+    `n_steps` of each wait for the next `extend` (a resume starts that window afresh, so it drops them).
     """
     if sequence_length is None:
         sampler = RandomSampler()
@@ -38,11 +67,14 @@ def make_replay_buffer(size: int = 800, batch_size: int = 32, *, sequence_length
             raise ValueError(f"learner.batch_size ({batch_size}) must be a multiple of learner.sequence_length "
                              f"({sequence_length}) for DRQN*")
         sampler = SliceSampler(slice_len=sequence_length, end_key=("next", "done"), strict_length=True)
-    transform = None
+    transforms = []
     if bf16_keys:
         keys = list(bf16_keys)
-        transform = DTypeCastTransform(dtype_in=torch.bfloat16, dtype_out=torch.float32, in_keys=keys,
-                                       in_keys_inv=keys)
+        transforms.append(DTypeCastTransform(dtype_in=torch.bfloat16, dtype_out=torch.float32, in_keys=keys,
+                                             in_keys_inv=keys))
+    if n_steps > 1:  # last: Compose inverts in reverse order, so the n-step sums see the collected frames
+        transforms.append(MultiStepTargets(n_steps, gamma))
+    transform = None if not transforms else transforms[0] if len(transforms) == 1 else Compose(*transforms)
     return TensorDictReplayBuffer(storage=LazyTensorStorage(size), sampler=sampler, batch_size=batch_size,
                                   transform=transform)
 

@@ -165,8 +165,24 @@ def validate(cfg: DictConfig) -> tuple[AgentConfig, TrainSettings]:
     build_settings(RunSettings, _node(cfg, "run"), "run")
     col = _node(cfg, "collector")
     check_collector(col.get("kind", "single"), col.get("workers", 1), col.get("frames_per_batch", 32), col)
+    _check_n_steps(agent, col)
     check_logger(_node(cfg, "logger"))
     return agent, settings
+
+
+def _check_n_steps(agent: AgentConfig, col: DictConfig) -> None:
+    """n-step transitions are summed over consecutive steps of one env: each replayed batch must be one."""
+    n = agent.learner.n_steps
+    if n == 1:
+        return
+    if agent.recurrent:
+        raise ValueError(f"learner.n_steps={n} needs a feed-forward algo; {agent.algo} replays sequences (use 1)")
+    if col.get("kind", "single") != "single":
+        raise ValueError(f"learner.n_steps={n} needs collector=single (one env's consecutive steps per batch); "
+                         f"got collector.kind={col.get('kind')}")
+    if n >= int(col.get("frames_per_batch", 32)):
+        raise ValueError(f"learner.n_steps={n} must be below collector.frames_per_batch "
+                         f"({col.get('frames_per_batch', 32)})")
 
 
 RESUMABLE_GROUPS = ("algo", "env", "collector", "logger")

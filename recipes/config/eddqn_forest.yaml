@@ -50,6 +50,7 @@ learner:                     # see modules.LearnerConfig for each field; setting
   epsilon_revisit: null      # ε in steps after a revisit (null: epsilon_train; a departure from the paper, off)
   greedy_masked: true        # greedy over the valid moves (paper: over all four, invalid ones punished)
   mask_next_action: true
+  n_steps: 1                 # n-step TD targets (TorchRL's MultiStepTransform on the replay); 1: TD(0), the paper's
   sequence_length: 8
   loss_function: l2
   precision: auto            # network passes: auto (bf16 where the CPU/GPU has native bf16), fp32 or bf16
