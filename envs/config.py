@@ -31,6 +31,9 @@ class EnvConfig:
     maps_per_mission: int = 1  # with random_start: decision maps chained from one random start before the next
     near_goal_starts: float = 0.0  # with random_start: the fraction of missions that start within 4 cells of ĝ on
     # both axes, so ĝ is the first T_cell (a mission's last decision map; uniform starts give it ~0.5 % of the time)
+    detour_starts: float = 0.0  # with random_start: the fraction of missions whose first m̂ needs a detour (its BFS
+    # optimum exceeds the Manhattan distance to T_cell by >= 4 steps: the dead ends missions lose steps in; ~4 %
+    # of uniform starts in forest 0)
     start: tuple[int, int] | None = None  # fixed start cell ŝ (with random_start=False); None: the SW corner
     goal: tuple[int, int] | None = None  # fixed goal cell ĝ; None: d away from ŝ along the NE diagonal
     max_steps: int = 100  # step limit per decision map; running out ends the episode as a failure (truncated)
@@ -71,6 +74,7 @@ class EnvConfig:
             check_int("world_size", self.world_size, 1)
         check_int("loop_limit", self.loop_limit, 1, nullable=True)
         check_number("near_goal_starts", self.near_goal_starts, 0, 1)
+        check_number("detour_starts", self.detour_starts, 0, 1)
         for name in ("view_distance", "altitude", "proximity"):
             check_number(name, getattr(self, name), positive=True)
         if not 0 < self.fov < 180:

@@ -30,6 +30,8 @@ STEP_SECONDS = 1.0  # world-clock time of one computer-vision step (a 1 m move):
 # A start at most this many cells from ĝ on both axes has ĝ in its first m̂: the heading points at ĝ, so ĝ lies
 # ahead (m̂ reaches AHEAD cells) and to one side (m̂ reaches LEFT_SPAN cells left, one more to the right).
 NEAR_GOAL_CELLS = min(AHEAD, LEFT_SPAN)
+# A detour map (env.detour_starts): its shortest path to T_cell exceeds the Manhattan distance by this many steps.
+DETOUR_STEPS = 4
 
 
 @dataclass(frozen=True)
@@ -116,40 +118,58 @@ class NavigationCore:
                          sense_neighbours=cfg.sense_neighbours, loop_limit=cfg.loop_limit,
                          retarget_failed=cfg.retarget_failed, route_memory=cfg.route_memory)
 
+    def _random_mission(self) -> Navigator:
+        """A mission in a random square, from a random free cell of it (random_start)."""
+        cfg, size = self.config, self.world.size
+        side = cfg.square_side - 1  # cells from ŝ to ĝ along each axis
+        # A random mission square, and the UAV teleported to a random free cell inside it, so that training
+        # sees decision maps from anywhere in a mission, not only from its corner.
+        xs, ys = np.nonzero(self._free)
+        while True:
+            k = int(self.rng.integers(len(xs)))
+            corner0 = np.array([xs[k], ys[k]], dtype=np.int64)
+            signs = [s for s in ((1, 1), (1, -1), (-1, 1), (-1, -1))
+                     if all(0 <= corner0[i] + side * s[i] < size for i in range(2))]
+            if signs:
+                corner = corner0 + side * np.array(signs[int(self.rng.integers(len(signs)))])
+                break
+        area = SearchArea.from_diagonal(tuple(corner0), tuple(corner))
+        inner = self._free[area.x0:area.x1 + 1, area.y0:area.y1 + 1]
+        ix, iy = np.nonzero(inner)
+        goal = self._nearest_free(corner, area)
+        if cfg.near_goal_starts and self.rng.random() < cfg.near_goal_starts:  # no draw at 0: same missions
+            near = ((np.abs(ix + area.x0 - goal[0]) <= NEAR_GOAL_CELLS)
+                    & (np.abs(iy + area.y0 - goal[1]) <= NEAR_GOAL_CELLS))
+            if near.sum() > 1:  # some free cell besides ĝ itself
+                ix, iy = ix[near], iy[near]
+        for _ in range(100):  # a start from which some T_cell can be reached (almost every free cell)
+            k = int(self.rng.integers(len(ix)))
+            start = np.array([ix[k] + area.x0, iy[k] + area.y0], dtype=np.int64)
+            if (start == goal).all():
+                continue
+            navigator = self._navigator(start, goal, area)
+            if not cfg.reachable_target or not (navigator.target == navigator.position).all():
+                break
+        else:
+            raise ValueError(f"no start with a reachable T_cell in search area {area} of world seed {cfg.seed}")
+        return navigator
+
+    def _detour(self, navigator: Navigator) -> int:
+        """Steps the BFS optimum to T_cell (true grid) takes beyond the Manhattan distance: walls in the way."""
+        best = navigator.steps_to(navigator.target, ~self.blocked)
+        return -1 if best is None else best - int(np.abs(navigator.target - navigator.position).sum())
+
     def _new_mission(self) -> None:
         cfg, size = self.config, self.world.size
         side = cfg.square_side - 1  # cells from ŝ to ĝ along each axis
         if cfg.random_start:
-            # A random mission square, and the UAV teleported to a random free cell inside it, so that training
-            # sees decision maps from anywhere in a mission, not only from its corner.
-            xs, ys = np.nonzero(self._free)
-            while True:
-                k = int(self.rng.integers(len(xs)))
-                corner0 = np.array([xs[k], ys[k]], dtype=np.int64)
-                signs = [s for s in ((1, 1), (1, -1), (-1, 1), (-1, -1))
-                         if all(0 <= corner0[i] + side * s[i] < size for i in range(2))]
-                if signs:
-                    corner = corner0 + side * np.array(signs[int(self.rng.integers(len(signs)))])
+            # With detour_starts, a fraction of missions is drawn again until its first m̂ needs a detour (no draw
+            # at 0: the same missions as before the option; a world with no detour in 1 000 draws keeps the last).
+            detour = bool(cfg.detour_starts) and self.rng.random() < cfg.detour_starts
+            for _ in range(1000 if detour else 1):
+                navigator = self._random_mission()
+                if not detour or self._detour(navigator) >= DETOUR_STEPS:
                     break
-            area = SearchArea.from_diagonal(tuple(corner0), tuple(corner))
-            inner = self._free[area.x0:area.x1 + 1, area.y0:area.y1 + 1]
-            ix, iy = np.nonzero(inner)
-            goal = self._nearest_free(corner, area)
-            if cfg.near_goal_starts and self.rng.random() < cfg.near_goal_starts:  # no draw at 0: same missions
-                near = ((np.abs(ix + area.x0 - goal[0]) <= NEAR_GOAL_CELLS)
-                        & (np.abs(iy + area.y0 - goal[1]) <= NEAR_GOAL_CELLS))
-                if near.sum() > 1:  # some free cell besides ĝ itself
-                    ix, iy = ix[near], iy[near]
-            for _ in range(100):  # a start from which some T_cell can be reached (almost every free cell)
-                k = int(self.rng.integers(len(ix)))
-                start = np.array([ix[k] + area.x0, iy[k] + area.y0], dtype=np.int64)
-                if (start == goal).all():
-                    continue
-                navigator = self._navigator(start, goal, area)
-                if not cfg.reachable_target or not (navigator.target == navigator.position).all():
-                    break
-            else:
-                raise ValueError(f"no start with a reachable T_cell in search area {area} of world seed {cfg.seed}")
         else:
             start = np.array(cfg.start if cfg.start is not None else (cfg.margin, cfg.margin), dtype=np.int64)
             corner = np.array(cfg.goal if cfg.goal is not None else start + side, dtype=np.int64)

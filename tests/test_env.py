@@ -224,6 +224,29 @@ def test_near_goal_starts_put_the_goal_in_the_first_decision_map():
         EnvConfig(near_goal_starts=1.5)
 
 
+def test_detour_starts_put_walls_between_the_uav_and_its_first_t_cell():
+    from envs import NavigationCore
+    from envs.config import EnvConfig
+
+    def detours(**changes):
+        core = NavigationCore(EnvConfig(render=False, seed=0, **changes))
+        out = []
+        for _ in range(150):
+            core.reset()
+            nav = core.navigator
+            best = nav.steps_to(nav.target, ~core.blocked)  # BFS over the true grid inside m̂ ∩ T_sa
+            out.append(best - int(abs(nav.target - nav.position).sum()))
+        return out
+
+    uniform, every, half = detours(), detours(detour_starts=1.0), detours(detour_starts=0.5)
+    assert sum(d >= 4 for d in uniform) <= 15  # 5 of 150 here: ~4 % of uniform starts in forest 0
+    assert all(d >= 4 for d in every)
+    assert 55 <= sum(d >= 4 for d in half) <= 95  # 75 expected (a half plus the uniform few)
+    assert detours(detour_starts=0.0) == uniform  # 0 draws nothing: the same missions as before the option
+    with pytest.raises(ValueError, match=r"detour_starts must be a number in \[0, 1\]; got -0.1"):
+        EnvConfig(detour_starts=-0.1)
+
+
 def test_a_mission_that_loops_on_a_decision_map_fails_it_and_aims_elsewhere_next():
     from envs import NavigationCore
     from envs.config import EnvConfig

@@ -7,6 +7,7 @@ mode: computer_vision
 random_start: true
 maps_per_mission: 1          # with random_start: decision maps chained from one random start (1: a fresh mission each)
 near_goal_starts: 0.0        # with random_start: the fraction of missions starting within 4 cells of ĝ (its last map)
+detour_starts: 0.0           # with random_start: the fraction of missions whose first m̂ needs a detour of >= 4 steps
 max_steps: 100
 reachable_target: true      # T_cell among cells reachable through free ones (false: the paper's rule, 27 % unsolvable)
 sense_neighbours: true      # blocked neighbour cells recorded in M on arrival (false: only cells bumped into)
