@@ -239,9 +239,9 @@ def test_detour_starts_put_walls_between_the_uav_and_its_first_t_cell():
         return out
 
     uniform, every, half = detours(), detours(detour_starts=1.0), detours(detour_starts=0.5)
-    assert sum(d >= 4 for d in uniform) <= 15  # 5 of 150 here: ~4 % of uniform starts in forest 0
+    assert sum(d >= 4 for d in uniform) <= 15  # 7 of 150 here: ~4 % of uniform starts in forest 0
     assert all(d >= 4 for d in every)
-    assert 55 <= sum(d >= 4 for d in half) <= 95  # 75 expected (a half plus the uniform few)
+    assert 55 <= sum(d >= 4 for d in half) <= 95  # 65 here, ~77 expected (a half plus the uniform few)
     assert detours(detour_starts=0.0) == uniform  # 0 draws nothing: the same missions as before the option
     with pytest.raises(ValueError, match=r"detour_starts must be a number in \[0, 1\]; got -0.1"):
         EnvConfig(detour_starts=-0.1)
