@@ -47,12 +47,12 @@ def test_paper_rule_counts_unreachable_targets_and_bad_episode_counts_fail():
 
 
 def test_evaluation_starts_are_uniform_unless_asked_for_a_missions_last_maps():
-    # A training env with near-goal starts is still evaluated from uniform starts (comparable across settings);
-    # near_goal_starts=1 evaluates maps that start within 4 cells of ĝ, so every optimum is at most 8 steps.
+    # A training env with near-goal or detour starts is still evaluated from uniform starts (comparable across
+    # settings); near_goal_starts=1 evaluates maps that start within 4 cells of ĝ, so every optimum is at most 8 steps.
     plain = dict(SMALL, domain="plain")
     uniform = evaluate_greedy(EnvFactory(EnvConfig(**plain)), HEURISTIC, world_seed=5, episodes=40)
-    trained_near = evaluate_greedy(EnvFactory(EnvConfig(**plain, near_goal_starts=0.5)), HEURISTIC, world_seed=5,
-                                   episodes=40)
+    trained_near = evaluate_greedy(EnvFactory(EnvConfig(**plain, near_goal_starts=0.5, detour_starts=0.5)),
+                                   HEURISTIC, world_seed=5, episodes=40)
     last_maps = evaluate_greedy(EnvFactory(EnvConfig(**plain)), HEURISTIC, world_seed=5, episodes=40,
                                 near_goal_starts=1.0)
     assert trained_near == uniform

@@ -46,14 +46,15 @@ def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase | N
     """Run `episodes` decision maps of world `world_seed` with the greedy policy of `q_network` (no correction), or
     with `policy` in its place (e.g. :class:`modules.free_space_planner.FreeSpacePlanner`, a baseline).
 
-    Starts are uniform whatever the training env's `near_goal_starts`, so that evaluations compare across
-    training settings; `near_goal_starts=1.0` evaluates a mission's last decision maps instead (ĝ in m̂).
+    Starts are uniform whatever the training env's `near_goal_starts` and `detour_starts`, so that evaluations
+    compare across training settings; `near_goal_starts=1.0` evaluates a mission's last decision maps instead (ĝ in m̂).
     `min_detour` > 0 keeps only maps whose optimum exceeds the Manhattan distance to T_cell by at least that many
     steps (walls in the way: the dead ends and pockets that missions lose their steps in); the others are
     drawn and skipped unflown."""
     check_int("evaluation.episodes", episodes, 1)
     check_int("min_detour", min_detour, 0)
-    env = env_factory.with_env(seed=int(world_seed), random_start=True, near_goal_starts=float(near_goal_starts))()
+    env = env_factory.with_env(seed=int(world_seed), random_start=True, near_goal_starts=float(near_goal_starts),
+                               detour_starts=0.0)()
     env.set_seed(seed)
     forest = env.base_env
     if policy is None:
