@@ -34,7 +34,9 @@ TERMINATED, TRUNCATED = [F, T, T, T, F], [F, F, F, F, T]
 
 
 def test_n_step_transitions_by_hand_end_where_the_episode_does():
-    out = MultiStepTargets(3, 0.5).inv(_stretch())
+    batch = _stretch()
+    out = MultiStepTargets(3, 0.5).inv(batch)
+    assert set(batch.keys(True, True)) == set(_stretch().keys(True, True))  # the collected batch is left as it was
     assert out["obs"].tolist() == [0.0, 1.0, 2.0, 3.0, 4.0]
     assert out["next", "reward"].squeeze(-1).tolist() == REWARDS
     assert out["next", "obs"].tolist() == NEXT_OBS

@@ -30,9 +30,11 @@ class MultiStepTargets(MultiStepTransform):
     key is also copied under another name, which is gathered like any entry, and put back in its place."""
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase | None:
-        nxt = tensordict.get("next")
+        tensordict = tensordict.copy()  # shallow: the caller's batch (the collector's) keeps its keys
+        nxt = tensordict.get("next").copy()
         for key in self.done_keys:
             nxt.set(_end_key(key), nxt.get(key))
+        tensordict.set("next", nxt)
         out = super()._inv_call(tensordict)
         if out is not None:
             nxt = out.get("next")
