@@ -154,8 +154,10 @@ class NavigationCore:
             raise ValueError(f"no start with a reachable T_cell in search area {area} of world seed {cfg.seed}")
         return navigator
 
-    def _detour(self, navigator: Navigator) -> int:
-        """Steps the BFS optimum to T_cell (true grid) takes beyond the Manhattan distance: walls in the way."""
+    def detour(self, navigator: Navigator | None = None) -> int:
+        """Steps the BFS optimum to T_cell (true grid inside m̂ ∩ T_sa) takes beyond the Manhattan distance, for
+        `navigator` (default: the current one): walls in the way; -1 when no path reaches T_cell."""
+        navigator = self.navigator if navigator is None else navigator
         best = navigator.steps_to(navigator.target, ~self.blocked)
         return -1 if best is None else best - int(np.abs(navigator.target - navigator.position).sum())
 
@@ -168,7 +170,7 @@ class NavigationCore:
             detour = bool(cfg.detour_starts) and self.rng.random() < cfg.detour_starts
             for _ in range(1000 if detour else 1):
                 navigator = self._random_mission()
-                if not detour or self._detour(navigator) >= DETOUR_STEPS:
+                if not detour or self.detour(navigator) >= DETOUR_STEPS:
                     break
         else:
             start = np.array(cfg.start if cfg.start is not None else (cfg.margin, cfg.margin), dtype=np.int64)

@@ -196,18 +196,25 @@ def test_random_starts_can_chain_decision_maps_into_one_mission():
         EnvConfig(maps_per_mission=0)
 
 
-def test_near_goal_starts_put_the_goal_in_the_first_decision_map():
+def _first_maps(seed: int, count: int, read, **changes) -> list:
+    """`read(core)` after each of `count` resets of a grid-only NavigationCore on forest `seed`."""
     from envs import NavigationCore
     from envs.config import EnvConfig
 
+    core = NavigationCore(EnvConfig(render=False, seed=seed, **changes))
+    out = []
+    for _ in range(count):
+        core.reset()
+        out.append(read(core))
+    return out
+
+
+def test_near_goal_starts_put_the_goal_in_the_first_decision_map():
+    from envs.config import EnvConfig
+
     def starts(**changes):
-        core = NavigationCore(EnvConfig(render=False, seed=1, **changes))
-        out = []
-        for _ in range(200):
-            core.reset()
-            nav = core.navigator
-            out.append((tuple(nav.start), tuple(nav.goal), tuple(nav.target)))
-        return out
+        return _first_maps(1, 200, lambda core: (tuple(core.navigator.start), tuple(core.navigator.goal),
+                                                 tuple(core.navigator.target)), **changes)
 
     def near(s, g):  # within 4 cells of ĝ on both axes
         return max(abs(s[0] - g[0]), abs(s[1] - g[1])) <= 4
@@ -225,18 +232,14 @@ def test_near_goal_starts_put_the_goal_in_the_first_decision_map():
 
 
 def test_detour_starts_put_walls_between_the_uav_and_its_first_t_cell():
-    from envs import NavigationCore
     from envs.config import EnvConfig
 
+    def detour(core):  # measured here, not with core.detour: BFS over the true grid inside m̂ ∩ T_sa - Manhattan
+        nav = core.navigator
+        return nav.steps_to(nav.target, ~core.blocked) - int(abs(nav.target - nav.position).sum())
+
     def detours(**changes):
-        core = NavigationCore(EnvConfig(render=False, seed=0, **changes))
-        out = []
-        for _ in range(150):
-            core.reset()
-            nav = core.navigator
-            best = nav.steps_to(nav.target, ~core.blocked)  # BFS over the true grid inside m̂ ∩ T_sa
-            out.append(best - int(abs(nav.target - nav.position).sum()))
-        return out
+        return _first_maps(0, 150, detour, **changes)
 
     uniform, every, half = detours(), detours(detour_starts=1.0), detours(detour_starts=0.5)
     assert sum(d >= 4 for d in uniform) <= 15  # 7 of 150 here: ~4 % of uniform starts in forest 0

@@ -64,17 +64,8 @@ def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase | N
     try:
         with torch.no_grad(), set_exploration_type(ExplorationType.DETERMINISTIC):
             for _ in range(episodes):
-                td = env.reset()
+                td = env.reset() if not min_detour else _detour_map(env, min_detour, world_seed)
                 best = forest.map_optimum()
-                for _ in range(10_000 if min_detour else 0):
-                    if best is not None and best - _manhattan_to_target(forest) >= min_detour:
-                        break
-                    td = env.reset()
-                    best = forest.map_optimum()
-                else:
-                    if min_detour:
-                        raise ValueError(f"no decision map with a detour of {min_detour} steps in 10 000 draws "
-                                         f"of world seed {world_seed}")
                 n = 0
                 while True:
                     td = env.step(policy(td))
@@ -103,6 +94,10 @@ def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase | N
         path_ratio=success_steps / success_optimal if success_optimal else None, unreachable=unreachable)
 
 
-def _manhattan_to_target(forest) -> int:
-    nav = forest.core.navigator
-    return int(abs(nav.target - nav.position).sum())
+def _detour_map(env, min_detour: int, world_seed: int):
+    """Reset until the decision map needs a detour of at least `min_detour` steps; its first observation."""
+    for _ in range(10_000):
+        td = env.reset()
+        if env.base_env.core.detour() >= min_detour:
+            return td
+    raise ValueError(f"no decision map with a detour of {min_detour} steps in 10 000 draws of world seed {world_seed}")
