@@ -109,6 +109,9 @@ class NetworkConfig:
     """Branch I on the camera frame; ``False`` is the map-only ablation (grid-only runs need no frame)."""
     visit_plane: bool = False
     """An extra input plane with how often each m̂ cell was entered (a departure from the paper: breaks loops)."""
+    map_convs: tuple[int, ...] = (32, 64)
+    """Output channels of the conv branch's 3×3 'same' convolutions, one entry per layer ("multiple convolutions":
+    the paper gives no number). Two layers see 5 × 5 cells around each cell; n layers see (2n + 1)²."""
 
     def __post_init__(self) -> None:
         if self.map_branch not in MAP_BRANCHES:
@@ -116,6 +119,11 @@ class NetworkConfig:
         for name in ("image_branch", "visit_plane"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"algo.{name} must be true or false; got {getattr(self, name)!r}")
+        convs = tuple(self.map_convs) if isinstance(self.map_convs, (list, tuple)) else None
+        if not convs or not all(isinstance(c, int) and not isinstance(c, bool) and c > 0 for c in convs):
+            raise ValueError("algo.map_convs must be a non-empty list of positive channel counts; "
+                             f"got {self.map_convs!r}")
+        object.__setattr__(self, "map_convs", convs)  # a YAML list becomes the tuple the dataclass compares by
 
     def in_keys(self) -> tuple[str, ...]:
         """The TensorDict keys the network reads, in its forward's order."""
@@ -155,16 +163,18 @@ class MapPlanes(nn.Module):
 
 class ConvMapBranch(nn.Module):
     """Branch M as the text describes it: planes → 3×3 conv 32 → PReLU → 3×3 conv 64 → PReLU ('same' padding, so
-    the 10 × 10 size is preserved) → dense 100 → PReLU. Expects ``(N, 10, 10)`` codes (and visits)."""
+    the 10 × 10 size is preserved) → dense 100 → PReLU. Expects ``(N, 10, 10)`` codes (and visits).
+    ``channels`` gives one conv layer per entry (``algo.map_convs``)."""
 
-    def __init__(self, visit_plane: bool = False, channels: tuple[int, int] = (32, 64)) -> None:
+    def __init__(self, visit_plane: bool = False, channels: Sequence[int] = (32, 64)) -> None:
         super().__init__()
         self.planes = MapPlanes(visit_plane)
-        c1, c2 = channels
+        layers: list[nn.Module] = []
+        for c_in, c_out in zip((self.planes.planes, *channels[:-1]), channels):
+            layers += [nn.Conv2d(c_in, c_out, kernel_size=3, padding=1), nn.PReLU(c_out)]
         self.convs = nn.Sequential(
-            nn.Conv2d(self.planes.planes, c1, kernel_size=3, padding=1), nn.PReLU(c1),
-            nn.Conv2d(c1, c2, kernel_size=3, padding=1), nn.PReLU(c2), nn.Flatten(),
-            nn.Linear(c2 * MAP_SIZE * MAP_SIZE, MAP_FEATURES), nn.PReLU(MAP_FEATURES),
+            *layers, nn.Flatten(),
+            nn.Linear(channels[-1] * MAP_SIZE * MAP_SIZE, MAP_FEATURES), nn.PReLU(MAP_FEATURES),
         )
 
     def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None) -> torch.Tensor:
@@ -185,7 +195,7 @@ class DualBranchEncoder(nn.Module):
         self.network = network = NetworkConfig() if network is None else network
         self.image_branch = ImageBranch(image_size, dropout) if network.image_branch else None
         if network.map_branch == "conv":
-            self.map_branch = ConvMapBranch(network.visit_plane)
+            self.map_branch = ConvMapBranch(network.visit_plane, network.map_convs)
         else:
             if network.visit_plane:
                 raise ValueError("algo.visit_plane needs algo.map_branch=conv (the dense branch reads the codes only)")

@@ -110,6 +110,21 @@ def test_conv_map_branch_parameter_count_and_shapes_by_hand():
     assert sum(p.numel() for p in map_only.parameters()) == conv_map_branch(7) + (100 * 4 + 4) == 661_244
 
 
+def test_map_convs_set_the_conv_branch_depth():
+    # 7 planes → 32 → 64 → 64 → 64: weights 7·9·32 + 32 (bias) + 32 (PReLU), 32·9·64 + 64 + 64, then two of
+    # 64·9·64 + 64 + 64, and the dense 6 400 → 100 (+ 100 bias, 100 PReLU).
+    deep = NetworkConfig(image_branch=False, visit_plane=True, map_convs=[32, 64, 64, 64])
+    assert deep.map_convs == (32, 64, 64, 64)  # a YAML list is kept as a tuple
+    branch = DualBranchQNet(network=deep).module.encoder.map_branch
+    assert sum(p.numel() for p in branch.parameters()) == 2_080 + 18_560 + 2 * 36_992 + 640_200 == 734_824
+    x = branch.planes(torch.zeros(2, 10, 10), torch.zeros(2, 10, 10))
+    for layer in branch.convs[:8]:
+        x = layer(x)
+        assert x.shape[-2:] == (10, 10)  # every layer is size-preserving
+    assert x.shape[1] == 64 and branch(torch.zeros(2, 10, 10), torch.zeros(2, 10, 10)).shape == (2, 100)
+    assert NetworkConfig(map_convs=[32, 64]) == NetworkConfig()  # the default is the two layers above
+
+
 def test_map_planes_are_one_hot_per_cell_kind():
     import envs.navigation as nav
 
@@ -137,6 +152,9 @@ def test_bad_network_options_are_one_line_errors():
         NetworkConfig(map_branch="foo")
     with pytest.raises(ValueError, match=r"algo.image_branch must be true or false; got 'maybe'"):
         NetworkConfig(image_branch="maybe")
+    for bad in ([], [0], [32.5], "64"):
+        with pytest.raises(ValueError, match=r"algo.map_convs must be a non-empty list of positive channel counts"):
+            NetworkConfig(map_convs=bad)
     with pytest.raises(ValueError, match=r"visit_plane needs algo.map_branch=conv"):
         DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=True))
 
