@@ -98,6 +98,29 @@ CODE_TOLERANCE = 0.1
 VISIT_CAP = 8
 """Visit counts are clipped here and scaled to [0, 1] for the visit plane."""
 
+DISTANCE_CAP = 30
+"""The distance plane counts moves up to this many (0.1 per move, so it spans [0, 3]); farther and unreachable
+cells read 3."""
+
+
+def free_space_distances(passable: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Fewest 4-connected moves from each cell to T_cell through ``passable`` cells, ``(N, 10, 10)`` bools in,
+    ``(N, 10, 10)`` floats out, ``DISTANCE_CAP`` where none leads (or farther). The breadth-first distance of
+    `modules.free_space_planner.distances_to_target`, batched in torch as repeated min-plus relaxation (one move per
+    pass; it stops when a pass changes nothing), so it runs inside the network on any device."""
+    cap = float(DISTANCE_CAP)
+    dist = torch.where(target & passable, 0.0, cap).to(torch.float32)
+    blocked = ~passable
+    for _ in range(MAP_SIZE * MAP_SIZE):
+        padded = nn.functional.pad(dist, (1, 1, 1, 1), value=cap)
+        neighbours = torch.minimum(torch.minimum(padded[:, :-2, 1:-1], padded[:, 2:, 1:-1]),
+                                   torch.minimum(padded[:, 1:-1, :-2], padded[:, 1:-1, 2:]))
+        relaxed = torch.minimum(dist, neighbours + 1.0).clamp(max=cap).masked_fill(blocked, cap)
+        if torch.equal(relaxed, dist):
+            break
+        dist = relaxed
+    return dist
+
 
 @dataclass(frozen=True)
 class NetworkConfig:
@@ -109,6 +132,10 @@ class NetworkConfig:
     """Branch I on the camera frame; ``False`` is the map-only ablation (grid-only runs need no frame)."""
     visit_plane: bool = False
     """An extra input plane with how often each m̂ cell was entered (a departure from the paper: breaks loops)."""
+    distance_plane: bool = False
+    """An extra input plane with each m̂ cell's free-space distance to T_cell (moves through cells not known to be
+    blocked: what `modules.free_space_planner` plans on), computed in the network from m̂ alone. A departure from
+    the paper: it hands branch M the reachability that its two convolutions do not compute (dead ends)."""
     map_convs: tuple[int, ...] = (32, 64)
     """Output channels of the conv branch's 3×3 'same' convolutions, one entry per layer ("multiple convolutions":
     the paper gives no number). Two layers see 5 × 5 cells around each cell; n layers see (2n + 1)²."""
@@ -116,7 +143,7 @@ class NetworkConfig:
     def __post_init__(self) -> None:
         if self.map_branch not in MAP_BRANCHES:
             raise ValueError(f"algo.map_branch must be one of {', '.join(MAP_BRANCHES)}; got {self.map_branch!r}")
-        for name in ("image_branch", "visit_plane"):
+        for name in ("image_branch", "visit_plane", "distance_plane"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"algo.{name} must be true or false; got {getattr(self, name)!r}")
         convs = tuple(self.map_convs) if isinstance(self.map_convs, (list, tuple)) else None
@@ -141,24 +168,32 @@ class MapBranch(nn.Sequential):
 
 
 class MapPlanes(nn.Module):
-    """Decision-map codes ``(N, 10, 10)`` → one plane per cell kind ``(N, 6, 10, 10)`` (+ the visit plane).
+    """Decision-map codes ``(N, 10, 10)`` → one plane per cell kind ``(N, 6, 10, 10)`` (+ the visit plane, + the
+    distance plane).
 
     The grey codes are categories, not intensities (route is not "between" obstacle and target), so a linear
     layer over them mixes kinds; one-hot planes let a convolution ask "is my neighbour an obstacle" directly.
     """
 
-    def __init__(self, visit_plane: bool = False) -> None:
+    OBSTACLE, OUTSIDE, TARGET = 0, 1, 4  # plane indices, in MAP_CODES' order
+
+    def __init__(self, visit_plane: bool = False, distance_plane: bool = False) -> None:
         super().__init__()
         self.register_buffer("codes", torch.tensor(MAP_CODES, dtype=torch.float32).view(1, -1, 1, 1),
                              persistent=False)
-        self.visit_plane = visit_plane
-        self.planes = len(MAP_CODES) + int(visit_plane)
+        self.visit_plane, self.distance_plane = visit_plane, distance_plane
+        self.planes = len(MAP_CODES) + int(visit_plane) + int(distance_plane)
 
     def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None) -> torch.Tensor:
-        planes = ((decision_map.unsqueeze(1) - self.codes).abs() < CODE_TOLERANCE).to(decision_map.dtype)
+        kinds = (decision_map.unsqueeze(1) - self.codes).abs() < CODE_TOLERANCE
+        planes = [kinds.to(decision_map.dtype)]
         if self.visit_plane:
-            planes = torch.cat([planes, (visits.clamp(0, VISIT_CAP) / VISIT_CAP).unsqueeze(1)], dim=1)
-        return planes
+            planes.append((visits.clamp(0, VISIT_CAP) / VISIT_CAP).unsqueeze(1))
+        if self.distance_plane:
+            passable = ~(kinds[:, self.OBSTACLE] | kinds[:, self.OUTSIDE])
+            dist = free_space_distances(passable, kinds[:, self.TARGET])
+            planes.append((dist / 10.0).to(decision_map.dtype).unsqueeze(1))
+        return torch.cat(planes, dim=1) if len(planes) > 1 else planes[0]
 
 
 class ConvMapBranch(nn.Module):
@@ -166,9 +201,10 @@ class ConvMapBranch(nn.Module):
     the 10 × 10 size is preserved) → dense 100 → PReLU. Expects ``(N, 10, 10)`` codes (and visits).
     ``channels`` gives one conv layer per entry (``algo.map_convs``)."""
 
-    def __init__(self, visit_plane: bool = False, channels: Sequence[int] = (32, 64)) -> None:
+    def __init__(self, visit_plane: bool = False, channels: Sequence[int] = (32, 64),
+                 distance_plane: bool = False) -> None:
         super().__init__()
-        self.planes = MapPlanes(visit_plane)
+        self.planes = MapPlanes(visit_plane, distance_plane)
         layers: list[nn.Module] = []
         for c_in, c_out in zip((self.planes.planes, *channels[:-1]), channels):
             layers += [nn.Conv2d(c_in, c_out, kernel_size=3, padding=1), nn.PReLU(c_out)]
@@ -195,10 +231,11 @@ class DualBranchEncoder(nn.Module):
         self.network = network = NetworkConfig() if network is None else network
         self.image_branch = ImageBranch(image_size, dropout) if network.image_branch else None
         if network.map_branch == "conv":
-            self.map_branch = ConvMapBranch(network.visit_plane, network.map_convs)
+            self.map_branch = ConvMapBranch(network.visit_plane, network.map_convs, network.distance_plane)
         else:
-            if network.visit_plane:
-                raise ValueError("algo.visit_plane needs algo.map_branch=conv (the dense branch reads the codes only)")
+            for name in ("visit_plane", "distance_plane"):
+                if getattr(network, name):
+                    raise ValueError(f"algo.{name} needs algo.map_branch=conv (the dense branch reads the codes only)")
             self.map_branch = MapBranch()
         self.out_features = MAP_FEATURES + (IMAGE_FEATURES if network.image_branch else 0)
 

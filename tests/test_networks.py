@@ -7,7 +7,7 @@ from torchrl.envs.utils import step_mdp
 from torchrl.modules import set_recurrent_mode
 
 from modules import DRQNet, DualBranchQNet, NetworkConfig, make_q_network
-from modules.q_network import MAP_CODES, MapPlanes, table_order
+from modules.q_network import DISTANCE_CAP, MAP_CODES, MapPlanes, table_order
 
 PAPER_TABLE = NetworkConfig(map_branch="dense")  # Table network_structure as listed
 
@@ -147,6 +147,46 @@ def test_map_planes_are_one_hot_per_cell_kind():
     assert planes[6, 6, 4] == 0.25 and planes[6, 5, 4] == 1.0 and planes[6].sum() == 1.25
 
 
+def test_distance_plane_counts_free_space_moves_to_t_cell_round_walls():
+    import envs.navigation as nav
+
+    m = torch.full((1, 10, 10), nav.MAP_CODE["available"])
+    m[0, 0, 0] = nav.MAP_CODE["target"]
+    m[0, :9, 1] = nav.MAP_CODE["obstacle"]  # a wall down column 1, open only at row 9
+    m[0, 5, 4] = nav.MAP_CODE["current"]
+    m[0, 2, 6] = nav.MAP_CODE["route"]  # route cells are passable
+    m[0, 3, 6] = nav.MAP_CODE["outside"]  # cells outside T_sa are not
+    plane = MapPlanes(distance_plane=True)(m)[0, 6] * 10  # 0.1 per move
+    assert plane[0, 0] == 0 and plane[5, 0] == 5  # straight up column 0
+    assert plane[9, 1] == 10 and plane[0, 2] == 9 + 2 + 9  # round the wall's end: down 9, left 2, up 9
+    assert plane[5, 4] == 4 + 4 + 9  # the UAV: down 4, left 4, up 9
+    assert plane[0, 1] == DISTANCE_CAP and plane[3, 6] == DISTANCE_CAP  # obstacle, outside: never reached
+    assert plane[0, 9] == 9 + 9 + 9 and plane[2, 6] == 1 + 7 + 5 + 9  # (2, 6): a step aside of (3, 6) first
+
+
+def test_distance_plane_is_the_free_space_planners_breadth_first_distance():
+    import numpy as np
+
+    import envs.navigation as nav
+    from modules.free_space_planner import distances_to_target
+
+    rng = np.random.default_rng(0)
+    codes = np.array(list(nav.MAP_CODE.values()), dtype=np.float32)
+    maps = []
+    for _ in range(200):
+        m = codes[rng.choice([0, 1, 3, 5], size=(10, 10), p=[0.3, 0.1, 0.1, 0.5])]
+        m[rng.integers(10), rng.integers(10)] = nav.MAP_CODE["target"]
+        m[5, 4] = nav.MAP_CODE["current"]
+        maps.append(m)
+    got = MapPlanes(distance_plane=True)(torch.tensor(np.stack(maps)))[:, 6] * 10
+    want = np.minimum(np.stack([distances_to_target(m) for m in maps]), DISTANCE_CAP)
+    assert np.array_equal(got.round().numpy().astype(int), want)
+    assert (want < DISTANCE_CAP).mean() > 0.2 and (want == DISTANCE_CAP).mean() > 0.2  # both kinds occur
+    net = DualBranchQNet(network=NetworkConfig(image_branch=False, visit_plane=True, distance_plane=True))
+    assert net.in_keys == ["decision_map", "visits"]  # computed from m̂: no new observation key
+    assert sum(p.numel() for p in net.parameters()) == conv_map_branch(8) + (100 * 4 + 4)
+
+
 def test_bad_network_options_are_one_line_errors():
     with pytest.raises(ValueError, match=r"algo.map_branch must be one of conv, dense; got 'foo'"):
         NetworkConfig(map_branch="foo")
@@ -157,6 +197,10 @@ def test_bad_network_options_are_one_line_errors():
             NetworkConfig(map_convs=bad)
     with pytest.raises(ValueError, match=r"visit_plane needs algo.map_branch=conv"):
         DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=True))
+    with pytest.raises(ValueError, match=r"algo.distance_plane needs algo.map_branch=conv"):
+        DualBranchQNet(network=NetworkConfig(map_branch="dense", distance_plane=True))
+    with pytest.raises(ValueError, match=r"algo.distance_plane must be true or false; got 'yes'"):
+        NetworkConfig(distance_plane="yes")
 
 
 def test_drqn_parameter_count_by_hand():

@@ -97,7 +97,7 @@ class RunSettings:
 
 TOP_LEVEL_KEYS = ("algo", "collector", "device", "env", "evaluation", "learner", "logger", "resume", "run", "seed",
                   "setting", "train")
-ALGO_KEYS = ("name", "recurrent", "map_branch", "image_branch", "visit_plane", "map_convs")
+ALGO_KEYS = ("name", "recurrent", "map_branch", "image_branch", "visit_plane", "distance_plane", "map_convs")
 
 
 def resolve_device(name: str) -> torch.device:
