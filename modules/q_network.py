@@ -136,6 +136,10 @@ class NetworkConfig:
     """An extra input plane with each m̂ cell's free-space distance to T_cell (moves through cells not known to be
     blocked: what `modules.free_space_planner` plans on), computed in the network from m̂ alone. A departure from
     the paper: it hands branch M the reachability that its two convolutions do not compute (dead ends)."""
+    uav_readout: bool = False
+    """Branch M also outputs the last conv layer's features at the UAV's own cell, beside its dense layer: the same
+    local rule ("which neighbour leads on") read the same way wherever the UAV stands in m̂, where the dense layer
+    must learn it once per position (a departure from the paper's table)."""
     map_convs: tuple[int, ...] = (32, 64)
     """Output channels of the conv branch's 3×3 'same' convolutions, one entry per layer ("multiple convolutions":
     the paper gives no number). Two layers see 5 × 5 cells around each cell; n layers see (2n + 1)²."""
@@ -143,7 +147,7 @@ class NetworkConfig:
     def __post_init__(self) -> None:
         if self.map_branch not in MAP_BRANCHES:
             raise ValueError(f"algo.map_branch must be one of {', '.join(MAP_BRANCHES)}; got {self.map_branch!r}")
-        for name in ("image_branch", "visit_plane", "distance_plane"):
+        for name in ("image_branch", "visit_plane", "distance_plane", "uav_readout"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"algo.{name} must be true or false; got {getattr(self, name)!r}")
         convs = tuple(self.map_convs) if isinstance(self.map_convs, (list, tuple)) else None
@@ -175,7 +179,7 @@ class MapPlanes(nn.Module):
     layer over them mixes kinds; one-hot planes let a convolution ask "is my neighbour an obstacle" directly.
     """
 
-    OBSTACLE, OUTSIDE, TARGET = 0, 1, 4  # plane indices, in MAP_CODES' order
+    OBSTACLE, OUTSIDE, CURRENT, TARGET = 0, 1, 2, 4  # plane indices, in MAP_CODES' order
 
     def __init__(self, visit_plane: bool = False, distance_plane: bool = False) -> None:
         super().__init__()
@@ -201,10 +205,11 @@ class ConvMapBranch(nn.Module):
     the 10 × 10 size is preserved) → dense 100 → PReLU. Expects ``(N, 10, 10)`` codes (and visits).
     ``channels`` gives one conv layer per entry (``algo.map_convs``)."""
 
-    def __init__(self, visit_plane: bool = False, channels: Sequence[int] = (32, 64),
-                 distance_plane: bool = False) -> None:
+    def __init__(self, network: NetworkConfig | None = None) -> None:
         super().__init__()
-        self.planes = MapPlanes(visit_plane, distance_plane)
+        network = NetworkConfig() if network is None else network
+        channels = network.map_convs
+        self.planes = MapPlanes(network.visit_plane, network.distance_plane)
         layers: list[nn.Module] = []
         for c_in, c_out in zip((self.planes.planes, *channels[:-1]), channels):
             layers += [nn.Conv2d(c_in, c_out, kernel_size=3, padding=1), nn.PReLU(c_out)]
@@ -212,9 +217,17 @@ class ConvMapBranch(nn.Module):
             *layers, nn.Flatten(),
             nn.Linear(channels[-1] * MAP_SIZE * MAP_SIZE, MAP_FEATURES), nn.PReLU(MAP_FEATURES),
         )
+        self.conv_layers = len(layers)
+        self.uav_readout = network.uav_readout
+        self.out_features = MAP_FEATURES + (channels[-1] if network.uav_readout else 0)
 
     def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None) -> torch.Tensor:
-        return self.convs(self.planes(decision_map, visits))
+        planes = self.planes(decision_map, visits)
+        if not self.uav_readout:
+            return self.convs(planes)
+        grid = self.convs[:self.conv_layers](planes)  # (N, C, 10, 10)
+        at_uav = (grid * planes[:, MapPlanes.CURRENT:MapPlanes.CURRENT + 1]).sum((-2, -1))  # (N, C)
+        return torch.cat([self.convs[self.conv_layers:](grid), at_uav], dim=-1)
 
 
 class DualBranchEncoder(nn.Module):
@@ -231,13 +244,14 @@ class DualBranchEncoder(nn.Module):
         self.network = network = NetworkConfig() if network is None else network
         self.image_branch = ImageBranch(image_size, dropout) if network.image_branch else None
         if network.map_branch == "conv":
-            self.map_branch = ConvMapBranch(network.visit_plane, network.map_convs, network.distance_plane)
+            self.map_branch = ConvMapBranch(network)
         else:
-            for name in ("visit_plane", "distance_plane"):
+            for name in ("visit_plane", "distance_plane", "uav_readout"):
                 if getattr(network, name):
                     raise ValueError(f"algo.{name} needs algo.map_branch=conv (the dense branch reads the codes only)")
             self.map_branch = MapBranch()
-        self.out_features = MAP_FEATURES + (IMAGE_FEATURES if network.image_branch else 0)
+        self.out_features = (getattr(self.map_branch, "out_features", MAP_FEATURES)
+                             + (IMAGE_FEATURES if network.image_branch else 0))
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
         inputs = list(inputs)

@@ -187,6 +187,24 @@ def test_distance_plane_is_the_free_space_planners_breadth_first_distance():
     assert sum(p.numel() for p in net.parameters()) == conv_map_branch(8) + (100 * 4 + 4)
 
 
+def test_uav_readout_appends_the_last_conv_features_at_the_uavs_cell():
+    import envs.navigation as nav
+
+    net = DualBranchQNet(network=NetworkConfig(image_branch=False, visit_plane=True, uav_readout=True))
+    branch = net.module.encoder.map_branch
+    assert net.module.encoder.out_features == 100 + 64
+    # The same weights as without the readout; only the head reads 64 more features: 164 · 4 + 4.
+    assert sum(p.numel() for p in net.parameters()) == conv_map_branch(7) + (164 * 4 + 4)
+    m = torch.full((2, 10, 10), nav.MAP_CODE["available"])
+    m[0, 5, 4] = m[1, 2, 7] = nav.MAP_CODE["current"]
+    m[:, 0, 0] = nav.MAP_CODE["target"]
+    visits = torch.rand(2, 10, 10)
+    out = branch(m, visits)
+    grid = branch.convs[:4](branch.planes(m, visits))
+    assert torch.allclose(out[:, :100], branch.convs[4:](grid))
+    assert torch.allclose(out[0, 100:], grid[0, :, 5, 4]) and torch.allclose(out[1, 100:], grid[1, :, 2, 7])
+
+
 def test_bad_network_options_are_one_line_errors():
     with pytest.raises(ValueError, match=r"algo.map_branch must be one of conv, dense; got 'foo'"):
         NetworkConfig(map_branch="foo")
@@ -197,6 +215,8 @@ def test_bad_network_options_are_one_line_errors():
             NetworkConfig(map_convs=bad)
     with pytest.raises(ValueError, match=r"visit_plane needs algo.map_branch=conv"):
         DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=True))
+    with pytest.raises(ValueError, match=r"algo.uav_readout needs algo.map_branch=conv"):
+        DualBranchQNet(network=NetworkConfig(map_branch="dense", uav_readout=True))
     with pytest.raises(ValueError, match=r"algo.distance_plane needs algo.map_branch=conv"):
         DualBranchQNet(network=NetworkConfig(map_branch="dense", distance_plane=True))
     with pytest.raises(ValueError, match=r"algo.distance_plane must be true or false; got 'yes'"):

@@ -30,11 +30,11 @@ def learner_config(cfg: DictConfig) -> LearnerConfig:
     return build(LearnerConfig, values, "learner")
 
 
-NETWORK_KEYS = tuple(f.name for f in fields(NetworkConfig))  # algo.map_branch, algo.image_branch, algo.visit_plane
+NETWORK_KEYS = tuple(f.name for f in fields(NetworkConfig))  # algo.map_branch, algo.image_branch, …
 
 
 def network_config(cfg: DictConfig) -> NetworkConfig:
-    """The network fields of the `algo:` node (map_branch, image_branch, visit_plane) as a NetworkConfig."""
+    """The network fields of the `algo:` node (map_branch, image_branch, visit_plane, …) as a NetworkConfig."""
     algo = OmegaConf.to_container(cfg.algo, resolve=True) if "algo" in cfg else {}
     return build(NetworkConfig, {k: algo[k] for k in NETWORK_KEYS if k in algo}, "algo")
 

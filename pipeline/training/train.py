@@ -30,7 +30,7 @@ from modules import LearnerConfig, make_policy
 from pipeline.collection.collectors import check_collector, make_collector
 from pipeline.evaluation.greedy import evaluate_greedy
 from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED
-from pipeline.training.agent import AgentConfig, agent_config, build_agent, network_config, not_replayed
+from pipeline.training.agent import NETWORK_KEYS, AgentConfig, agent_config, build_agent, network_config, not_replayed
 from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
 from pipeline.training.config_check import build as build_settings
 from pipeline.training.config_check import check_value, unknown_keys
@@ -97,7 +97,7 @@ class RunSettings:
 
 TOP_LEVEL_KEYS = ("algo", "collector", "device", "env", "evaluation", "learner", "logger", "resume", "run", "seed",
                   "setting", "train")
-ALGO_KEYS = ("name", "recurrent", "map_branch", "image_branch", "visit_plane", "distance_plane", "map_convs")
+ALGO_KEYS = ("name", "recurrent", *NETWORK_KEYS)
 
 
 def resolve_device(name: str) -> torch.device:
