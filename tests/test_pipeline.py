@@ -209,6 +209,10 @@ def test_settings_paper_is_learner_config_paper():
     assert learner_config(cfg) == LearnerConfig.paper()
     assert cfg.setting == "paper" and cfg.algo.map_branch == "dense" and cfg.env.reachable_target is False
     assert cfg.env.route_memory == "mission"  # m̂ draws the whole way flown (the earlier literal reading)
+    from modules import NetworkConfig
+    from pipeline.training.agent import network_config
+
+    assert network_config(cfg) == NetworkConfig(map_branch="dense")  # Table network_structure, nothing added
 
 
 def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():
@@ -226,8 +230,9 @@ def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():
         cfg = compose("eddqn_forest")
     agent = agent_config(cfg)
     assert agent.env == EnvConfig() and agent.learner == LearnerConfig()
-    # the one field whose recipe default departs from the network's: the visit plane (docs/architecture.md, Loops)
-    assert agent.network == NetworkConfig(visit_plane=True)
+    # the fields whose recipe defaults depart from the network's: the visit plane and the readout at the UAV's cell
+    # (docs/architecture.md, Loops and Where branch M is read)
+    assert agent.network == NetworkConfig(visit_plane=True, uav_readout=True)
     for node, cls in (("train", TrainSettings), ("evaluation", EvaluationSettings), ("run", RunSettings)):
         assert cls(**cfg[node]) == cls(), node
     from pipeline.collection.collectors import OPTIONS

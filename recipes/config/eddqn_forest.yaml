@@ -23,7 +23,7 @@ algo:                        # the network (modules.NetworkConfig); the algorith
   image_branch: true         # branch I on the camera frame; false: the map-only ablation (with env.render=false)
   visit_plane: true          # an input plane of visit counts per m̂ cell (a departure from the paper: breaks loops)
   distance_plane: false      # an input plane of free-space moves to T_cell over m̂ (a departure from the paper: dead ends)
-  uav_readout: false         # branch M also reads its last conv features at the UAV's cell (a departure: position-free rule)
+  uav_readout: true          # branch M also reads its last conv features at the UAV's cell (a departure: position-free rule)
   map_convs: [32, 64]        # channels of the conv branch's 3x3 layers, one per layer (the paper: "multiple convolutions")
 
 train:

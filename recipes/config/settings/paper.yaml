@@ -8,6 +8,7 @@ algo:
   map_branch: dense
   image_branch: true
   visit_plane: false
+  uav_readout: false
 env:
   reachable_target: false
   sense_neighbours: false
