@@ -203,7 +203,8 @@ class MapPlanes(nn.Module):
 class ConvMapBranch(nn.Module):
     """Branch M as the text describes it: planes → 3×3 conv 32 → PReLU → 3×3 conv 64 → PReLU ('same' padding, so
     the 10 × 10 size is preserved) → dense 100 → PReLU. Expects ``(N, 10, 10)`` codes (and visits).
-    ``channels`` gives one conv layer per entry (``algo.map_convs``)."""
+    ``network.map_convs`` gives one conv layer per entry; with ``network.uav_readout`` the last conv layer's
+    features at the UAV's cell follow the dense 100 (``out_features`` 164 by default instead of 100)."""
 
     def __init__(self, network: NetworkConfig | None = None) -> None:
         super().__init__()
@@ -231,7 +232,8 @@ class ConvMapBranch(nn.Module):
 
 
 class DualBranchEncoder(nn.Module):
-    """Branches I and M and their concatenation: ``(…, 1, H, W), (…, 10, 10) → (…, 110)``.
+    """Branches I and M and their concatenation: ``(…, 1, H, W), (…, 10, 10) → (…, 110)`` (``(…, 174)`` with the
+    readout at the UAV's cell).
 
     Inputs come positionally in the order of ``NetworkConfig.in_keys()``: ``[image,] decision_map[, visits]``.
     Any number of leading dimensions is accepted (one step, a batch, or a ``[batch, time]`` slice for DRQN*),
