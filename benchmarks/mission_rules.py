@@ -3,7 +3,7 @@ retarget_failed) pair, as recipes/mission.py flies it (multirotor, learning onli
 
 Each pair starts from the same checkpoint, so every decision map before the first cut is flown move for move the
 same. Prints per pair: success, decision maps, steps, SPL, and each map's steps against its optimum (BFS over the
-true grid inside m̂ ∩ T_sa from where the map began).
+true grid inside m̂ ∩ T_sa from where the map began), an `x` marking a map that failed.
 
     python benchmarks/mission_rules.py runs/<run>                               # F100: the paper's rule vs 2, 3, 4
     python benchmarks/mission_rules.py runs/<run> --mission F400 --rules none:0,3:0,3:1
@@ -59,10 +59,10 @@ def main() -> None:
         r = fly(agent, spec, mode=args.mode, seed=seed, learn=not args.no_learn,
                 max_decision_maps=args.max_decision_maps, loop_limit=loop_limit, retarget_failed=retarget,
                 epsilon=args.epsilon, route_memory=args.route_memory)
-        per_map = " ".join(f"{s}/{'-' if o is None else o}" for s, o in zip(r.steps_per_map, r.optimal_steps_per_map))
         print(f"{spec.name} seed {seed} loop_limit={loop_limit} retarget_failed={retarget}: "
               f"{'success' if r.success else 'failed'}, {r.decision_maps} maps, {r.steps} steps, SPL {r.spl:.3f}, "
-              f"wall {time.perf_counter() - started:.0f} s\n  steps/optimum per map: {per_map}", flush=True)
+              f"wall {time.perf_counter() - started:.0f} s\n"
+              f"  steps/optimum per map ({r.failed_maps} failed, x): {r.per_map_text()}", flush=True)
 
 
 if __name__ == "__main__":

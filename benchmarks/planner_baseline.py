@@ -81,12 +81,11 @@ def main() -> None:
                         seed=seed, loop_limit=args.loop_limit or None, retarget_failed=not args.no_retarget)
         optima = [o for o in r.optimal_steps_per_map if o is not None]
         ceiling = r.shortest_path / sum(optima) if optima and len(optima) == len(r.steps_per_map) else None
-        per_map = " ".join(f"{s}/{'-' if o is None else o}" for s, o in zip(r.steps_per_map, r.optimal_steps_per_map))
         print(f"{spec.name} ({args.mode}, seed {seed}, ε {args.epsilon:g}): {'success' if r.success else 'failed'}, "
               f"{r.decision_maps} maps, "
               f"{r.steps} steps, shortest path {r.shortest_path:.0f}, SPL {r.spl:.3f}; Σ per-map optima "
               f"{sum(optima)}" + ("" if ceiling is None else f" (SPL of taking each optimum {min(ceiling, 1):.3f})")
-              + f"\n  steps/optimum per map: {per_map}", flush=True)
+              + f"\n  steps/optimum per map ({r.failed_maps} failed, x): {r.per_map_text()}", flush=True)
 
 
 if __name__ == "__main__":

@@ -37,8 +37,11 @@ def test_mission_learns_online_and_its_counters_add_up(trained_run):
     # steps of any map that reached its T_cell, and no map of a solvable mission needs more than m̂'s 100 cells.
     optima = report.optimal_steps_per_map
     assert len(optima) == 3 and all(isinstance(o, int) and 1 <= o < 100 for o in optima)
-    solved = [(s, o) for s, o, r in zip(report.steps_per_map, optima, report.reward_per_map, strict=True) if r > 0]
+    solved = [(s, o) for s, o, ok in zip(report.steps_per_map, optima, report.reached_per_map, strict=True) if ok]
     assert all(s >= o for s, o in solved)
+    # Only reaching T_cell pays (+1); every move of a map cut short cost at least a free cell's 0.04.
+    assert all(r <= -0.04 * s + 1e-6 for s, r, ok in
+               zip(report.steps_per_map, report.reward_per_map, report.reached_per_map, strict=True) if not ok)
     assert json.loads(json.dumps(report.to_dict()))["optimal_steps_per_map"] == optima
 
 
@@ -114,4 +117,6 @@ def test_a_mission_cuts_a_looping_decision_map_short(rules, steps):
     factory = EnvFactory(EnvConfig(render=False))
     report = run_mission(factory, OutAndBack(), distance=100.0, max_decision_maps=3, **rules)
     assert report.steps_per_map == steps and not report.success
+    assert report.reached_per_map == [False] * 3 and report.failed_maps == 3
+    assert report.per_map_text().split() == [f"{s}/{o}x" for s, o in zip(steps, report.optimal_steps_per_map)]
     assert report.route[0] == report.route[-1]  # every map ended back where the mission started

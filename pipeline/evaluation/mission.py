@@ -88,12 +88,23 @@ class MissionReport:
     blocked: list[list[int]] = field(default_factory=list)
     steps_per_map: list[int] = field(default_factory=list)
     optimal_steps_per_map: list[int | None] = field(default_factory=list)  # BFS on the true grid, per map
+    reached_per_map: list[bool] = field(default_factory=list)  # T_cell reached (false: a step-limit or loop cut)
     reward_per_map: list[float] = field(default_factory=list)
     truth: np.ndarray | None = field(default=None, repr=False)  # the world's true obstacle grid, for figures
 
     @property
     def steps_avg(self) -> float:
         return float(np.mean(self.steps_per_map)) if self.steps_per_map else 0.0
+
+    @property
+    def failed_maps(self) -> int:
+        """Decision maps that ended without reaching T_cell (the step limit or, in missions, the loop limit)."""
+        return self.reached_per_map.count(False)
+
+    def per_map_text(self) -> str:
+        """Each map's steps against its optimum, `x` marking a map that failed: `11/9 24/16x 10/10`."""
+        return " ".join(f"{s}/{'-' if o is None else o}{'' if ok else 'x'}"
+                        for s, o, ok in zip(self.steps_per_map, self.optimal_steps_per_map, self.reached_per_map))
 
     @property
     def reward_avg(self) -> float:
@@ -173,6 +184,7 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                 bar.set_postfix(steps=report.steps, obstacles=report.obstacles)
                 report.steps_per_map.append(map_steps)
                 report.optimal_steps_per_map.append(map_optimum)
+                report.reached_per_map.append(bool(nxt["terminated"]))
                 report.reward_per_map.append(map_reward)
                 map_steps, map_reward = 0, 0.0
                 if learner is not None and replay is not None:
