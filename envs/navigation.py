@@ -32,9 +32,13 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
 - Failed decision maps (mission rules, departures from the paper, off by default): with `loop_limit` a decision
   map also ends as a failure once the UAV enters one of its cells more than that many times (it is looping: the
   step limit would only repeat the loop), and with `retarget_failed` the T_cells of failed decision maps are left
-  out of the T_cell choice until a decision map succeeds (so ĝ, too, is only set aside for a detour). Without
-  the second, the next m̂ is generated around the cell the loop ended on, towards the same T_cell with the same
-  known obstacles: the same state, so the same loop (docs/results.md, "Failed decision maps in missions").
+  out of the T_cell choice until a decision map succeeds *and* brings the UAV closer to ĝ than it had been before
+  that map (so ĝ, too, is only set aside for a detour). Without the first rule, the next m̂ is generated around
+  the cell the loop ended on, towards the same T_cell with the same known obstacles: the same state, so the same
+  loop (docs/results.md, "Failed decision maps in missions"). Putting the failed T_cells back on any success let
+  a dead end cycle: fail its T_cells, hop to a cell a few steps away, put them back, fail them again (17 failed
+  maps of 36 in one F100, docs/results.md, "A cycle of decision maps"); asking for progress as well is the leave
+  rule of the Bug algorithms (Lumelsky and Stepanov, 1987), and ends such a cycle.
 - Constraints: a move outside T_sa or outside m̂ is *invalid* and a move into an obstacle (a known P_o cell, or
   one the probe finds within 1 m) is *blocked*; both are hard constraints (the move is voided) with rewards
   -0.75 and -1.5. Revisiting a route cell is a soft constraint (-0.25). A free cell costs -0.04; T_cell pays +1.
@@ -190,7 +194,8 @@ class Navigator:
         if route_memory not in ROUTE_MEMORIES:
             raise ValueError(f"route_memory must be one of {', '.join(ROUTE_MEMORIES)}; got {route_memory!r}")
         self.route_memory = route_memory
-        self.failed_targets: set[tuple[int, int]] = set()  # T_cells failed at since the last success (retarget)
+        self.failed_targets: set[tuple[int, int]] = set()  # T_cells failed at since the last progress (retarget)
+        self.closest = float("inf")  # the least distance to ĝ the UAV has stood at in this mission
         # Global map M over T_sa: known obstacles P_o, the route P_r (see route_memory) and visits per route cell.
         self.obstacles = np.zeros(self.area.shape, dtype=bool)
         self.route = np.zeros(self.area.shape, dtype=bool)
@@ -208,6 +213,7 @@ class Navigator:
         """The UAV is at `cell`: it joins the route and, with `sense_neighbours`, its blocked neighbours join P_o."""
         self.route[self._index(cell)] = True
         self.visits[self._index(cell)] += 1
+        self.closest = min(self.closest, float(np.linalg.norm((cell - self.goal).astype(float))))
         if self.sense_neighbours:
             for step in HEADING_VECTORS:
                 near = cell + step
@@ -245,6 +251,7 @@ class Navigator:
             self.route[:] = False
             self.route[self._index(self.position)] = True
         self.decision_maps += 1
+        self._closest_before = self.closest  # progress, for retarget_failed: getting closer to ĝ than this
         self._choose_target()
 
     def window_cells(self) -> np.ndarray:
@@ -385,7 +392,7 @@ class Navigator:
         truncated = not reached and (self.steps >= self.max_steps or looping)
         if truncated and self.retarget_failed:
             self.failed_targets.add((int(self.target[0]), int(self.target[1])))
-        elif reached:
+        elif reached and self.closest < self._closest_before:  # progress: the set-aside T_cells come back
             self.failed_targets.clear()
         return StepResult(outcome=outcome, reward=self.rewards(outcome), reached_target=reached,
                           reached_goal=bool((self.position == self.goal).all()), truncated=truncated)

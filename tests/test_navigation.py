@@ -319,3 +319,19 @@ def test_a_success_puts_the_failed_t_cells_back_so_the_goal_is_only_set_aside_fo
     assert results[-1].reached_target and nav.failed_targets == set()
     nav.new_decision_map()
     assert nav.target.tolist() == [5, 4]  # ĝ again, from the detour's end
+
+
+def test_a_success_that_gets_no_closer_to_the_goal_keeps_the_failed_t_cells_aside():
+    # The cycle this rule ends: fail a dead end's T_cells, hop to a cell no closer to ĝ, put them back, fail again.
+    nav = Navigator((2, 2), (12, 12), probe=lambda c: False, max_steps=2, retarget_failed=True)
+    assert [nav.step(F).truncated, nav.step(B).truncated] == [False, True]  # (3, 2) and back: T_cell (7, 6) failed
+    assert nav.closest == pytest.approx(181 ** 0.5)  # (3, 2) is sqrt(9² + 10²) from ĝ
+    nav.new_decision_map()
+    assert nav.failed_targets == {(7, 6)} and nav.target.tolist() == [6, 6]
+    # As when only cells off the way are left: T_cell (2, 3), sqrt(10² + 9²) from ĝ, no closer than (3, 2) was.
+    nav.target = np.array([2, 3])
+    nav.max_steps = 100
+    assert nav.step(L).reached_target  # left of +x is +y
+    assert nav.failed_targets == {(7, 6)}  # no progress: (7, 6) stays aside
+    nav.new_decision_map()
+    assert nav.target.tolist() != [7, 6]
