@@ -67,7 +67,7 @@ evaluation:
   learn: false               # keep learning online during the mission (issue 5's missions do)
   video: true                # write the mission's camera frames as a GIF in the run directory
   loop_limit: 3              # a mission's decision map fails once the UAV enters one of its cells a 4th time (null: off)
-  retarget_failed: true      # and its T_cell is set aside until a map succeeds (both departures from the paper)
+  retarget_failed: true      # and its T_cell is set aside until a map succeeds closer to ĝ (both departures from the paper)
 
 run:
   root: runs                 # run directories go to <root>/<date>-<algo>-<seed>/

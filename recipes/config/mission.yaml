@@ -15,7 +15,7 @@ correction: true             # the action-control correction
 max_decision_maps: 400       # the mission fails when it needs more decision maps than this
 max_steps: null              # override the decision-map step limit of the training config
 loop_limit: 3                # a decision map fails once the UAV enters one of its cells more than this often (null: off)
-retarget_failed: true        # failed maps' T_cells are set aside until a map succeeds (null + false: the paper's rule)
+retarget_failed: true        # failed maps' T_cells are set aside until a map succeeds closer to ĝ (null + false: the paper's rule)
 route_memory: null           # the route m̂ shows: null keeps the run's env.route_memory | decision_map | mission
 video: true                  # write the camera frames as a GIF
 out: null                    # mission directory; default <checkpoint>/missions/<mission>-<date>
