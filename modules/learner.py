@@ -29,6 +29,12 @@ class LearnerConfig:
     """Discount factor γ."""
     lr: float = 1e-3
     """Adam learning rate."""
+    lr_final: float | None = None
+    """Adam's learning rate after ``lr_decay_frames`` training frames, reached linearly from ``lr`` and kept after
+    (``None``: ``lr`` throughout, the paper). A departure from the paper, off by default: a constant rate leaves the
+    last checkpoint one draw of a policy that keeps moving (docs/results.md)."""
+    lr_decay_frames: int = 30_000
+    """Training frames over which the learning rate goes from ``lr`` to ``lr_final``."""
     betas: tuple[float, float] = (0.9, 0.999)
     """Adam (β1, β2), "the default parameters following those provided in the original papers"."""
     batch_size: int = 32
@@ -62,6 +68,13 @@ class LearnerConfig:
     precision: str = "auto"
     """Network passes of the update: ``auto`` (bf16 where the device runs it natively), ``fp32`` or ``bf16``."""
 
+    def lr_at(self, frames: int) -> float:
+        """The learning rate once ``frames`` training frames have been collected (see ``lr_final``)."""
+        if self.lr_final is None:
+            return self.lr
+        done = min(frames / self.lr_decay_frames, 1.0)
+        return self.lr + (self.lr_final - self.lr) * done
+
     @classmethod
     def paper(cls, **changes) -> LearnerConfig:
         """Table hyper-parameters as written: N = 800, C = 10, a constant ε = 0.1, an argmax over all four moves."""
@@ -91,6 +104,11 @@ class LearnerConfig:
             raise ValueError(f"learner.precision must be one of {', '.join(PRECISIONS)}; got {self.precision!r}")
         if not self.lr > 0:  # Adam's own check says "Invalid learning rate" without naming the key
             raise ValueError(f"lr must be a positive number; got {self.lr!r}")
+        if self.lr_final is not None and not 0 < self.lr_final <= self.lr:
+            raise ValueError(f"lr_final must be in (0, lr ({self.lr})] or null; got {self.lr_final!r}")
+        if isinstance(self.lr_decay_frames, bool) or not isinstance(self.lr_decay_frames, int) \
+                or self.lr_decay_frames < 1:
+            raise ValueError(f"lr_decay_frames must be an int >= 1; got {self.lr_decay_frames!r}")
         if len(self.betas) != 2 or not all(0.0 <= b < 1.0 for b in self.betas):
             raise ValueError(f"betas must be two numbers in [0, 1); got {list(self.betas)!r}")
         if self.loss_function not in LOSS_FUNCTIONS:
@@ -114,6 +132,11 @@ class Learner:
     def autocast(self) -> AbstractContextManager:
         """The context the network passes of :meth:`update` run in: bf16 autocast, or nothing for fp32."""
         return autocast(self.precision, self.device_type)
+
+    def set_lr(self, lr: float) -> None:
+        """Set Adam's learning rate (the train loop follows ``LearnerConfig.lr_at`` with it)."""
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
 
     def update(self, batch: TensorDictBase) -> torch.Tensor:
         """Algorithm 1: "Calculate the loss", "Train and update θ", "Every C step, copy θ to θ̂".

@@ -21,6 +21,7 @@ def compose_config(name: str, *overrides: str):
 @pytest.mark.parametrize("override, message", [
     ("learner.lr=-1", "learner.lr must be a positive number; got -1"),
     ("learner.lr=abc", "learner.lr must be a finite number; got 'abc'"),
+    ("learner.lr_final=0.5", "learner.lr_final must be in (0, lr (0.001)] or null; got 0.5"),
     ("learner.gamma=abc", "learner.gamma must be a finite number; got 'abc'"),
     ("learner.gamma=1.5", "learner.gamma must be in [0, 1]; got 1.5"),
     ("learner.betas=[0.9]", "learner.betas must be a list of 2 values; got [0.9]"),

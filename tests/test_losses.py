@@ -157,6 +157,21 @@ def test_hard_target_copy_every_c_updates():
     assert not torch.equal(target, online.detach())
 
 
+def test_the_learning_rate_decays_linearly_over_frames_to_lr_final_and_stays():
+    config = LearnerConfig(lr=1e-3, lr_final=1e-4, lr_decay_frames=30_000)
+    # 1e-3 + (1e-4 - 1e-3) * f / 30 000: a quarter of the way (7 500 frames) is 1e-3 - 2.25e-4.
+    assert [config.lr_at(f) for f in (0, 7_500, 30_000, 90_000)] == pytest.approx([1e-3, 7.75e-4, 1e-4, 1e-4])
+    assert LearnerConfig().lr_at(90_000) == 1e-3  # lr_final null: the paper's constant rate
+    table = TensorDictModule(nn.Linear(3, 4, bias=False), in_keys=["obs"], out_keys=["action_value"])
+    learner = make_learner("ddqn", table, config=config)
+    learner.set_lr(config.lr_at(7_500))
+    assert [g["lr"] for g in learner.optimizer.param_groups] == pytest.approx([7.75e-4])
+    with pytest.raises(ValueError, match=r"lr_final must be in \(0, lr \(0.001\)\] or null; got 0.01"):
+        LearnerConfig(lr_final=0.01)
+    with pytest.raises(ValueError, match="lr_decay_frames must be an int >= 1; got 0"):
+        LearnerConfig(lr_final=1e-4, lr_decay_frames=0)
+
+
 def test_paper_preset_is_the_table_and_defaults_differ_only_where_measured():
     config = LearnerConfig.paper()
     assert (config.gamma, config.lr, config.betas, config.batch_size) == (0.95, 1e-3, (0.9, 0.999), 32)

@@ -347,6 +347,7 @@ def _loop(t: Training) -> None:
         tick = time.perf_counter()
         losses = []
         if len(t.replay) >= max(s.warmup_frames, t.learner_cfg.batch_size):
+            t.learner.set_lr(t.learner_cfg.lr_at(state["frames"]))  # a function of frames, so a resume follows it
             for _ in range(s.updates_per_batch):
                 sample = as_sequences(t.replay.sample(), t.sequence_length).to(t.device)
                 losses.append(float(t.learner.update(sample)))
@@ -407,7 +408,8 @@ def _log_batch(t: Training, batch, rows: list[dict]) -> None:
     step = t.state["frames"]
     scalars = {"train/loss": t.state["loss"], "train/q_mean": t.state["q_mean"],
                "train/epsilon": epsilon(t), "train/streak": t.tracker.streak,
-               "train/episodes": t.tracker.episodes, "train/updates": t.state["updates"]}
+               "train/episodes": t.tracker.episodes, "train/updates": t.state["updates"],
+               "train/lr": t.learner_cfg.lr_at(step)}
     if rows:
         scalars.update({"train/episode_reward": sum(r["reward"] for r in rows) / len(rows),
                         "train/episode_steps": sum(r["steps"] for r in rows) / len(rows),

@@ -42,6 +42,8 @@ train:
 learner:                     # see modules.LearnerConfig for each field; settings=paper puts back the table's values
   gamma: 0.95
   lr: 0.001
+  lr_final: null             # Adam's rate after lr_decay_frames, linearly from lr (null: constant, the paper's)
+  lr_decay_frames: 30000
   betas: [0.9, 0.999]
   batch_size: 32
   buffer_size: 20000         # paper: 800
