@@ -33,7 +33,7 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
   map also ends as a failure once the UAV enters one of its cells more than that many times (it is looping: the
   step limit would only repeat the loop), and with `retarget_failed` the T_cells of failed decision maps are left
   out of the T_cell choice until a decision map succeeds *and* brings the UAV closer to ĝ than it had been before
-  that map (so ĝ, too, is only set aside for a detour). Without the first rule, the next m̂ is generated around
+  that map (so ĝ, too, is only set aside for a detour). Without the second rule, the next m̂ is generated around
   the cell the loop ended on, towards the same T_cell with the same known obstacles: the same state, so the same
   loop (docs/results.md, "Failed decision maps in missions"). Putting the failed T_cells back on any success let
   a dead end cycle: fail its T_cells, hop to a cell a few steps away, put them back, fail them again (17 failed
@@ -46,6 +46,7 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, fields
 from enum import IntEnum
@@ -213,7 +214,7 @@ class Navigator:
         """The UAV is at `cell`: it joins the route and, with `sense_neighbours`, its blocked neighbours join P_o."""
         self.route[self._index(cell)] = True
         self.visits[self._index(cell)] += 1
-        self.closest = min(self.closest, float(np.linalg.norm((cell - self.goal).astype(float))))
+        self.closest = min(self.closest, math.hypot(*(int(v) for v in cell - self.goal)))
         if self.sense_neighbours:
             for step in HEADING_VECTORS:
                 near = cell + step
