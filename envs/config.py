@@ -41,7 +41,8 @@ class EnvConfig:
     sense_neighbours: bool = True  # on arrival, blocked neighbour cells are recorded in M (False: only bumped ones)
     loop_limit: int | None = None  # a decision map also fails once the UAV enters one of its cells more than this many
     # times (a loop); None: only max_steps ends it (the paper). Missions set 3 (pipeline.evaluation.mission)
-    retarget_failed: bool = False  # failed maps' T_cells are not chosen again until a map succeeds and gets closer to ĝ (paper: False)
+    retarget_failed: bool = False  # failed maps' T_cells are not chosen again until a map succeeds and gets closer
+    # to ĝ than the UAV had been (paper: False)
     route_memory: str = "decision_map"  # the route m̂ shows and revisits count: this decision map's, or the whole
     # mission's ("mission", the earlier literal reading); the same in training from random starts (envs.navigation)
     render: bool = True  # False: grid-only, no pybullet; pixels are a constant black frame (a map-only ablation)

@@ -47,10 +47,10 @@ MISSIONS = {m.name: m for m in (
 )}
 LOOP_LIMIT = 3
 """Missions end a decision map as failed once the UAV enters one of its cells a fourth time
-(`envs.EnvConfig.loop_limit`) and do not aim at that map's T_cell again until a decision map succeeds and gets the UAV
-closer to ĝ than it had been (`retarget_failed`): without these a looping policy spends the whole step limit and then meets the same decision
-map again (docs/results.md, "Failed decision maps in missions"). Both are departures from the paper;
-`loop_limit=None, retarget_failed=False` is its rule."""
+(`envs.EnvConfig.loop_limit`) and do not aim at that map's T_cell again until a decision map succeeds and gets the
+UAV closer to ĝ than it had been (`retarget_failed`): without these a looping policy spends the whole step limit and
+then meets the same decision map again (docs/results.md, "Failed decision maps in missions"). Both are departures
+from the paper; `loop_limit=None, retarget_failed=False` is its rule."""
 RETARGET_FAILED = True
 
 TEST_SEQUENCE = ("F100", "F400", "s15", "d15", "f15", "s30", "d30", "f30", "P400", "S400")
