@@ -18,6 +18,7 @@ from modules.losses import DQNStarLoss
 from modules.precision import PRECISIONS, autocast, float_outputs, resolve_precision, use_channels_last
 
 LOSS_FUNCTIONS = ("l2", "l1", "smooth_l1")  # TorchRL's value losses
+WEIGHT_AVERAGES = (None, "ema", "swa")  # LearnerConfig.weight_average
 
 
 @dataclass(frozen=True)
@@ -67,6 +68,15 @@ class LearnerConfig:
     """Value loss; the paper minimises the MSE."""
     precision: str = "auto"
     """Network passes of the update: ``auto`` (bf16 where the device runs it natively), ``fp32`` or ``bf16``."""
+    weight_average: str | None = None
+    """The weights a training run ends with: ``None`` the last update's (the paper); ``"ema"`` an exponential moving
+    average of θ over the updates (``ema_decay``); ``"swa"`` the plain mean of θ over the updates from
+    ``average_start_frames`` on (torch's ``AveragedModel``, Izmailov et al. 2018). A departure from the paper, off by
+    default: the last update's weights are one draw of a policy that keeps moving (docs/results.md)."""
+    average_start_frames: int = 0
+    """Training frames collected before the average takes its first update."""
+    ema_decay: float = 0.998
+    """With ``weight_average="ema"``: the old average's share at each update (a horizon of ~1/(1 − decay) updates)."""
 
     def lr_at(self, frames: int) -> float:
         """The learning rate once ``frames`` training frames have been collected (see ``lr_final``)."""
@@ -104,6 +114,14 @@ class LearnerConfig:
             raise ValueError(f"learner.precision must be one of {', '.join(PRECISIONS)}; got {self.precision!r}")
         if not self.lr > 0:  # Adam's own check says "Invalid learning rate" without naming the key
             raise ValueError(f"lr must be a positive number; got {self.lr!r}")
+        if self.weight_average not in WEIGHT_AVERAGES:
+            raise ValueError(f"weight_average must be null (the last update's weights), ema or swa; "
+                             f"got {self.weight_average!r}")
+        if isinstance(self.average_start_frames, bool) or not isinstance(self.average_start_frames, int) \
+                or self.average_start_frames < 0:
+            raise ValueError(f"average_start_frames must be an int >= 0; got {self.average_start_frames!r}")
+        if not 0.0 < self.ema_decay < 1.0:
+            raise ValueError(f"ema_decay must be in (0, 1); got {self.ema_decay!r}")
         if self.lr_final is not None and not 0 < self.lr_final <= self.lr:
             raise ValueError(f"lr_final must be in (0, lr ({self.lr})] or null; got {self.lr_final!r}")
         if isinstance(self.lr_decay_frames, bool) or not isinstance(self.lr_decay_frames, int) \

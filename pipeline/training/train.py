@@ -39,6 +39,7 @@ from pipeline.training.episodes import EpisodeTracker, finished_episodes
 from pipeline.training.loggers import RunLogger, check_logger
 from pipeline.training.replay import as_sequences
 from pipeline.training.run_dir import RunDirectory
+from pipeline.training.weight_average import finish_with_average, make_weight_average
 
 
 @dataclass(frozen=True)
@@ -141,6 +142,7 @@ class Training:
     sequence_length: int | None
     not_replayed: tuple = ()  # keys the replay leaves out (pipeline.training.agent.not_replayed)
     evaluation: object = None  # the greedy evaluation after training (pipeline.evaluation.greedy.Evaluation)
+    weight_average: object = None  # learner.weight_average's AveragedModel (pipeline/training/weight_average.py)
 
     def close(self) -> None:
         """Give up the run directory's lock once nothing more is written into it."""
@@ -250,6 +252,9 @@ def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings:
              "q_mean": None, "tracker": tracker.state_dict(), "logger_run_id": uuid.uuid4().hex[:16]}
     single = str(col.kind) == "single"
     extra = dict(trainer_state=state, rng=GlobalRNGState())
+    average = make_weight_average(q_net, learner_cfg)
+    if average is not None:
+        extra["weight_average"] = average
     if single:  # the env, the episode in progress and the ε schedule: an exact resume (pipeline/training/env_replay.py)
         extra.update(collector=CollectorState(collector), explorer=explorer(policy))
     checkpoint = agent.checkpoint(run.checkpoint_dir, **extra)
@@ -274,7 +279,7 @@ def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings:
                        resume_step=int(state["frames"]) if resume else None)
     training = Training(cfg, run, algo, settings, learner_cfg, env_factory, q_net, acting_net, action_spec, policy,
                         learner, collector, replay, logger, checkpoint, state, tracker, device, sequence_length,
-                        not_replayed(q_net))
+                        not_replayed(q_net), weight_average=average)
     if resume:
         _sync_weights(training)
     return training
@@ -352,6 +357,8 @@ def _loop(t: Training) -> None:
                 sample = as_sequences(t.replay.sample(), t.sequence_length).to(t.device)
                 losses.append(float(t.learner.update(sample)))
                 state["updates"] += 1
+                if t.weight_average is not None and state["frames"] >= t.learner_cfg.average_start_frames:
+                    t.weight_average.update_parameters(t.q_net)
             _sync_weights(t)
         t.policy.eval()  # act without dropout (the loss switches modes for its own passes)
         state["learn_time"] += time.perf_counter() - tick
@@ -382,6 +389,8 @@ def _loop(t: Training) -> None:
         state["wall_time"] = time.perf_counter() - started
 
         finished = _finished(t)
+        if finished and t.weight_average is not None and finish_with_average(t.weight_average, t.q_net, t.learner):
+            _sync_weights(t)  # the evaluation acts with the average too
         if finished or state["batches"] % s.checkpoint_every == 0:
             _save(t)
         if finished:

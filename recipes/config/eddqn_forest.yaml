@@ -59,6 +59,9 @@ learner:                     # see modules.LearnerConfig for each field; setting
   sequence_length: 8
   loss_function: l2
   precision: auto            # network passes: auto (bf16 where the CPU/GPU has native bf16), fp32 or bf16
+  weight_average: null       # the weights a run ends with: null the last update's (the paper's), ema or swa
+  average_start_frames: 0    # frames before the average takes its first update
+  ema_decay: 0.998           # with ema: the old average's share per update
 
 evaluation:
   episodes: 200              # greedy (ε = 0) decision maps on an unseen forest after training; 0 skips it
