@@ -102,9 +102,10 @@ class LearnerConfig:
         if self.epsilon_revisit is not None and not self.epsilon_train <= self.epsilon_revisit <= 1.0:
             raise ValueError(f"epsilon_revisit must be in [epsilon_train ({self.epsilon_train}), 1] or null; "
                              f"got {self.epsilon_revisit}")
-        if isinstance(self.epsilon_anneal_frames, bool) or not isinstance(self.epsilon_anneal_frames, int) \
-                or self.epsilon_anneal_frames < 0:
-            raise ValueError(f"epsilon_anneal_frames must be an int >= 0; got {self.epsilon_anneal_frames!r}")
+        for name, minimum in (("epsilon_anneal_frames", 0), ("lr_decay_frames", 1), ("average_start_frames", 0)):
+            value = getattr(self, name)  # frame counts: ints (a bool is no count)
+            if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+                raise ValueError(f"{name} must be an int >= {minimum}; got {value!r}")
         if not isinstance(self.greedy_masked, bool):
             raise ValueError(f"greedy_masked must be true or false; got {self.greedy_masked!r}")
         for name in ("batch_size", "buffer_size", "target_update_interval", "sequence_length", "n_steps"):
@@ -117,16 +118,10 @@ class LearnerConfig:
         if self.weight_average not in WEIGHT_AVERAGES:
             raise ValueError(f"weight_average must be null (the last update's weights), ema or swa; "
                              f"got {self.weight_average!r}")
-        if isinstance(self.average_start_frames, bool) or not isinstance(self.average_start_frames, int) \
-                or self.average_start_frames < 0:
-            raise ValueError(f"average_start_frames must be an int >= 0; got {self.average_start_frames!r}")
         if not 0.0 < self.ema_decay < 1.0:
             raise ValueError(f"ema_decay must be in (0, 1); got {self.ema_decay!r}")
         if self.lr_final is not None and not 0 < self.lr_final <= self.lr:
             raise ValueError(f"lr_final must be in (0, lr ({self.lr})] or null; got {self.lr_final!r}")
-        if isinstance(self.lr_decay_frames, bool) or not isinstance(self.lr_decay_frames, int) \
-                or self.lr_decay_frames < 1:
-            raise ValueError(f"lr_decay_frames must be an int >= 1; got {self.lr_decay_frames!r}")
         if len(self.betas) != 2 or not all(0.0 <= b < 1.0 for b in self.betas):
             raise ValueError(f"betas must be two numbers in [0, 1); got {list(self.betas)!r}")
         if self.loss_function not in LOSS_FUNCTIONS:
