@@ -59,6 +59,18 @@ class LearnerConfig:
     """The greedy action is the best *valid* move (the paper: argmax over all four, invalid ones punished)."""
     mask_next_action: bool = True
     """The next-state argmax of the TD target only considers the next state's valid moves."""
+    prioritized: bool = False
+    """Prioritised replay (Schaul et al. 2016, proportional): transitions drawn in proportion to their last TD error
+    and their loss weighted back by importance weights (``pipeline.training.prioritized_replay``). A departure from
+    the paper's uniform replay, off by default."""
+    priority_alpha: float = 0.3
+    """With ``prioritized``: the exponent of TorchRL's priority, the *squared* TD error (0.3: ``|δ| ** 0.6``, as
+    Schaul et al.; 0: uniform)."""
+    priority_beta: float = 0.4
+    """With ``prioritized``: the importance-weight exponent at the first frame, annealed linearly to 1 over
+    ``priority_beta_frames`` (Schaul et al.: 0.4 → 1)."""
+    priority_beta_frames: int = 30_000
+    """Training frames over which the importance-weight exponent goes from ``priority_beta`` to 1."""
     n_steps: int = 1
     """n-step TD targets (TorchRL's ``MultiStepTransform`` on the replay): rewards over n steps, then γ^n·v(s_{t+n})
     (1: TD(0), the paper's)."""
@@ -77,6 +89,11 @@ class LearnerConfig:
     """Training frames collected before the average takes its first update."""
     ema_decay: float = 0.998
     """With ``weight_average="ema"``: the old average's share at each update (a horizon of ~1/(1 − decay) updates)."""
+
+    def priority_beta_at(self, frames: int) -> float:
+        """The importance-weight exponent once ``frames`` training frames have been collected (``priority_beta``)."""
+        done = min(frames / self.priority_beta_frames, 1.0)
+        return self.priority_beta + (1.0 - self.priority_beta) * done
 
     def lr_at(self, frames: int) -> float:
         """The learning rate once ``frames`` training frames have been collected (see ``lr_final``)."""
@@ -102,12 +119,18 @@ class LearnerConfig:
         if self.epsilon_revisit is not None and not self.epsilon_train <= self.epsilon_revisit <= 1.0:
             raise ValueError(f"epsilon_revisit must be in [epsilon_train ({self.epsilon_train}), 1] or null; "
                              f"got {self.epsilon_revisit}")
-        for name, minimum in (("epsilon_anneal_frames", 0), ("lr_decay_frames", 1), ("average_start_frames", 0)):
+        for name, minimum in (("epsilon_anneal_frames", 0), ("lr_decay_frames", 1), ("average_start_frames", 0),
+                              ("priority_beta_frames", 1)):
             value = getattr(self, name)  # frame counts: ints (a bool is no count)
             if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
                 raise ValueError(f"{name} must be an int >= {minimum}; got {value!r}")
-        if not isinstance(self.greedy_masked, bool):
-            raise ValueError(f"greedy_masked must be true or false; got {self.greedy_masked!r}")
+        for name in ("greedy_masked", "prioritized"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be true or false; got {getattr(self, name)!r}")
+        if not 0.0 <= self.priority_alpha <= 1.0:
+            raise ValueError(f"priority_alpha must be in [0, 1]; got {self.priority_alpha!r}")
+        if not 0.0 <= self.priority_beta <= 1.0:
+            raise ValueError(f"priority_beta must be in [0, 1]; got {self.priority_beta!r}")
         for name in ("batch_size", "buffer_size", "target_update_interval", "sequence_length", "n_steps"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be a positive integer; got {getattr(self, name)}")

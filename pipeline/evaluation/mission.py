@@ -190,7 +190,9 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                 if learner is not None and replay is not None:
                     replay.extend(torch.stack(episode))
                     if len(replay) >= replay.batch_size:
-                        learner.update(as_sequences(replay.sample(), sequence_length))
+                        batch = as_sequences(replay.sample(), sequence_length)
+                        learner.update(batch)
+                        replay.update_tensordict_priority(batch)  # prioritised replay; uniform: a no-op
                         report.updates += 1
                         policy.eval()
                 episode = []

@@ -97,7 +97,11 @@ def agent_config(cfg: DictConfig) -> AgentConfig:
         EnvFactory(env, (), weather, seed)  # the weather's name, and whether there are frames for it
     except ValueError as err:
         raise ValueError(f"env.{err}") from None
-    return AgentConfig(algo, recurrent, network, learner_config(cfg), env, weather, seed)
+    learner = learner_config(cfg)
+    if learner.prioritized and recurrent:
+        raise ValueError(f"learner.prioritized=true needs a feed-forward algorithm (dqn, ddqn, eddqn); "
+                         f"algo.name={algo} learns on DRQN*'s slices")
+    return AgentConfig(algo, recurrent, network, learner, env, weather, seed)
 
 
 def env_factory(config: AgentConfig, extra_transforms: tuple = ()) -> EnvFactory:
@@ -136,7 +140,9 @@ def build_agent(cfg: DictConfig, device: torch.device | str = "cpu", config: Age
     sequence_length = lcfg.sequence_length if recurrent else None
     replay = make_replay_buffer(lcfg.buffer_size, lcfg.batch_size, sequence_length=sequence_length,
                                 bf16_keys=bf16_stored_keys(q_net.in_keys, learner.precision),
-                                n_steps=lcfg.n_steps, gamma=lcfg.gamma)
+                                n_steps=lcfg.n_steps, gamma=lcfg.gamma,
+                                priority=(lcfg.priority_alpha, lcfg.priority_beta) if lcfg.prioritized else None,
+                                seed=config.seed)
     return Agent(cfg, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
 
 

@@ -42,6 +42,8 @@ from torchrl.checkpoint import Checkpoint, StateDictCheckpointAdapter
 from torchrl.checkpoint import CheckpointError as TorchRLCheckpointError
 from torchrl.data import TensorDictReplayBuffer
 
+from pipeline.training.prioritized_replay import FlatPrioritizedSampler
+
 FORMAT = "canopy-train-2"
 LEGACY_FORMATS = ("canopy-train-1",)  # TensorDict memory-mapped payloads, no checksums: missions only
 CHECKSUMS = "checksums.json"
@@ -69,13 +71,24 @@ class ReplayState:
     def state_dict(self) -> dict[str, Any]:
         size = len(self.buffer)
         if size == 0:
-            return {"size": 0, "cursor": 0, "data": {}}
+            return {"size": 0, "cursor": 0, "data": {}, **self._priorities()}
         data = self.buffer.storage[:size].flatten_keys("/")
         return {"size": size, "cursor": int(self.buffer._writer._cursor),
-                "data": {k: v.clone() for k, v in data.items()}}
+                "data": {k: v.clone() for k, v in data.items()}, **self._priorities()}
+
+    def _priorities(self) -> dict[str, Any]:
+        """A prioritised replay's priorities and sampler RNG (`FlatPrioritizedSampler.state_dict`)."""
+        sampler = self.buffer.sampler
+        return {"priorities": sampler.state_dict()} if isinstance(sampler, FlatPrioritizedSampler) else {}
 
     def load_state_dict(self, state: dict[str, Any]) -> None:
         self.buffer.empty()
+        sampler = self.buffer.sampler
+        if isinstance(sampler, FlatPrioritizedSampler):
+            if "priorities" not in state:
+                raise CheckpointError("the checkpoint's replay has no priorities (it was saved with "
+                                      "learner.prioritized=false); resume it with learner.prioritized=false")
+            sampler.load_state_dict(state["priorities"])
         if int(state["size"]) == 0:
             return
         data = TensorDict(dict(state["data"]), batch_size=[int(state["size"])]).unflatten_keys("/")

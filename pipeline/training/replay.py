@@ -7,6 +7,8 @@ from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, RandomSampler, SliceSampler, TensorDictReplayBuffer
 from torchrl.envs.transforms import Compose, DTypeCastTransform, MultiStepTransform
 
+from pipeline.training.prioritized_replay import FlatPrioritizedSampler
+
 # What the learner never reads: the raw camera frames stay out of the replay (the network reads "image").
 NOT_REPLAYED = ("pixels", "depth", ("next", "pixels"), ("next", "depth"))
 IMAGE_KEYS = ("image", ("next", "image"))
@@ -48,7 +50,8 @@ def _end_key(key: str) -> str:
 
 
 def make_replay_buffer(size: int = 800, batch_size: int = 32, *, sequence_length: int | None = None,
-                       bf16_keys: tuple = (), n_steps: int = 1, gamma: float = 0.95) -> TensorDictReplayBuffer:
+                       bf16_keys: tuple = (), n_steps: int = 1, gamma: float = 0.95,
+                       priority: tuple[float, float] | None = None, seed: int = 0) -> TensorDictReplayBuffer:
     """Uniform transitions (DQN*, DDQN*, EDDQN) or, with `sequence_length`, slices of episodes (DRQN*).
 
     DRQN* "extracts sequential episodes from random positions within the memory replay": a `SliceSampler`
@@ -61,8 +64,16 @@ def make_replay_buffer(size: int = 800, batch_size: int = 32, *, sequence_length
     `n_steps` > 1 stores n-step transitions (`MultiStepTargets`, discounted by `gamma`): each `extend` must then be
     one stretch of consecutive steps of one env (the single collector's batches), longer than `n_steps`; the last
     `n_steps` of each wait for the next `extend` (a resume starts that window afresh, so it drops them).
+
+    `priority` = (alpha, beta) draws transitions by their TD error instead (`FlatPrioritizedSampler`, its masses
+    from a generator seeded by `seed`); the caller hands each updated batch to `update_tensordict_priority`.
     """
-    if sequence_length is None:
+    if priority is not None and sequence_length is not None:
+        raise ValueError("learner.prioritized works with the feed-forward algorithms (dqn, ddqn, eddqn), "
+                         "not with DRQN*'s slices")
+    if priority is not None:
+        sampler = FlatPrioritizedSampler(size, *priority)
+    elif sequence_length is None:
         sampler = RandomSampler()
     else:
         if batch_size % sequence_length:
@@ -78,7 +89,8 @@ def make_replay_buffer(size: int = 800, batch_size: int = 32, *, sequence_length
         transforms.append(MultiStepTargets(n_steps, gamma))
     transform = None if not transforms else transforms[0] if len(transforms) == 1 else Compose(*transforms)
     return TensorDictReplayBuffer(storage=LazyTensorStorage(size), sampler=sampler, batch_size=batch_size,
-                                  transform=transform)
+                                  transform=transform, priority_key="td_error",
+                                  generator=None if priority is None else torch.Generator().manual_seed(int(seed)))
 
 
 def as_sequences(batch: TensorDictBase, sequence_length: int | None) -> TensorDictBase:

@@ -353,9 +353,12 @@ def _loop(t: Training) -> None:
         losses = []
         if len(t.replay) >= max(s.warmup_frames, t.learner_cfg.batch_size):
             t.learner.set_lr(t.learner_cfg.lr_at(state["frames"]))  # a function of frames, so a resume follows it
+            if t.learner_cfg.prioritized:
+                t.replay.sampler.beta = t.learner_cfg.priority_beta_at(state["frames"])
             for _ in range(s.updates_per_batch):
                 sample = as_sequences(t.replay.sample(), t.sequence_length).to(t.device)
                 losses.append(float(t.learner.update(sample)))
+                t.replay.update_tensordict_priority(sample)  # the loss wrote "td_error"; uniform replay: a no-op
                 state["updates"] += 1
                 if t.weight_average is not None and state["frames"] >= t.learner_cfg.average_start_frames:
                     t.weight_average.update_parameters(t.q_net)

@@ -55,6 +55,10 @@ learner:                     # see modules.LearnerConfig for each field; setting
   epsilon_revisit: null      # ε in steps after a revisit (null: epsilon_train; a departure from the paper, off)
   greedy_masked: true        # greedy over the valid moves (paper: over all four, invalid ones punished)
   mask_next_action: true
+  prioritized: false         # prioritised replay by TD error (Schaul et al. 2016; a departure from the paper, off)
+  priority_alpha: 0.3        # exponent of the squared TD error (0.3: |δ|^0.6)
+  priority_beta: 0.4         # importance-weight exponent, annealed to 1 over priority_beta_frames
+  priority_beta_frames: 30000
   n_steps: 1                 # n-step TD targets (TorchRL's MultiStepTransform on the replay); 1: TD(0), the paper's
   sequence_length: 8
   loss_function: l2
