@@ -18,8 +18,12 @@ The order part times the image branch as built (each stage pools, then applies i
 weights in Table network_structure's order (conv → ReLU → pool): the values and gradients are the same bit for bit
 (tests/test_networks.py), so only the time differs; updates under ``learner.precision=auto``, then one-frame acting.
 
+The replay part times one mini-batch of the replay memory, uniform (``RandomSampler``) against prioritised
+(``learner.prioritized``: ``pipeline.training.prioritized_replay``), on a full 20 000-transition memory of grid-only
+transitions: ``sample()`` then ``update_tensordict_priority`` with a TD error per transition, as the train loop does.
+
     python benchmarks/learner.py [--batch-size 32] [--rounds 4] [--updates 5] [--frames 50] [--threads N]
-        [--part all|torchrl|precision|order]
+        [--part all|torchrl|precision|order|replay]
 """
 
 from __future__ import annotations
@@ -38,15 +42,17 @@ from modules.precision import autocast, use_channels_last
 from modules.q_network import DualBranchTorchNet, table_order
 
 
-def synthetic_batch(batch_size: int, seed: int) -> TensorDict:
-    """Random transitions with the env's keys and shapes (the learner's cost does not depend on the values)."""
+def synthetic_batch(batch_size: int, seed: int, image: bool = True) -> TensorDict:
+    """Random transitions with the env's keys and shapes (the learner's cost does not depend on the values);
+    without `image`, the map-only ones."""
     g = torch.Generator().manual_seed(seed)
 
     def obs() -> dict[str, torch.Tensor]:
         mask = torch.rand(batch_size, 4, generator=g) < 0.75
         mask[:, 0] = True  # at least one valid move
+        frame = {"image": torch.rand(batch_size, 1, 84, 84, generator=g) * 2 - 1} if image else {}
         return {
-            "image": torch.rand(batch_size, 1, 84, 84, generator=g) * 2 - 1,
+            **frame,
             "decision_map": torch.rand(batch_size, 10, 10, generator=g) * 2 - 1,
             "action_mask": mask,
         }
@@ -250,6 +256,33 @@ def compare_torchrl_and_plain(
     print(f"ratio torchrl / plain:  {rate['torchrl'] / rate['plain']:.3f} (goal >= 0.9)")
 
 
+def compare_replays(args: argparse.Namespace, size: int = 20_000) -> None:
+    """ms per mini-batch of a full uniform and a full prioritised replay of `size` map-only transitions."""
+    from pipeline.training.replay import make_replay_buffer
+
+    data = synthetic_batch(size, args.seed, image=False)
+    replays = {"uniform": make_replay_buffer(size, args.batch_size),
+               "prioritized": make_replay_buffer(size, args.batch_size, priority=(0.3, 0.4))}
+    for replay in replays.values():
+        replay.extend(data)
+    errors = torch.rand(args.batch_size, 1)
+
+    def runner(replay) -> Callable[[], float]:
+        def run() -> float:
+            start = time.perf_counter()
+            for _ in range(args.updates * 20):
+                batch = replay.sample()
+                batch.set("td_error", errors)
+                replay.update_tensordict_priority(batch)
+            return time.perf_counter() - start
+        return run
+
+    print(f"replay memory of {size} transitions, mini-batches of {args.batch_size} (sample + priority update):")
+    ms = alternate({name: runner(r) for name, r in replays.items()}, args.rounds, "batch", args.updates * 20)
+    print(f"prioritized / uniform: {ms['prioritized'] / ms['uniform']:.2f}x, "
+          f"{ms['prioritized'] - ms['uniform']:.2f} ms more per mini-batch")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch-size", type=int, default=32)
@@ -257,7 +290,7 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=5, help="updates per path per round")
     parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     parser.add_argument("--frames", type=int, default=50, help="acting forwards per variant per round")
-    parser.add_argument("--part", choices=("all", "torchrl", "precision", "order"), default="all")
+    parser.add_argument("--part", choices=("all", "torchrl", "precision", "order", "replay"), default="all")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     if args.threads:
@@ -274,6 +307,8 @@ def main() -> None:
         compare_acting(net, args)
     if args.part in ("all", "order"):
         compare_stage_order(net, batch, args)
+    if args.part in ("all", "replay"):
+        compare_replays(args)
 
 
 if __name__ == "__main__":

@@ -7,6 +7,7 @@ import torch
 from tensordict import TensorDict
 
 from modules import LearnerConfig
+from pipeline.training.checkpoint import CheckpointError
 from pipeline.training.prioritized_replay import FlatTree
 from pipeline.training.replay import make_replay_buffer
 from tests.test_pipeline import TINY, compose_config
@@ -79,10 +80,10 @@ def test_the_importance_exponent_anneals_to_one():
 def test_a_prioritized_run_learns_from_its_priorities_and_resumes_into_the_uninterrupted_run(tmp_path):
     from pipeline.training.train import train
 
-    def run(name: str, frames: int, *extra: str):
-        t = train(compose_config(*TINY, "logger=none", f"train.max_frames={frames}", "evaluation.episodes=0",
-                                 "learner.prioritized=true", "train.checkpoint_every=2", f"run.dir={tmp_path / name}",
-                                 *extra), [f"train.max_frames={frames}"])
+    def run(name: str, frames: int, *extra: str, prioritized: bool = True):
+        changes = [f"train.max_frames={frames}", f"learner.prioritized={str(prioritized).lower()}"]
+        t = train(compose_config(*TINY, "logger=none", "evaluation.episodes=0", "train.checkpoint_every=2",
+                                 f"run.dir={tmp_path / name}", *changes, *extra), changes)
         t.close()
         return t, [{k: v for k, v in r.items() if k != "wall_time"} for r in t.run.read_metrics()]
 
@@ -94,3 +95,7 @@ def test_a_prioritized_run_learns_from_its_priorities_and_resumes_into_the_unint
     resumed, resumed_metrics = run("split", 128, f"resume={tmp_path / 'split'}")
     assert resumed_metrics == whole_metrics
     assert torch.equal(resumed.replay.sampler._sum_tree.values, whole.replay.sampler._sum_tree.values)
+    run("uniform", 64, prioritized=False)
+    with pytest.raises(CheckpointError, match=r"^the checkpoint's replay has no priorities \(it was saved with "
+                                              r"learner.prioritized=false\); resume it with"):
+        run("uniform", 128, f"resume={tmp_path / 'uniform'}")
