@@ -9,6 +9,7 @@ true grid inside m̂ ∩ T_sa from where the map began), an `x` marking a map th
     python benchmarks/mission_rules.py runs/<run> --mission F400 --rules none:0,3:0,3:1
     python benchmarks/mission_rules.py runs/<run> --rules 3:1 --seeds 0,1,2,3,4   # the spread over ε-draws
     python benchmarks/mission_rules.py runs/<run> --rules 3:1 --route-memory mission  # m̂ drawing the whole route
+    python benchmarks/mission_rules.py runs/<run> --rules 3:1 --world-seed 1000  # the same mission in another forest
 
 Steps and SPL are the figures; wall times only mean something on a quiet machine.
 """
@@ -50,11 +51,15 @@ def main() -> None:
                         "learner.epsilon_mission, the paper's 0.05)")
     parser.add_argument("--route-memory", default=None, choices=ROUTE_MEMORIES,
                         help="the route m̂ shows (default: the run's env.route_memory)")
+    parser.add_argument("--world-seed", type=int, default=None,
+                        help="fly in this forest (env.seed) instead of the run's own (its training world)")
     args = parser.parse_args()
     spec = mission_spec(args.mission)
     seeds = [int(s) for s in args.seeds.split(",")]
     for (loop_limit, retarget), seed in ((rule, seed) for rule in args.rules for seed in seeds):
         _, agent = load_agent(args.checkpoint)  # afresh: the flight before learned online
+        if args.world_seed is not None:
+            agent.env_factory = agent.env_factory.with_env(seed=args.world_seed)
         started = time.perf_counter()
         r = fly(agent, spec, mode=args.mode, seed=seed, learn=not args.no_learn,
                 max_decision_maps=args.max_decision_maps, loop_limit=loop_limit, retarget_failed=retarget,
