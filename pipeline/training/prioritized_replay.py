@@ -8,7 +8,8 @@ Everything else is the library's: new transitions at the maximum priority seen, 
 transform, importance weights ``(p_i / p_min) ** -beta`` under ``"priority_weight"`` (which ``DQNLoss`` applies),
 and ``TensorDictReplayBuffer.update_tensordict_priority`` from the loss's ``"td_error"``. Only the trees' five
 operations are re-implemented, over one tensor each: a sum (or min) and a cumulative-sum search are O(N) per
-mini-batch, ~0.1 ms at N = 20 000 against 30–300 ms for the update itself (``benchmarks/learner.py``).
+mini-batch, ~0.7 ms more than uniform sampling at N = 20 000 (``benchmarks/learner.py --part replay``) against
+30–300 ms for the update itself.
 
 The sampler draws its masses from the replay buffer's ``torch.Generator`` (without one the library falls back to
 numpy's global RNG) and its state is plain tensors, so a run's sampling repeats from its seed and a checkpoint
