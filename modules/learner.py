@@ -92,15 +92,11 @@ class LearnerConfig:
 
     def priority_beta_at(self, frames: int) -> float:
         """The importance-weight exponent once ``frames`` training frames have been collected (``priority_beta``)."""
-        done = min(frames / self.priority_beta_frames, 1.0)
-        return self.priority_beta + (1.0 - self.priority_beta) * done
+        return _linear(self.priority_beta, 1.0, frames, self.priority_beta_frames)
 
     def lr_at(self, frames: int) -> float:
         """The learning rate once ``frames`` training frames have been collected (see ``lr_final``)."""
-        if self.lr_final is None:
-            return self.lr
-        done = min(frames / self.lr_decay_frames, 1.0)
-        return self.lr + (self.lr_final - self.lr) * done
+        return self.lr if self.lr_final is None else _linear(self.lr, self.lr_final, frames, self.lr_decay_frames)
 
     @classmethod
     def paper(cls, **changes) -> LearnerConfig:
@@ -149,6 +145,11 @@ class LearnerConfig:
             raise ValueError(f"betas must be two numbers in [0, 1); got {list(self.betas)!r}")
         if self.loss_function not in LOSS_FUNCTIONS:
             raise ValueError(f"loss_function must be one of {', '.join(LOSS_FUNCTIONS)}; got {self.loss_function!r}")
+
+
+def _linear(start: float, end: float, frames: int, over: int) -> float:
+    """From ``start`` at frame 0 to ``end`` at frame ``over``, then ``end``."""
+    return start + (end - start) * min(frames / over, 1.0)
 
 
 @dataclass
