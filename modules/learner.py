@@ -108,7 +108,7 @@ class LearnerConfig:
     def __post_init__(self) -> None:
         if not 0.0 <= self.gamma <= 1.0:
             raise ValueError(f"gamma must be in [0, 1]; got {self.gamma}")
-        for name in ("epsilon_train", "epsilon_mission", "epsilon_start"):
+        for name in ("epsilon_train", "epsilon_mission", "epsilon_start", "priority_alpha", "priority_beta"):
             value = getattr(self, name)
             if not 0.0 <= value <= 1.0:
                 raise ValueError(f"{name} must be in [0, 1]; got {value}")
@@ -123,10 +123,6 @@ class LearnerConfig:
         for name in ("greedy_masked", "prioritized"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false; got {getattr(self, name)!r}")
-        if not 0.0 <= self.priority_alpha <= 1.0:
-            raise ValueError(f"priority_alpha must be in [0, 1]; got {self.priority_alpha!r}")
-        if not 0.0 <= self.priority_beta <= 1.0:
-            raise ValueError(f"priority_beta must be in [0, 1]; got {self.priority_beta!r}")
         for name in ("batch_size", "buffer_size", "target_update_interval", "sequence_length", "n_steps"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be a positive integer; got {getattr(self, name)}")
