@@ -261,8 +261,10 @@ def compare_replays(args: argparse.Namespace, size: int = 20_000) -> None:
     from pipeline.training.replay import make_replay_buffer
 
     data = synthetic_batch(size, args.seed, image=False)
+    defaults = LearnerConfig()  # the option's own alpha and starting beta
     replays = {"uniform": make_replay_buffer(size, args.batch_size),
-               "prioritized": make_replay_buffer(size, args.batch_size, priority=(0.3, 0.4))}
+               "prioritized": make_replay_buffer(size, args.batch_size,
+                                                 priority=(defaults.priority_alpha, defaults.priority_beta))}
     for replay in replays.values():
         replay.extend(data)
     errors = torch.rand(args.batch_size, 1)
