@@ -16,6 +16,7 @@ from modules.algorithms import make_loss, make_q_network
 from modules.host_memory import keep_freed_memory
 from modules.losses import DQNStarLoss
 from modules.precision import PRECISIONS, autocast, float_outputs, resolve_precision, use_channels_last
+from modules.q_network import DualBranchEncoder
 
 LOSS_FUNCTIONS = ("l2", "l1", "smooth_l1")  # TorchRL's value losses
 WEIGHT_AVERAGES = (None, "ema", "swa")  # LearnerConfig.weight_average
@@ -38,6 +39,11 @@ class LearnerConfig:
     """Training frames over which the learning rate goes from ``lr`` to ``lr_final``."""
     betas: tuple[float, float] = (0.9, 0.999)
     """Adam (β1, β2), "the default parameters following those provided in the original papers"."""
+    image_lr_scale: float = 0.1
+    """Branch I's learning rate as a share of ``lr`` (1: one rate for the whole network, the paper's). Adam moves
+    every weight by ~lr per update whatever its gradient, and branch I's gradients are tiny while the map alone
+    explains the returns: at lr 1e-3 its third conv stage is 100 % zeros within 50 updates and never recovers
+    (docs/results.md, "Does the camera matter?"). A departure from the paper."""
     batch_size: int = 32
     """Mini-batch size (for DRQN*: transitions per batch, i.e. num_slices · sequence_length)."""
     buffer_size: int = 20_000
@@ -130,6 +136,8 @@ class LearnerConfig:
             raise ValueError(f"learner.precision must be one of {', '.join(PRECISIONS)}; got {self.precision!r}")
         if not self.lr > 0:  # Adam's own check says "Invalid learning rate" without naming the key
             raise ValueError(f"lr must be a positive number; got {self.lr!r}")
+        if isinstance(self.image_lr_scale, bool) or not 0 < self.image_lr_scale <= 1:
+            raise ValueError(f"image_lr_scale must be in (0, 1]; got {self.image_lr_scale!r}")
         if self.weight_average not in WEIGHT_AVERAGES:
             raise ValueError(f"weight_average must be null (the last update's weights), ema or swa; "
                              f"got {self.weight_average!r}")
@@ -169,7 +177,7 @@ class Learner:
     def set_lr(self, lr: float) -> None:
         """Set Adam's learning rate (the train loop follows ``LearnerConfig.lr_at`` with it)."""
         for group in self.optimizer.param_groups:
-            group["lr"] = lr
+            group["lr"] = lr * group.get("lr_scale", 1.0)
 
     def update(self, batch: TensorDictBase) -> torch.Tensor:
         """Algorithm 1: "Calculate the loss", "Train and update θ", "Every C step, copy θ to θ̂".
@@ -185,6 +193,20 @@ class Learner:
         self.optimizer.step()
         self.target_updater.step()
         return loss.detach()
+
+
+def _param_groups(loss: torch.nn.Module, q_network: torch.nn.Module, config: LearnerConfig) -> list[dict]:
+    """One Adam group, or two when branch I learns at ``config.image_lr_scale`` × lr (its ``lr_scale`` key is what
+    `Learner.set_lr` multiplies by)."""
+    image = [m.image_branch for m in q_network.modules()
+             if isinstance(m, DualBranchEncoder) and m.image_branch is not None]
+    params = list(loss.parameters())
+    if not image or config.image_lr_scale == 1:
+        return [{"params": params}]
+    ids = {id(p) for branch in image for p in branch.parameters()}
+    return [{"params": [p for p in params if id(p) not in ids]},
+            {"params": [p for p in params if id(p) in ids], "lr": config.lr * config.image_lr_scale,
+             "lr_scale": config.image_lr_scale}]
 
 
 def make_learner(
@@ -224,6 +246,7 @@ def make_learner(
     loss = make_loss(algo, q_network, config=config, action_spec=action_spec).to(device)
     # foreach: one kernel per step over all parameters instead of one per tensor (torch's CUDA default, not its CPU
     # one); the same arithmetic, bit for bit, and 5-10 ms less per update on 2 CPU cores for the map-only network.
-    optimizer = torch.optim.Adam(loss.parameters(), lr=config.lr, betas=config.betas, foreach=True)
+    optimizer = torch.optim.Adam(_param_groups(loss, q_network, config), lr=config.lr, betas=config.betas,
+                                 foreach=True)
     updater = HardUpdate(loss, value_network_update_interval=config.target_update_interval)
     return Learner(loss, optimizer, updater, precision=precision, device_type=device.type)

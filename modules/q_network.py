@@ -32,11 +32,17 @@ MAP_FEATURES = 100
 
 
 
+IMAGE_ACTIVATIONS = ("relu", "prelu", "none")
+"""The activation after branch I's last dense layer (10 units): ``relu`` is the table's; ``prelu`` and ``none``
+(linear features) cannot die. A ReLU over 10 units after Dropout(0.5) dies in training: all 10 units output 0 on
+every frame of a trained model, so its Q-values ignore the camera (docs/results.md, "Does the camera matter?")."""
+
+
 class ImageBranch(nn.Sequential):
     """Branch I of Table network_structure: three conv + max-pool stages, flatten, dense 256, dense 10.
 
     Dropout 0.5 follows the first dense layer ("A dropout of 0.5 follows the first dense layer of size
-    256"). Expects ``(N, 1, H, W)``.
+    256"). Expects ``(N, 1, H, W)``. ``activation`` is the last layer's (`IMAGE_ACTIVATIONS`; the table: ReLU).
 
     Each stage pools before its ReLU. The two commute exactly (ReLU is monotone, so the largest of four values
     stays the largest; non-overlapping 2×2 windows route each gradient to the same element either way), so the
@@ -45,7 +51,9 @@ class ImageBranch(nn.Sequential):
     :func:`table_order` gives the table's order on the same weights.
     """
 
-    def __init__(self, image_size: int = 84, dropout: float = 0.5) -> None:
+    def __init__(self, image_size: int = 84, dropout: float = 0.5, activation: str = "relu") -> None:
+        if activation not in IMAGE_ACTIVATIONS:
+            raise ValueError(f"algo.image_activation must be one of {', '.join(IMAGE_ACTIVATIONS)}; got {activation!r}")
         convs = nn.Sequential(
             nn.Conv2d(1, 32, kernel_size=8),
             nn.MaxPool2d(2),
@@ -67,7 +75,7 @@ class ImageBranch(nn.Sequential):
             nn.ReLU(),
             nn.Dropout(dropout),
             nn.Linear(256, IMAGE_FEATURES),
-            nn.ReLU(),
+            {"relu": nn.ReLU, "prelu": lambda: nn.PReLU(IMAGE_FEATURES), "none": nn.Identity}[activation](),
         )
 
 
@@ -130,6 +138,9 @@ class NetworkConfig:
     """``conv``: size-preserving 3×3 convolutions over one plane per cell kind; ``dense``: Dense(100) on the codes."""
     image_branch: bool = True
     """Branch I on the camera frame; ``False`` is the map-only ablation (grid-only runs need no frame)."""
+    image_activation: str = "relu"
+    """The activation of branch I's 10 output features (`IMAGE_ACTIVATIONS`): ``relu`` is the table's and dies in
+    training (a map-only agent); ``none`` keeps them linear."""
     visit_plane: bool = False
     """An extra input plane with how often each m̂ cell was entered (a departure from the paper: breaks loops)."""
     distance_plane: bool = False
@@ -147,6 +158,9 @@ class NetworkConfig:
     def __post_init__(self) -> None:
         if self.map_branch not in MAP_BRANCHES:
             raise ValueError(f"algo.map_branch must be one of {', '.join(MAP_BRANCHES)}; got {self.map_branch!r}")
+        if self.image_activation not in IMAGE_ACTIVATIONS:
+            raise ValueError(f"algo.image_activation must be one of {', '.join(IMAGE_ACTIVATIONS)}; "
+                             f"got {self.image_activation!r}")
         for name in ("image_branch", "visit_plane", "distance_plane", "uav_readout"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"algo.{name} must be true or false; got {getattr(self, name)!r}")
@@ -244,7 +258,8 @@ class DualBranchEncoder(nn.Module):
     def __init__(self, image_size: int = 84, dropout: float = 0.5, network: NetworkConfig | None = None) -> None:
         super().__init__()
         self.network = network = NetworkConfig() if network is None else network
-        self.image_branch = ImageBranch(image_size, dropout) if network.image_branch else None
+        self.image_branch = (ImageBranch(image_size, dropout, network.image_activation) if network.image_branch
+                             else None)
         if network.map_branch == "conv":
             self.map_branch = ConvMapBranch(network)
         else:

@@ -29,6 +29,7 @@ from envs.navigation import Outcome
 from modules import LearnerConfig, make_policy
 from pipeline.collection.collectors import check_collector, make_collector
 from pipeline.evaluation.greedy import evaluate_greedy
+from pipeline.evaluation.image_effect import REPLACEMENTS, image_effect
 from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED
 from pipeline.training.agent import NETWORK_KEYS, AgentConfig, agent_config, build_agent, network_config, not_replayed
 from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
@@ -55,13 +56,14 @@ class TrainSettings:
     warmup_frames: int = 64
     checkpoint_every: int = 250
     log_images_every: int = 50
+    image_probe_every: int = 10
 
     def __post_init__(self) -> None:
         for f in fields(self):
             if f.name == "max_minutes":
                 check_number("train.max_minutes", self.max_minutes, positive=True, nullable=True)
                 continue
-            minimum = 0 if f.name in ("warmup_frames", "updates_per_batch", "min_frames") else 1
+            minimum = 0 if f.name in ("warmup_frames", "updates_per_batch", "min_frames", "image_probe_every") else 1
             check_int(f"train.{f.name}", getattr(self, f.name), minimum, nullable=f.name == "max_frames")
 
 
@@ -249,7 +251,8 @@ def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings:
     tracker = EpisodeTracker(settings.success_streak)
     state = {"frames": 0, "updates": 0, "batches": 0, "wall_time": 0.0, "collect_time": 0.0, "learn_time": 0.0,
              "solved_at_frames": None, "solved_at_updates": None, "target_counter": 0, "loss": None,
-             "q_mean": None, "tracker": tracker.state_dict(), "logger_run_id": uuid.uuid4().hex[:16]}
+             "q_mean": None, "image_effect": None, "tracker": tracker.state_dict(),
+             "logger_run_id": uuid.uuid4().hex[:16]}
     single = str(col.kind) == "single"
     extra = dict(trainer_state=state, rng=GlobalRNGState())
     average = make_weight_average(q_net, learner_cfg)
@@ -350,19 +353,22 @@ def _loop(t: Training) -> None:
         t.replay.extend(batch.exclude(*t.not_replayed).reshape(-1))
 
         tick = time.perf_counter()
-        losses = []
+        losses, samples = [], []
         if len(t.replay) >= max(s.warmup_frames, t.learner_cfg.batch_size):
             t.learner.set_lr(t.learner_cfg.lr_at(state["frames"]))  # a function of frames, so a resume follows it
             if t.learner_cfg.prioritized:
                 t.replay.sampler.beta = t.learner_cfg.priority_beta_at(state["frames"])
             for _ in range(s.updates_per_batch):
                 sample = as_sequences(t.replay.sample(), t.sequence_length).to(t.device)
+                samples.append(sample)
                 losses.append(float(t.learner.update(sample)))
                 t.replay.update_tensordict_priority(sample)  # the loss wrote "td_error"; uniform replay: a no-op
                 state["updates"] += 1
                 if t.weight_average is not None and state["frames"] >= t.learner_cfg.average_start_frames:
                     t.weight_average.update_parameters(t.q_net)
             _sync_weights(t)
+            if s.image_probe_every and (state["batches"] - 1) % s.image_probe_every == 0:
+                _probe_image(t, samples)
         t.policy.eval()  # act without dropout (the loss switches modes for its own passes)
         state["learn_time"] += time.perf_counter() - tick
         if losses:
@@ -373,6 +379,7 @@ def _loop(t: Training) -> None:
         state["q_mean"] = float(batch["chosen_action_value"].float().mean())
 
         rows = []
+        probe = state.get("image_effect") or {}
         width = batch.shape[0] if batch.ndim > 1 else 1
         for ep in finished_episodes(batch):
             tracker.record(ep)
@@ -383,7 +390,8 @@ def _loop(t: Training) -> None:
                              updates=state["updates"], steps=ep.steps, reward=round(ep.reward, 6),
                              success=int(ep.success), streak=tracker.streak, loss=state["loss"],
                              q_mean=round(state["q_mean"], 6), epsilon=epsilon(t),
-                             wall_time=round(time.perf_counter() - started, 3)))
+                             image_zero=probe.get("zero_share"), image_dq=probe.get("dq_over_spread"),
+                             image_flip=probe.get("action_changed"), wall_time=round(time.perf_counter() - started, 3)))
         t.run.append_metrics(rows)
         progress.update(len(rows))
         progress.set_postfix(streak=tracker.streak, eps=f"{epsilon(t):.2f}",
@@ -405,6 +413,7 @@ def _loop(t: Training) -> None:
     if not t.checkpoint.exists():
         _save(t)
     summary = summarize(t)
+    summary["image_effect"] = final_image_effect(t)
     ev = t.cfg.get("evaluation", {})
     if int(ev.get("episodes", 0)) > 0:
         world = ev.get("world_seed")
@@ -416,12 +425,38 @@ def _loop(t: Training) -> None:
     t.run.write_summary(summary)
 
 
+def _probe_image(t: Training, samples: list) -> None:
+    """Branch I's zeros and effect on the decision over this batch's replayed states (no draw of its own, so the
+    run's numbers stay those of a run without the probe): metrics.csv's image_* columns and the logger."""
+    effect = image_effect(t.q_net, torch.cat(samples)) if samples else None
+    t.state["image_effect"] = None if effect is None else {k: round(v, 6) if isinstance(v, float) else v
+                                                          for k, v in effect.to_dict().items()}
+
+
+FINAL_PROBE_STATES = 1024
+
+
+def final_image_effect(t: Training) -> dict | None:
+    """summary.json "image_effect": the trained network over `FINAL_PROBE_STATES` replayed states, each frame
+    replaced by another state's (``foreign``) and by a blank one; None without branch I."""
+    if "image" in t.not_replayed or len(t.replay) == 0:
+        return None
+    states = as_sequences(t.replay.sample(FINAL_PROBE_STATES), t.sequence_length)
+    effects = {r: image_effect(t.q_net, states.to(t.device), r) for r in REPLACEMENTS}
+    return {r: e.to_dict() for r, e in effects.items() if e is not None} or None
+
+
 def _log_batch(t: Training, batch, rows: list[dict]) -> None:
     step = t.state["frames"]
     scalars = {"train/loss": t.state["loss"], "train/q_mean": t.state["q_mean"],
                "train/epsilon": epsilon(t), "train/streak": t.tracker.streak,
                "train/episodes": t.tracker.episodes, "train/updates": t.state["updates"],
                "train/lr": t.learner_cfg.lr_at(step)}
+    probe = t.state.get("image_effect")
+    if probe:
+        scalars.update({"train/image_zero_share": probe["zero_share"], "train/image_dead_units": probe["dead_units"],
+                        "train/image_dq_over_spread": probe["dq_over_spread"],
+                        "train/image_action_changed": probe["action_changed"]})
     if rows:
         scalars.update({"train/episode_reward": sum(r["reward"] for r in rows) / len(rows),
                         "train/episode_steps": sum(r["steps"] for r in rows) / len(rows),

@@ -21,6 +21,7 @@ resume: null                 # a run directory to continue from its last checkpo
 algo:                        # the network (modules.NetworkConfig); the algorithm's own file sets name
   map_branch: conv           # conv: one plane per cell kind, size-preserving 3x3 convs + PReLU (text) | dense (table)
   image_branch: true         # branch I on the camera frame; false: the map-only ablation (with env.render=false)
+  image_activation: none     # branch I's 10 outputs: none (linear) | prelu | relu (the table's, dies in training)
   visit_plane: true          # an input plane of visit counts per m̂ cell (a departure from the paper: breaks loops)
   distance_plane: false      # an input plane of free-space moves to T_cell over m̂ (a departure from the paper: dead ends)
   uav_readout: true          # branch M also reads its last conv features at the UAV's cell (a departure: position-free rule)
@@ -38,6 +39,8 @@ train:
   checkpoint_every: 250      # batches between checkpoints (one is also written at the end); each holds the replay:
                              # 0.57 GB with images in bf16, ~8 s to write, seal and verify on 2 cores
   log_images_every: 50       # batches between decision-map / camera frames sent to the logger
+  image_probe_every: 10      # batches between probes of branch I (metrics.csv image_*: zeros, ΔQ ÷ Q spread and
+                             # greedy moves changed when replayed frames are swapped); 0: off
 
 learner:                     # see modules.LearnerConfig for each field; settings=paper puts back the table's values
   gamma: 0.95
