@@ -39,6 +39,8 @@ class EnvConfig:
     max_steps: int = 100  # step limit per decision map; running out ends the episode as a failure (truncated)
     reachable_target: bool = True  # T_cell among cells reachable through truly free cells (False: the paper's rule)
     sense_neighbours: bool = True  # on arrival, blocked neighbour cells are recorded in M (False: only bumped ones)
+    sense_ahead: int = 0  # cells ahead whose obstacles in the camera's 90° wedge are recorded on arrival (an oracle
+    # of what seeing ahead could tell the map, for measuring what vision can add; 0: off)
     loop_limit: int | None = None  # a decision map also fails once the UAV enters one of its cells more than this many
     # times (a loop); None: only max_steps ends it (the paper). Missions set 3 (pipeline.evaluation.mission)
     retarget_failed: bool = False  # failed maps' T_cells are not chosen again until a map succeeds and gets closer
@@ -74,6 +76,9 @@ class EnvConfig:
         if self.world_size is not None:
             check_int("world_size", self.world_size, 1)
         check_int("loop_limit", self.loop_limit, 1, nullable=True)
+        check_int("sense_ahead", self.sense_ahead, 0)
+        if self.sense_ahead > 5:  # m̂ reaches 5 cells ahead
+            raise ValueError(f"sense_ahead must be an int in [0, 5]; got {self.sense_ahead!r}")
         check_number("near_goal_starts", self.near_goal_starts, 0, 1)
         check_number("detour_starts", self.detour_starts, 0, 1)
         for name in ("view_distance", "altitude", "proximity"):

@@ -115,7 +115,8 @@ class NavigationCore:
         cfg = self.config
         return Navigator(tuple(start), tuple(goal), self.probe, cfg.rewards, cfg.max_steps, area,
                          free=~self.blocked if cfg.reachable_target else None,
-                         sense_neighbours=cfg.sense_neighbours, loop_limit=cfg.loop_limit,
+                         sense_neighbours=cfg.sense_neighbours, sense_ahead=cfg.sense_ahead,
+                         loop_limit=cfg.loop_limit,
                          retarget_failed=cfg.retarget_failed, route_memory=cfg.route_memory)
 
     def _random_mission(self) -> Navigator:

@@ -174,7 +174,7 @@ class Navigator:
     def __init__(self, start: tuple[int, int], goal: tuple[int, int], probe: Callable[[np.ndarray], bool],
                  rewards: RewardTable | None = None, max_steps: int = 100, area: SearchArea | None = None, *,
                  free: np.ndarray | None = None, sense_neighbours: bool = False, loop_limit: int | None = None,
-                 retarget_failed: bool = False, route_memory: str = "mission") -> None:
+                 retarget_failed: bool = False, route_memory: str = "mission", sense_ahead: int = 0) -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be a positive int; got {max_steps!r}")
         if loop_limit is not None and loop_limit < 1:
@@ -190,6 +190,9 @@ class Navigator:
         self.max_steps = max_steps
         self.free = None if free is None else np.asarray(free, dtype=bool)  # true occupancy, world [x, y]
         self.sense_neighbours = bool(sense_neighbours)
+        if isinstance(sense_ahead, bool) or not 0 <= sense_ahead <= AHEAD:
+            raise ValueError(f"sense_ahead must be an int in [0, {AHEAD}]; got {sense_ahead!r}")
+        self.sense_ahead = int(sense_ahead)
         self.loop_limit = loop_limit
         self.retarget_failed = bool(retarget_failed)
         if route_memory not in ROUTE_MEMORIES:
@@ -218,6 +221,18 @@ class Navigator:
         if self.sense_neighbours:
             for step in HEADING_VECTORS:
                 near = cell + step
+                if self.area.contains(near) and not self.is_known_obstacle(near) and self.probe(near):
+                    self.obstacles[self._index(near)] = True
+        if self.sense_ahead and hasattr(self, "forward"):
+            self._look_ahead(cell)
+
+    def _look_ahead(self, cell: np.ndarray) -> None:
+        """`sense_ahead`: the cells of the camera's view wedge from `cell` (1..sense_ahead ahead, within the 90°
+        field of view: |right offset| <= forward offset), probed as if the camera's view were a perfect obstacle
+        detector, occlusion ignored: the most that seeing ahead could tell the map (docs/results.md)."""
+        for f in range(1, self.sense_ahead + 1):
+            for r in range(-f, f + 1):
+                near = cell + f * self.forward + r * self.right
                 if self.area.contains(near) and not self.is_known_obstacle(near) and self.probe(near):
                     self.obstacles[self._index(near)] = True
 
@@ -253,6 +268,8 @@ class Navigator:
             self.route[self._index(self.position)] = True
         self.decision_maps += 1
         self._closest_before = self.closest  # progress, for retarget_failed: getting closer to ĝ than this
+        if self.sense_ahead:
+            self._look_ahead(self.position)  # the new heading's view
         self._choose_target()
 
     def window_cells(self) -> np.ndarray:

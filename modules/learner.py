@@ -106,9 +106,10 @@ class LearnerConfig:
 
     @classmethod
     def paper(cls, **changes) -> LearnerConfig:
-        """Table hyper-parameters as written: N = 800, C = 10, a constant ε = 0.1, an argmax over all four moves."""
+        """Table hyper-parameters as written: N = 800, C = 10, a constant ε = 0.1, an argmax over all four moves,
+        one learning rate for the whole network."""
         values = dict(buffer_size=800, target_update_interval=10, epsilon_start=0.1, epsilon_anneal_frames=0,
-                      greedy_masked=False)
+                      greedy_masked=False, image_lr_scale=1.0)
         return cls(**{**values, **changes})
 
     def __post_init__(self) -> None:

@@ -132,15 +132,16 @@ def free_space_distances(passable: torch.Tensor, target: torch.Tensor) -> torch.
 
 @dataclass(frozen=True)
 class NetworkConfig:
-    """The Q-network's shape; ``map_branch="dense", image_branch=True, visit_plane=False`` is the paper's table."""
+    """The Q-network's shape; ``map_branch="dense", image_activation="relu"`` (the other planes and the readout
+    off) is the paper's table."""
 
     map_branch: str = "conv"
     """``conv``: size-preserving 3×3 convolutions over one plane per cell kind; ``dense``: Dense(100) on the codes."""
     image_branch: bool = True
     """Branch I on the camera frame; ``False`` is the map-only ablation (grid-only runs need no frame)."""
-    image_activation: str = "relu"
+    image_activation: str = "none"
     """The activation of branch I's 10 output features (`IMAGE_ACTIVATIONS`): ``relu`` is the table's and dies in
-    training (a map-only agent); ``none`` keeps them linear."""
+    training (a map-only agent); ``none`` keeps them linear (a departure from the paper)."""
     visit_plane: bool = False
     """An extra input plane with how often each m̂ cell was entered (a departure from the paper: breaks loops)."""
     distance_plane: bool = False

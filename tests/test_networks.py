@@ -9,7 +9,7 @@ from torchrl.modules import set_recurrent_mode
 from modules import DRQNet, DualBranchQNet, NetworkConfig, make_q_network
 from modules.q_network import DISTANCE_CAP, MAP_CODES, MapPlanes, table_order
 
-PAPER_TABLE = NetworkConfig(map_branch="dense")  # Table network_structure as listed
+PAPER_TABLE = NetworkConfig(map_branch="dense", image_activation="relu")  # Table network_structure as listed
 
 
 def _obs(*batch: int, seed: int = 0) -> TensorDict:

@@ -212,7 +212,7 @@ def test_settings_paper_is_learner_config_paper():
     from modules import NetworkConfig
     from pipeline.training.agent import network_config
 
-    assert network_config(cfg) == NetworkConfig(map_branch="dense")  # Table network_structure, nothing added
+    assert network_config(cfg) == NetworkConfig(map_branch="dense", image_activation="relu")  # the table, nothing added
 
 
 def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():

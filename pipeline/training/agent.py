@@ -146,12 +146,26 @@ def build_agent(cfg: DictConfig, device: torch.device | str = "cpu", config: Age
     return Agent(cfg, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
 
 
+SAVED_BEFORE = {("algo", "image_activation"): "relu", ("learner", "image_lr_scale"): 1.0}
+"""Keys that a run directory written before they existed lacks, and the value that run was trained with (its
+defaults then): a saved run reads back as the agent it was, not as today's defaults."""
+
+
+def saved_config(run: RunDirectory) -> DictConfig:
+    """`run`'s config.yaml, with `SAVED_BEFORE`'s values for the keys it predates."""
+    cfg = OmegaConf.load(run.path / "config.yaml")
+    for (node, key), value in SAVED_BEFORE.items():
+        if node in cfg and key not in cfg[node]:
+            cfg[node][key] = value
+    return cfg
+
+
 def load_agent(run_dir: str | Path) -> tuple[RunDirectory, Agent]:
     """The agent saved in `run_dir/checkpoint` (a training run or a mission directory), on the CPU.
 
     Read-only: the checkpoint is verified against its checksums and never written (a run still training may
     hold the directory); checkpoints of an earlier canopy without checksums are read from a temporary copy."""
     run = RunDirectory.existing(run_dir, key="checkpoint")
-    agent = build_agent(OmegaConf.load(run.path / "config.yaml"))
+    agent = build_agent(saved_config(run))
     agent.checkpoint(run.checkpoint_dir).load(components=AGENT_COMPONENTS, allow_legacy=True)
     return run, agent

@@ -31,7 +31,15 @@ from pipeline.collection.collectors import check_collector, make_collector
 from pipeline.evaluation.greedy import evaluate_greedy
 from pipeline.evaluation.image_effect import REPLACEMENTS, image_effect
 from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED
-from pipeline.training.agent import NETWORK_KEYS, AgentConfig, agent_config, build_agent, network_config, not_replayed
+from pipeline.training.agent import (
+    NETWORK_KEYS,
+    AgentConfig,
+    agent_config,
+    build_agent,
+    network_config,
+    not_replayed,
+    saved_config,
+)
 from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
 from pipeline.training.config_check import build as build_settings
 from pipeline.training.config_check import check_value, unknown_keys
@@ -194,7 +202,7 @@ RESUMABLE_GROUPS = ("algo", "env", "collector", "logger")
 
 def resumed_config(run: RunDirectory, overrides: Sequence[str] = ()) -> DictConfig:
     """The saved config of `run`, with dotted command-line overrides (e.g. `train.max_frames=500`) on top."""
-    cfg = OmegaConf.load(run.path / "config.yaml")
+    cfg = saved_config(run)
     dotted = [o for o in overrides if not o.split("=", 1)[0].lstrip("+~").startswith("resume")]
     for item in dotted:
         key = item.split("=", 1)[0].lstrip("+~")

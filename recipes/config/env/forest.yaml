@@ -11,6 +11,7 @@ detour_starts: 0.0           # with random_start: the fraction of missions whose
 max_steps: 100
 reachable_target: true      # T_cell among cells reachable through free ones (false: the paper's rule, 27 % unsolvable)
 sense_neighbours: true      # blocked neighbour cells recorded in M on arrival (false: only cells bumped into)
+sense_ahead: 0              # an oracle: obstacles in the camera's wedge this many cells ahead recorded in M (0: off)
 loop_limit: null             # training: only max_steps ends a decision map (missions set their own rules)
 retarget_failed: false      # training: each decision map is a fresh mission, so there is nothing to retarget
 route_memory: decision_map   # the route m̂ shows (and revisits count): this decision map's | mission (the whole way)

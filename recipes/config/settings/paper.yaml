@@ -25,3 +25,4 @@ learner:
   epsilon_start: 0.1
   epsilon_anneal_frames: 0
   greedy_masked: false
+  image_lr_scale: 1.0
