@@ -30,6 +30,22 @@ STEP_SECONDS = 1.0  # world-clock time of one computer-vision step (a 1 m move):
 # A start at most this many cells from ĝ on both axes has ĝ in its first m̂: the heading points at ĝ, so ĝ lies
 # ahead (m̂ reaches AHEAD cells) and to one side (m̂ reaches LEFT_SPAN cells left, one more to the right).
 NEAR_GOAL_CELLS = min(AHEAD, LEFT_SPAN)
+# The `clutter` observation: the nearest depth in each of this many vertical strips of the frame, over the rows
+# just above the horizon (the flight level: rows below it see the ground ~4 m ahead, rows far above it the
+# canopy), as a share of the view distance (1: free as far as the camera sees).
+CLUTTER_STRIPS = 10
+CLUTTER_ROWS = (0.4, 0.5)
+
+
+def clutter(depth: np.ndarray, view_distance: float) -> np.ndarray:
+    """(H, W) metric depth → (CLUTTER_STRIPS,) float32 in [0, 1]: how far each strip is free at flight level."""
+    h, w = depth.shape
+    band = depth[int(h * CLUTTER_ROWS[0]):int(np.ceil(h * CLUTTER_ROWS[1]))]
+    edges = np.linspace(0, w, CLUTTER_STRIPS + 1).round().astype(int)
+    nearest = np.array([band[:, a:b].min() for a, b in zip(edges[:-1], edges[1:])], dtype=np.float32)
+    return np.clip(nearest / view_distance, 0.0, 1.0).astype(np.float32)
+
+
 # A detour map (env.detour_starts): its shortest path to T_cell exceeds the Manhattan distance by this many steps.
 DETOUR_STEPS = 4
 
@@ -216,6 +232,7 @@ class NavigationCore:
         return {
             "pixels": pixels,
             "depth": depth,
+            "clutter": clutter(depth, self.config.view_distance),
             "decision_map": nav.decision_map(),
             "visits": nav.visit_map(),
             "action_mask": nav.action_mask(),

@@ -9,7 +9,7 @@ from torchrl.data import Binary, Bounded, Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
 from envs.config import EnvConfig
-from envs.core import NavigationCore
+from envs.core import CLUTTER_STRIPS, NavigationCore
 from envs.navigation import MAP_SIZE, Action, Outcome, SearchArea
 
 
@@ -42,6 +42,7 @@ class ForestEnv(EnvBase):
             pixels=Bounded(0, 255, shape=(cfg.height, cfg.width, 3), dtype=torch.uint8, device=self.device),
             depth=Bounded(0.0, cfg.view_distance, shape=(cfg.height, cfg.width), dtype=torch.float32,
                           device=self.device),
+            clutter=Bounded(0.0, 1.0, shape=(CLUTTER_STRIPS,), dtype=torch.float32, device=self.device),
             decision_map=Bounded(-1.0, 1.0, shape=(MAP_SIZE, MAP_SIZE), dtype=torch.float32, device=self.device),
             # Entries into each m̂ cell in this decision map (how often a route cell was visited; the visit plane).
             visits=Unbounded(shape=(MAP_SIZE, MAP_SIZE), dtype=torch.float32, device=self.device),

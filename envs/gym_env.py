@@ -9,7 +9,7 @@ import numpy as np
 from gymnasium import spaces
 
 from envs.config import EnvConfig
-from envs.core import NavigationCore
+from envs.core import CLUTTER_STRIPS, NavigationCore
 from envs.navigation import MAP_SIZE, Action
 
 # Keys the policy reads go in the observation; the bookkeeping ones go in `info`.
@@ -33,6 +33,7 @@ class UAVForestGymEnv(gym.Env):
             pixels=spaces.Box(0, 255, (cfg.height, cfg.width, 3), dtype=np.uint8),
             depth=spaces.Box(0.0, cfg.view_distance, (cfg.height, cfg.width), dtype=np.float32),
             decision_map=spaces.Box(-1.0, 1.0, (MAP_SIZE, MAP_SIZE), dtype=np.float32),
+            clutter=spaces.Box(0.0, 1.0, (CLUTTER_STRIPS,), dtype=np.float32),
             visits=spaces.Box(0.0, 1e6, (MAP_SIZE, MAP_SIZE), dtype=np.float32),  # entries per cell
             action_mask=spaces.Box(0, 1, (len(Action),), dtype=np.int8),
             target_distance=spaces.Box(0.0, 2.0 * MAP_SIZE, (len(Action),), dtype=np.float32),

@@ -79,4 +79,5 @@ def make_loss(
         mask_next_action=config.mask_next_action,
         action_spec=action_spec,
         loss_function=config.loss_function,
+        clutter_weight=config.clutter_weight,
     )

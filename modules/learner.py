@@ -39,6 +39,9 @@ class LearnerConfig:
     """Training frames over which the learning rate goes from ``lr`` to ``lr_final``."""
     betas: tuple[float, float] = (0.9, 0.999)
     """Adam (β1, β2), "the default parameters following those provided in the original papers"."""
+    clutter_weight: float = 0.0
+    """Weight of the auxiliary loss that asks branch I's features for the env's ``clutter`` (free depth per strip
+    of the frame; `modules.losses.DQNStarLoss`); 0: none, the paper's. A departure from the paper."""
     image_lr_scale: float = 0.1
     """Branch I's learning rate as a share of ``lr`` (1: one rate for the whole network, the paper's). Adam moves
     every weight by ~lr per update whatever its gradient, and branch I's gradients are tiny while the map alone
@@ -137,6 +140,8 @@ class LearnerConfig:
             raise ValueError(f"learner.precision must be one of {', '.join(PRECISIONS)}; got {self.precision!r}")
         if not self.lr > 0:  # Adam's own check says "Invalid learning rate" without naming the key
             raise ValueError(f"lr must be a positive number; got {self.lr!r}")
+        if isinstance(self.clutter_weight, bool) or not self.clutter_weight >= 0:
+            raise ValueError(f"clutter_weight must be a number >= 0; got {self.clutter_weight!r}")
         if isinstance(self.image_lr_scale, bool) or not 0 < self.image_lr_scale <= 1:
             raise ValueError(f"image_lr_scale must be in (0, 1]; got {self.image_lr_scale!r}")
         if self.weight_average not in WEIGHT_AVERAGES:

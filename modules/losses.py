@@ -11,15 +11,17 @@ from __future__ import annotations
 
 from typing import ClassVar
 
+import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
+from torch import nn
 from torchrl.data import Categorical, TensorSpec
 from torchrl.modules import QValueActor, set_recurrent_mode
 from torchrl.objectives import DQNLoss, ValueEstimators
 
 from modules.drqn import is_recurrent
-from modules.q_network import NUM_ACTIONS, training_mode
+from modules.q_network import CLUTTER_STRIPS, IMAGE_FEATURES, NUM_ACTIONS, DualBranchEncoder, training_mode
 from modules.q_targets import QTargetEstimator
 
 
@@ -38,6 +40,11 @@ class DQNStarLoss(DQNLoss):
         action_mask_key: where the valid moves are.
         action_spec: the env's action spec (``Categorical(4)`` by default).
         loss_function: ``"l2"`` (the paper's MSE), ``"l1"`` or ``"smooth_l1"``.
+        clutter_weight: weight of the auxiliary clutter loss (0: none, the paper's): a linear head on branch I's
+            10 features predicts the env's ``clutter`` (how far the camera sees free space in each of 10 vertical
+            strips, `envs.core.clutter`), so that the features say "if the space in front of the drone is
+            cluttered or non-cluttered", as the paper says they do, whether or not the returns teach it (an
+            auxiliary task as in Mirowski et al. 2017's depth prediction). The head lives in the loss.
 
     The Q-network runs with dropout on for ``Q(s, a)`` (as Keras' ``fit``) when the loss is in train mode,
     and with dropout off for the bootstrap (as Keras' ``predict``), whatever mode the shared policy left.
@@ -57,6 +64,7 @@ class DQNStarLoss(DQNLoss):
         action_mask_key: NestedKey = "action_mask",
         action_spec: TensorSpec | None = None,
         loss_function: str = "l2",
+        clutter_weight: float = 0.0,
     ) -> None:
         action_spec = Categorical(NUM_ACTIONS) if action_spec is None else action_spec
         # double_dqn stays False: the estimator forms every target, DQNLoss's own double path is not used.
@@ -68,6 +76,13 @@ class DQNStarLoss(DQNLoss):
             action_space=action_spec,
         )
         self.recurrent = is_recurrent(q_network)
+        self.clutter_weight = float(clutter_weight)
+        encoder = next((m for m in q_network.modules() if isinstance(m, DualBranchEncoder)), None)
+        self._image_branch = None if encoder is None else encoder.image_branch
+        if self.clutter_weight > 0:
+            if self._image_branch is None:
+                raise ValueError("learner.clutter_weight > 0 needs the image branch (algo.image_branch=true)")
+            self.clutter_head = nn.Linear(IMAGE_FEATURES, CLUTTER_STRIPS)
         self._estimator_kwargs = {
             "gamma": gamma,
             "next_action_mask_key": action_mask_key if mask_next_action else None,
@@ -96,8 +111,24 @@ class DQNStarLoss(DQNLoss):
                 "DRQN* learns on [batch, time] slices; reshape the SliceSampler batch to "
                 f"(num_slices, slice_len); got batch_size {tuple(tensordict.batch_size)}"
             )
-        with set_recurrent_mode(True), training_mode(self.value_network, self.training):
-            return super().forward(tensordict)
+        if self.clutter_weight == 0:
+            with set_recurrent_mode(True), training_mode(self.value_network, self.training):
+                return super().forward(tensordict)
+        # The first pass of branch I inside DQNLoss.forward is Q(s_t) with the online weights, with grad: its
+        # features are the ones the clutter head reads (no second pass over the frames).
+        features: list[torch.Tensor] = []
+        hook = self._image_branch.register_forward_hook(
+            lambda _m, _i, out: features.append(out) if not features else None)
+        try:
+            with set_recurrent_mode(True), training_mode(self.value_network, self.training):
+                out = super().forward(tensordict)
+        finally:
+            hook.remove()
+        predicted = self.clutter_head(features[0].float())
+        clutter = tensordict["clutter"].reshape(predicted.shape).to(predicted.dtype)
+        out["loss_clutter"] = nn.functional.mse_loss(predicted, clutter)
+        out["loss"] = out["loss"] + self.clutter_weight * out["loss_clutter"]
+        return out
 
 
 class DDQNStarLoss(DQNStarLoss):

@@ -27,6 +27,10 @@ NUM_ACTIONS = 4
 IMAGE_FEATURES = 10
 """Output of branch I: "a feature map of size 10" (cluttered / non-cluttered features)."""
 
+CLUTTER_STRIPS = 10
+"""The env's ``clutter`` key has one value per vertical strip of the frame (`envs.core.CLUTTER_STRIPS`, checked
+equal in the tests; modules do not import envs)."""
+
 MAP_FEATURES = 100
 """Output of branch M: 100 features (the table's dense layer; the text: the decision map keeps its size)."""
 
