@@ -110,3 +110,40 @@ def test_the_probe_counts_zeros_and_dead_units_by_hand():
     effect = image_effect(net, states)
     assert effect.dead_units == 4
     assert effect.zero_share == pytest.approx(9 / 20)
+
+
+def test_clutter_is_the_nearest_depth_per_strip_at_flight_level_by_hand():
+    import numpy as np
+
+    from envs.core import CLUTTER_STRIPS, clutter
+    from modules.q_network import CLUTTER_STRIPS as NETWORK_STRIPS
+
+    assert CLUTTER_STRIPS == NETWORK_STRIPS
+    depth = np.full((84, 84), 20.0, dtype=np.float32)  # nothing within the 20 m far plane
+    depth[35, 3] = 5.0  # a trunk 5 m away in strip 0 (columns 0-7), inside the band (rows 33-41)
+    depth[40, 80] = 2.0  # 2 m away in the last strip (columns 76-83)
+    depth[60, 50] = 1.0  # the ground below the horizon: not flight level
+    np.testing.assert_allclose(clutter(depth, 20.0), [0.25, 1, 1, 1, 1, 1, 1, 1, 1, 0.1])
+
+
+def test_the_clutter_loss_is_the_td_loss_plus_the_weighted_mse_of_the_clutter_head():
+    from modules import make_loss
+
+    torch.manual_seed(0)
+    g = torch.Generator().manual_seed(3)
+    net = make_q_network("ddqn", network=NetworkConfig(visit_plane=True, uav_readout=True))
+    batch = _bandit_batch(8, g)
+    batch["clutter"] = torch.rand(8, 10, generator=g)
+    plain = make_loss("ddqn", net, config=LearnerConfig()).eval()  # eval: dropout off, so the passes agree
+    aux = make_loss("ddqn", net, config=LearnerConfig(clutter_weight=0.5)).eval()
+    out = aux(batch.clone())
+    with torch.no_grad():
+        features = net.module.encoder.image_branch.eval()(batch["image"])
+        expected = ((aux.clutter_head(features) - batch["clutter"]) ** 2).mean()
+    torch.testing.assert_close(out["loss_clutter"].detach(), expected)
+    torch.testing.assert_close(out["loss"].detach(), plain(batch.clone())["loss"].detach() + 0.5 * expected)
+    out["loss"].backward()  # the head's error reaches branch I's first convolution
+    assert net.module.encoder.image_branch[0].weight.grad.abs().sum() > 0
+    with pytest.raises(ValueError, match="learner.clutter_weight > 0 needs the image branch"):
+        make_loss("ddqn", make_q_network("ddqn", network=NetworkConfig(image_branch=False)),
+                  config=LearnerConfig(clutter_weight=1.0))

@@ -191,6 +191,20 @@ def test_sensing_on_arrival_records_blocked_neighbours():
     assert int(nav.obstacles.sum()) == 2
 
 
+def test_sense_ahead_records_the_obstacles_of_the_cameras_wedge():
+    # From (2, 2) towards (12, 12) the heading is +x and right is -y; the wedge two cells ahead holds forward
+    # offsets 1 and 2 with |right offset| <= forward offset.
+    blocked = {(3, 2), (4, 2), (4, 4), (3, 4), (5, 2)}
+    probe = lambda c: tuple(int(v) for v in c) in blocked  # noqa: E731
+    nav = Navigator((2, 2), (12, 12), probe=probe, sense_ahead=2)
+    known = {c for c in blocked if nav.is_known_obstacle(np.array(c))}
+    assert known == {(3, 2), (4, 2), (4, 4)}  # (3, 4) lies outside the 90° wedge, (5, 2) three cells ahead
+    nav.step(L)  # to (2, 3): (3, 4) is now one ahead and one to the left
+    assert nav.is_known_obstacle(np.array([3, 4])) and not nav.is_known_obstacle(np.array([5, 2]))
+    with pytest.raises(ValueError, match=r"sense_ahead must be an int in \[0, 5\]; got 6"):
+        Navigator((2, 2), (12, 12), probe=probe, sense_ahead=6)
+
+
 def test_visit_counts_in_the_decision_map():
     nav = make_nav()
     for a in (F, B, F, B):  # (2, 2) <-> (3, 2) twice
