@@ -181,13 +181,25 @@ def test_paper_preset_is_the_table_and_defaults_differ_only_where_measured():
     tuned = LearnerConfig()
     differ = {f.name for f in dataclasses.fields(LearnerConfig) if getattr(tuned, f.name) != getattr(config, f.name)}
     assert differ == {"buffer_size", "target_update_interval", "epsilon_start", "epsilon_anneal_frames",
-                      "greedy_masked"}
+                      "greedy_masked", "image_lr_scale"}
     with pytest.raises(ValueError, match="gamma must be in"):
         dataclasses.replace(config, gamma=1.5)
     learner = make_learner("eddqn", make_q_network("eddqn"), config=config)
     assert learner.loss.value_estimator.gamma.item() == pytest.approx(0.95)
     assert learner.optimizer.defaults["lr"] == 1e-3 and learner.optimizer.defaults["betas"] == (0.9, 0.999)
     assert learner.target_updater.value_network_update_interval == 10
+    assert len(learner.optimizer.param_groups) == 1  # the paper's one rate for the whole network
+
+
+def test_branch_i_learns_at_its_share_of_the_rate_and_follows_the_schedule():
+    net = make_q_network("ddqn")
+    learner = make_learner("ddqn", net, config=LearnerConfig(lr=1e-3, image_lr_scale=0.1))
+    rest, image = learner.optimizer.param_groups
+    branch = {id(p) for p in net.module.encoder.image_branch.parameters()}
+    assert {id(p) for p in image["params"]} == branch and not branch & {id(p) for p in rest["params"]}
+    assert (rest["lr"], image["lr"]) == (1e-3, pytest.approx(1e-4))
+    learner.set_lr(5e-4)  # a decaying rate (learner.lr_final) keeps the ratio
+    assert (rest["lr"], image["lr"]) == (5e-4, pytest.approx(5e-5))
 
 
 def test_make_loss_picks_the_target_rule_and_rejects_unknown_names():

@@ -61,6 +61,12 @@ def test_recipe_writes_a_consistent_run_directory(tmp_path):
     assert summary["updates"] == 3  # updates start once 32 transitions are stored: after batches 2, 3, 4
     assert summary["reached_criterion"] is False and summary["algo"] == "ddqn" and summary["setting"] == "tuned"
     assert summary["precision"] in ("fp32", "bf16")
+    # branch I's probe: empty before the first update, then the latest figures on every row (image runs)
+    assert rows[0]["image_dq"] == "" and all(r["image_dq"] != "" for r in rows if int(r["updates"]) > 0)
+    assert all(0 <= float(r["image_zero"]) <= 1 for r in rows if r["image_zero"])
+    effect = summary["image_effect"]
+    assert set(effect) == {"foreign", "blank"} and effect["foreign"]["states"] == 1024
+    assert 0 <= effect["blank"]["action_changed"] <= 1 and effect["blank"]["dead_units"] <= 10
     evaluation = summary["evaluation"]
     assert evaluation["episodes"] == 5 and evaluation["world_seed"] == 1000 and 0 <= evaluation["success_rate"] <= 1
     first = proc.stdout.splitlines()[0]

@@ -60,16 +60,10 @@ def _greedy(q: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
 
 
 @torch.no_grad()
-def image_effect(q_net: torch.nn.Module, states: TensorDictBase, replacement: str = "foreign",
-                 images: torch.Tensor | None = None) -> ImageEffect | None:
-    """Branch I's zeros and its effect on the decision over `states` (batch dims first, e.g. ``[N]`` or a
-    DRQN* slice ``[N, T]``), with dropout off as when acting. None for a network without branch I.
-
-    Each state's ``image`` is replaced by `images` when given (e.g. the same scenes in fog), else by
-    `replacement`; the greedy move is taken among the ``action_mask``'s valid moves where the batch has one."""
+def _passes(q_net: torch.nn.Module, states: TensorDictBase, replacement: str,
+            images: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Q with the states' own frames, Q with the replaced frames (fp32, dropout off) and branch I's outputs."""
     encoder = image_encoder(q_net)
-    if encoder is None or "image" not in states.keys():
-        return None
     features: list[torch.Tensor] = []
     hook = encoder.image_branch.register_forward_hook(lambda _m, _i, out: features.append(out.detach()))
     try:
@@ -80,11 +74,34 @@ def image_effect(q_net: torch.nn.Module, states: TensorDictBase, replacement: st
         with training_mode(q_net, False), set_recurrent_mode(states.batch_dims > 1):
             q = q_net(states.clone(False))["action_value"].float()
             replaced = states.clone(False)
-            replaced["image"] = _replaced(states["image"], replacement) if images is None else images
+            replaced["image"] = _replaced(states["image"], replacement) if images is None else images.float()
             q_new = q_net(replaced)["action_value"].float()
     finally:
         hook.remove()
-    out = features[0].float().reshape(-1, features[0].shape[-1])
+    return q, q_new, features[0].float().reshape(-1, features[0].shape[-1])
+
+
+def per_state_effect(q_net: torch.nn.Module, states: TensorDictBase, replacement: str = "blank",
+                     images: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor] | None:
+    """For each state: the largest |ΔQ| over the moves and whether the greedy valid move changes when its frame
+    is replaced (as in `image_effect`); None for a network without branch I."""
+    if image_encoder(q_net) is None or "image" not in states.keys():
+        return None
+    q, q_new, _ = _passes(q_net, states, replacement, images)
+    mask = states.get("action_mask", None)
+    return (q_new - q).abs().amax(-1), _greedy(q_new, mask) != _greedy(q, mask)
+
+
+def image_effect(q_net: torch.nn.Module, states: TensorDictBase, replacement: str = "foreign",
+                 images: torch.Tensor | None = None) -> ImageEffect | None:
+    """Branch I's zeros and its effect on the decision over `states` (batch dims first, e.g. ``[N]`` or a
+    DRQN* slice ``[N, T]``), with dropout off as when acting. None for a network without branch I.
+
+    Each state's ``image`` is replaced by `images` when given (e.g. the same scenes in fog), else by
+    `replacement`; the greedy move is taken among the ``action_mask``'s valid moves where the batch has one."""
+    if image_encoder(q_net) is None or "image" not in states.keys():
+        return None
+    q, q_new, out = _passes(q_net, states, replacement, images)
     mask = states.get("action_mask", None)
     valid_q = q if mask is None else q.masked_fill(~mask, float("nan"))
     spread = (valid_q.nan_to_num(float("-inf")).amax(-1) - valid_q.nan_to_num(float("inf")).amin(-1))
@@ -99,4 +116,4 @@ def image_effect(q_net: torch.nn.Module, states: TensorDictBase, replacement: st
     )
 
 
-__all__ = ["REPLACEMENTS", "ImageEffect", "image_effect", "image_encoder"]
+__all__ = ["REPLACEMENTS", "ImageEffect", "image_effect", "image_encoder", "per_state_effect"]

@@ -16,6 +16,7 @@ import torch
 
 from envs import Action, Outcome
 from modules import make_policy
+from pipeline.evaluation.image_effect import per_state_effect
 from pipeline.training.agent import Agent
 
 
@@ -32,6 +33,8 @@ class TraceStep:
     corrected: bool  # replaced by the action-control correction
     reward: float
     outcome: str  # Outcome name of the move: valid, revisit, blocked, invalid, reached
+    image_dq: float | None = None  # largest |ΔQ| over the moves with a blank frame instead of the camera's
+    image_decides: bool | None = None  # the greedy valid move changes with a blank frame
 
 
 @dataclass
@@ -59,9 +62,11 @@ class EpisodeTrace:
         counts = ", ".join(f"{name} {n}" for name, n in sorted(self.outcomes.items()))
         cell, visits = self.most_visited()
         random = sum(s.random for s in self.steps)
+        decided = [s.image_decides for s in self.steps if s.image_decides is not None]
+        image = f"; the frame decides {sum(decided)} of {len(decided)} moves" if decided else ""
         return (f"episode {index}: {'reached T_cell' if self.success else 'did not reach T_cell'} in "
                 f"{len(self.steps)} steps ({counts}); most-visited cell {cell} x{visits}; "
-                f"{len(self.steps) - random} greedy / {random} random; mean Q spread {self.q_spread():.3f}")
+                f"{len(self.steps) - random} greedy / {random} random; mean Q spread {self.q_spread():.3f}{image}")
 
 
 def trace_episodes(agent: Agent, *, episodes: int = 3, epsilon: float | None = None, correction: bool = False,
@@ -85,13 +90,16 @@ def trace_episodes(agent: Agent, *, episodes: int = 3, epsilon: float | None = N
         with torch.no_grad():
             for episode in range(episodes):
                 rollout = env.rollout(factory.env.max_steps, policy, break_when_any_done=True)
-                traces.append(EpisodeTrace([_step(episode, t, rollout[t]) for t in range(rollout.shape[0])]))
+                effect = per_state_effect(agent.q_net, rollout, "blank")
+                traces.append(EpisodeTrace([_step(episode, t, rollout[t], None if effect is None else
+                                                  (float(effect[0][t]), bool(effect[1][t])))
+                                            for t in range(rollout.shape[0])]))
     finally:
         env.close()
     return traces
 
 
-def _step(episode: int, t: int, td) -> TraceStep:
+def _step(episode: int, t: int, td, image: tuple[float, bool] | None) -> TraceStep:
     return TraceStep(
         episode=episode, step=t,
         position=tuple(int(v) for v in td["position"].tolist()),
@@ -100,12 +108,14 @@ def _step(episode: int, t: int, td) -> TraceStep:
         valid=tuple(bool(v) for v in td["action_mask"].tolist()),
         action=int(td["action"]), random=bool(td["explored"]), corrected=bool(td["corrected"]),
         reward=round(float(td["next", "reward"]), 4),
-        outcome=Outcome(int(td["next", "outcome"])).name.lower())
+        outcome=Outcome(int(td["next", "outcome"])).name.lower(),
+        image_dq=None if image is None else round(image[0], 4), image_decides=None if image is None else image[1])
 
 
 LEGEND = ("legend: each move's Q-value; the move taken is marked < (greedy), * (random, an ε-draw) or ! (replaced "
-          "by the action-control correction); [q] is a move outside the action mask (invalid); then the outcome and "
-          "the reward")
+          "by the action-control correction); [q] is a move outside the action mask (invalid); then the outcome, "
+          "the reward and, with an image branch, the largest |dQ| a blank frame makes (# where it changes the "
+          "greedy move)")
 
 
 def format_trace(traces: list[EpisodeTrace]) -> str:
@@ -122,8 +132,9 @@ def format_trace(traces: list[EpisodeTrace]) -> str:
                 text = f"{q:.3f}" if ok else f"[{q:.3f}]"
                 mark = ("*" if s.random else "!" if s.corrected else "<") if a == s.action else " "
                 qs.append(f"{text:>8}{mark}")
+            image = "" if s.image_dq is None else f"  dQ {s.image_dq:.3f}{'#' if s.image_decides else ''}"
             lines.append(f"{s.episode:>2} {s.step:>3}  {str(s.position):>10} {str(s.target):>10}  {' '.join(qs)}  "
-                         f"{s.outcome:<8} {s.reward:+.2f}")
+                         f"{s.outcome:<8} {s.reward:+.2f}{image}")
         lines.append(trace.summary(index))
         lines.append("")
     return "\n".join(lines)
