@@ -17,7 +17,8 @@ INFO_FIELDS = ("position", "target_cell", "goal", "heading", "outcome", "sim_tim
 
 
 class UAVForestGymEnv(gym.Env):
-    """Dict observation (pixels, depth, decision_map, action_mask, target_distance), Discrete(4) actions."""
+    """Dict observation (pixels, depth, clutter, decision_map, visits, action_mask, target_distance), Discrete(4)
+    actions."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
