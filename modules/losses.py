@@ -78,9 +78,10 @@ class DQNStarLoss(DQNLoss):
         self.recurrent = is_recurrent(q_network)
         self.clutter_weight = float(clutter_weight)
         encoder = next((m for m in q_network.modules() if isinstance(m, DualBranchEncoder)), None)
-        self._image_branch = None if encoder is None else encoder.image_branch
+        # In a tuple, so that the loss does not register branch I a second time (its state dict stays the same).
+        self._image_branch = (None if encoder is None else encoder.image_branch,)
         if self.clutter_weight > 0:
-            if self._image_branch is None:
+            if self._image_branch[0] is None:
                 raise ValueError("learner.clutter_weight > 0 needs the image branch (algo.image_branch=true)")
             self.clutter_head = nn.Linear(IMAGE_FEATURES, CLUTTER_STRIPS)
         self._estimator_kwargs = {
@@ -117,7 +118,7 @@ class DQNStarLoss(DQNLoss):
         # The first pass of branch I inside DQNLoss.forward is Q(s_t) with the online weights, with grad: its
         # features are the ones the clutter head reads (no second pass over the frames).
         features: list[torch.Tensor] = []
-        hook = self._image_branch.register_forward_hook(
+        hook = self._image_branch[0].register_forward_hook(
             lambda _m, _i, out: features.append(out) if not features else None)
         try:
             with set_recurrent_mode(True), training_mode(self.value_network, self.training):

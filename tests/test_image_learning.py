@@ -142,6 +142,9 @@ def test_the_clutter_loss_is_the_td_loss_plus_the_weighted_mse_of_the_clutter_he
         expected = ((aux.clutter_head(features) - batch["clutter"]) ** 2).mean()
     torch.testing.assert_close(out["loss_clutter"].detach(), expected)
     torch.testing.assert_close(out["loss"].detach(), plain(batch.clone())["loss"].detach() + 0.5 * expected)
+    # a checkpoint of the loss holds the clutter head besides what it held before, nothing twice
+    assert set(aux.state_dict()) - set(plain.state_dict()) == {"clutter_head.weight", "clutter_head.bias"}
+    assert set(plain.state_dict()) <= set(aux.state_dict())
     out["loss"].backward()  # the head's error reaches branch I's first convolution
     assert net.module.encoder.image_branch[0].weight.grad.abs().sum() > 0
     with pytest.raises(ValueError, match="learner.clutter_weight > 0 needs the image branch"):
