@@ -9,6 +9,7 @@ acts on), then replaces each state's frame and reports how far the Q-values and 
 
     python benchmarks/image_effect.py runs/<run>                 # 200 states of the training forest
     python benchmarks/image_effect.py runs/<run> --world-seed 1000 --weather fog15,fog30,snow30
+    python benchmarks/image_effect.py runs/<run> --domain savanna --weather ''   # the moving animals
 """
 
 from __future__ import annotations
@@ -60,7 +61,8 @@ def main() -> None:
     parser.add_argument("run", help="a training run directory (or a mission directory)")
     parser.add_argument("--states", type=int, default=200)
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--world-seed", type=int, default=None, help="the forest (default: the training world)")
+    parser.add_argument("--world-seed", type=int, default=None, help="the world (default: the training world)")
+    parser.add_argument("--domain", default=None, help="forest | plain | savanna (default: the training domain)")
     parser.add_argument("--weather", default="fog15,fog30", help="comma-separated weather names ('' for none)")
     args = parser.parse_args()
     torch.set_num_threads(1)
@@ -68,6 +70,8 @@ def main() -> None:
     factory = agent.env_factory.with_env(mode="computer_vision")
     if args.world_seed is not None:
         factory = factory.with_env(seed=args.world_seed)
+    if args.domain is not None:
+        factory = factory.with_env(domain=args.domain)
     q_net = agent.q_net.eval()
     states, moves = greedy_states(factory, q_net, args.states, args.seed)
     g = torch.Generator().manual_seed(args.seed)
