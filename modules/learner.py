@@ -39,9 +39,11 @@ class LearnerConfig:
     """Training frames over which the learning rate goes from ``lr`` to ``lr_final``."""
     betas: tuple[float, float] = (0.9, 0.999)
     """Adam (β1, β2), "the default parameters following those provided in the original papers"."""
-    clutter_weight: float = 0.0
+    clutter_weight: float = 1.0
     """Weight of the auxiliary loss that asks branch I's features for the env's ``clutter`` (free depth per strip
-    of the frame; `modules.losses.DQNStarLoss`); 0: none, the paper's. A departure from the paper."""
+    of the frame; `modules.losses.DQNStarLoss`); 0: none, the paper's. A departure from the paper: with it the
+    trained models' routes get longer when their camera is turned off (docs/results.md, "Does the camera
+    matter?"). Unused by a network without branch I (grid-only runs)."""
     image_lr_scale: float = 0.1
     """Branch I's learning rate as a share of ``lr`` (1: one rate for the whole network, the paper's). Adam moves
     every weight by ~lr per update whatever its gradient, and branch I's gradients are tiny while the map alone
@@ -110,9 +112,9 @@ class LearnerConfig:
     @classmethod
     def paper(cls, **changes) -> LearnerConfig:
         """Table hyper-parameters as written: N = 800, C = 10, a constant ε = 0.1, an argmax over all four moves,
-        one learning rate for the whole network."""
+        one learning rate for the whole network, no auxiliary loss."""
         values = dict(buffer_size=800, target_update_interval=10, epsilon_start=0.1, epsilon_anneal_frames=0,
-                      greedy_masked=False, image_lr_scale=1.0)
+                      greedy_masked=False, image_lr_scale=1.0, clutter_weight=0.0)
         return cls(**{**values, **changes})
 
     def __post_init__(self) -> None:

@@ -44,7 +44,8 @@ class DQNStarLoss(DQNLoss):
             10 features predicts the env's ``clutter`` (how far the camera sees free space in each of 10 vertical
             strips, `envs.core.clutter`), so that the features say "if the space in front of the drone is
             cluttered or non-cluttered", as the paper says they do, whether or not the returns teach it (an
-            auxiliary task as in Mirowski et al. 2017's depth prediction). The head lives in the loss.
+            auxiliary task as in Mirowski et al. 2017's depth prediction). The head lives in the loss; a network
+            without branch I, or a batch without ``clutter`` (synthetic states), leaves it unused.
 
     The Q-network runs with dropout on for ``Q(s, a)`` (as Keras' ``fit``) when the loss is in train mode,
     and with dropout off for the bootstrap (as Keras' ``predict``), whatever mode the shared policy left.
@@ -76,13 +77,12 @@ class DQNStarLoss(DQNLoss):
             action_space=action_spec,
         )
         self.recurrent = is_recurrent(q_network)
-        self.clutter_weight = float(clutter_weight)
         encoder = next((m for m in q_network.modules() if isinstance(m, DualBranchEncoder)), None)
         # In a tuple, so that the loss does not register branch I a second time (its state dict stays the same).
         self._image_branch = (None if encoder is None else encoder.image_branch,)
+        # Without branch I (grid-only) there are no features to ask: the weight is unused.
+        self.clutter_weight = float(clutter_weight) if self._image_branch[0] is not None else 0.0
         if self.clutter_weight > 0:
-            if self._image_branch[0] is None:
-                raise ValueError("learner.clutter_weight > 0 needs the image branch (algo.image_branch=true)")
             self.clutter_head = nn.Linear(IMAGE_FEATURES, CLUTTER_STRIPS)
         self._estimator_kwargs = {
             "gamma": gamma,
@@ -112,7 +112,7 @@ class DQNStarLoss(DQNLoss):
                 "DRQN* learns on [batch, time] slices; reshape the SliceSampler batch to "
                 f"(num_slices, slice_len); got batch_size {tuple(tensordict.batch_size)}"
             )
-        if self.clutter_weight == 0:
+        if self.clutter_weight == 0 or "clutter" not in tensordict.keys():  # e.g. q_value_decay's synthetic states
             with set_recurrent_mode(True), training_mode(self.value_network, self.training):
                 return super().forward(tensordict)
         # The first pass of branch I inside DQNLoss.forward is Q(s_t) with the online weights, with grad: its

@@ -26,8 +26,10 @@ def _states(n: int, g: torch.Generator) -> tuple[TensorDict, torch.Tensor]:
     decision_map = torch.ones(n, 10, 10)  # available everywhere
     decision_map[:, 5, 4] = 90 / 127.5 - 1  # the UAV
     decision_map[:, 0, 4] = 200 / 127.5 - 1  # T_cell
+    # clutter as the env would write it for these frames: the bright half is open (1), the dark half near (0)
+    clutter = torch.cat([bright_left[:, None].expand(n, 5), ~bright_left[:, None].expand(n, 5)], dim=1).float()
     td = TensorDict(image=_frames(bright_left, g), decision_map=decision_map, visits=torch.zeros(n, 10, 10),
-                    action_mask=torch.ones(n, 4, dtype=torch.bool), batch_size=[n])
+                    action_mask=torch.ones(n, 4, dtype=torch.bool), clutter=clutter, batch_size=[n])
     return td, bright_left
 
 
@@ -133,8 +135,7 @@ def test_the_clutter_loss_is_the_td_loss_plus_the_weighted_mse_of_the_clutter_he
     g = torch.Generator().manual_seed(3)
     net = make_q_network("ddqn", network=NetworkConfig(visit_plane=True, uav_readout=True))
     batch = _bandit_batch(8, g)
-    batch["clutter"] = torch.rand(8, 10, generator=g)
-    plain = make_loss("ddqn", net, config=LearnerConfig()).eval()  # eval: dropout off, so the passes agree
+    plain = make_loss("ddqn", net, config=LearnerConfig(clutter_weight=0.0)).eval()  # eval: dropout off
     aux = make_loss("ddqn", net, config=LearnerConfig(clutter_weight=0.5)).eval()
     out = aux(batch.clone())
     with torch.no_grad():
@@ -142,11 +143,12 @@ def test_the_clutter_loss_is_the_td_loss_plus_the_weighted_mse_of_the_clutter_he
         expected = ((aux.clutter_head(features) - batch["clutter"]) ** 2).mean()
     torch.testing.assert_close(out["loss_clutter"].detach(), expected)
     torch.testing.assert_close(out["loss"].detach(), plain(batch.clone())["loss"].detach() + 0.5 * expected)
+    assert "loss_clutter" not in aux(batch.exclude("clutter"))  # a batch without the key: the TD loss alone
     # a checkpoint of the loss holds the clutter head besides what it held before, nothing twice
     assert set(aux.state_dict()) - set(plain.state_dict()) == {"clutter_head.weight", "clutter_head.bias"}
     assert set(plain.state_dict()) <= set(aux.state_dict())
     out["loss"].backward()  # the head's error reaches branch I's first convolution
     assert net.module.encoder.image_branch[0].weight.grad.abs().sum() > 0
-    with pytest.raises(ValueError, match="learner.clutter_weight > 0 needs the image branch"):
-        make_loss("ddqn", make_q_network("ddqn", network=NetworkConfig(image_branch=False)),
-                  config=LearnerConfig(clutter_weight=1.0))
+    grid_only = make_loss("ddqn", make_q_network("ddqn", network=NetworkConfig(image_branch=False)),
+                          config=LearnerConfig(clutter_weight=1.0))
+    assert grid_only.clutter_weight == 0.0 and not hasattr(grid_only, "clutter_head")  # no branch I, no clutter

@@ -181,7 +181,7 @@ def test_paper_preset_is_the_table_and_defaults_differ_only_where_measured():
     tuned = LearnerConfig()
     differ = {f.name for f in dataclasses.fields(LearnerConfig) if getattr(tuned, f.name) != getattr(config, f.name)}
     assert differ == {"buffer_size", "target_update_interval", "epsilon_start", "epsilon_anneal_frames",
-                      "greedy_masked", "image_lr_scale"}
+                      "greedy_masked", "image_lr_scale", "clutter_weight"}
     with pytest.raises(ValueError, match="gamma must be in"):
         dataclasses.replace(config, gamma=1.5)
     learner = make_learner("eddqn", make_q_network("eddqn"), config=config)

@@ -146,7 +146,8 @@ def build_agent(cfg: DictConfig, device: torch.device | str = "cpu", config: Age
     return Agent(cfg, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
 
 
-SAVED_BEFORE = {("algo", "image_activation"): "relu", ("learner", "image_lr_scale"): 1.0}
+SAVED_BEFORE = {("algo", "image_activation"): "relu", ("learner", "image_lr_scale"): 1.0,
+                ("learner", "clutter_weight"): 0.0}
 """Keys that a run directory written before they existed lacks, and the value that run was trained with (its
 defaults then): a saved run reads back as the agent it was, not as today's defaults."""
 

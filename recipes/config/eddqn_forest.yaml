@@ -48,7 +48,7 @@ learner:                     # see modules.LearnerConfig for each field; setting
   lr_final: null             # Adam's rate after lr_decay_frames, linearly from lr (null: constant, the paper's)
   lr_decay_frames: 30000
   betas: [0.9, 0.999]
-  clutter_weight: 0.0        # auxiliary loss: branch I's features predict the free depth per strip of the frame (paper: 0)
+  clutter_weight: 1.0        # auxiliary loss: branch I's features predict the free depth per strip of the frame (paper: 0)
   image_lr_scale: 0.1        # branch I's rate as a share of lr (paper: 1; at 1e-3 its convs die in 50 updates)
   batch_size: 32
   buffer_size: 20000         # paper: 800

@@ -26,3 +26,4 @@ learner:
   epsilon_anneal_frames: 0
   greedy_masked: false
   image_lr_scale: 1.0
+  clutter_weight: 0.0
