@@ -376,7 +376,8 @@ def _loop(t: Training) -> None:
                     t.weight_average.update_parameters(t.q_net)
             _sync_weights(t)
             # The first batch that learns, then every image_probe_every batches.
-            if s.image_probe_every and (state["image_effect"] is None or state["batches"] % s.image_probe_every == 0):
+            if (s.image_probe_every and "image" not in t.not_replayed
+                    and (state["image_effect"] is None or state["batches"] % s.image_probe_every == 0)):
                 _probe_image(t, samples)
         t.policy.eval()  # act without dropout (the loss switches modes for its own passes)
         state["learn_time"] += time.perf_counter() - tick
