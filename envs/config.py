@@ -8,7 +8,7 @@ from numbers import Integral
 
 from envs.checks import check_int, check_number
 from envs.multirotor import MultirotorConfig
-from envs.navigation import ROUTE_MEMORIES, RewardTable
+from envs.navigation import AHEAD, ROUTE_MEMORIES, RewardTable
 from envs.worlds import DOMAINS
 
 MODES = ("computer_vision", "multirotor")  # teleports vs quadrotor physics (envs/modes.py)
@@ -77,8 +77,8 @@ class EnvConfig:
             check_int("world_size", self.world_size, 1)
         check_int("loop_limit", self.loop_limit, 1, nullable=True)
         check_int("sense_ahead", self.sense_ahead, 0)
-        if self.sense_ahead > 5:  # m̂ reaches 5 cells ahead
-            raise ValueError(f"sense_ahead must be an int in [0, 5]; got {self.sense_ahead!r}")
+        if self.sense_ahead > AHEAD:  # m̂ reaches AHEAD cells ahead
+            raise ValueError(f"sense_ahead must be an int in [0, {AHEAD}]; got {self.sense_ahead!r}")
         check_number("near_goal_starts", self.near_goal_starts, 0, 1)
         check_number("detour_starts", self.detour_starts, 0, 1)
         for name in ("view_distance", "altitude", "proximity"):

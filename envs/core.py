@@ -41,8 +41,8 @@ def clutter(depth: np.ndarray, view_distance: float) -> np.ndarray:
     """(H, W) metric depth → (CLUTTER_STRIPS,) float32 in [0, 1]: how far each strip is free at flight level."""
     h, w = depth.shape
     band = depth[int(h * CLUTTER_ROWS[0]):int(np.ceil(h * CLUTTER_ROWS[1]))]
-    edges = np.linspace(0, w, CLUTTER_STRIPS + 1).round().astype(int)
-    nearest = np.array([band[:, a:b].min() for a, b in zip(edges[:-1], edges[1:])], dtype=np.float32)
+    starts = np.linspace(0, w, CLUTTER_STRIPS + 1)[:-1].round().astype(int)
+    nearest = np.minimum.reduceat(band.min(axis=0), starts)  # each strip's nearest column
     return np.clip(nearest / view_distance, 0.0, 1.0).astype(np.float32)
 
 

@@ -16,7 +16,7 @@ from modules.algorithms import make_loss, make_q_network
 from modules.host_memory import keep_freed_memory
 from modules.losses import DQNStarLoss
 from modules.precision import PRECISIONS, autocast, float_outputs, resolve_precision, use_channels_last
-from modules.q_network import DualBranchEncoder
+from modules.q_network import image_branch_of
 
 LOSS_FUNCTIONS = ("l2", "l1", "smooth_l1")  # TorchRL's value losses
 WEIGHT_AVERAGES = (None, "ema", "swa")  # LearnerConfig.weight_average
@@ -206,12 +206,11 @@ class Learner:
 def _param_groups(loss: torch.nn.Module, q_network: torch.nn.Module, config: LearnerConfig) -> list[dict]:
     """One Adam group, or two when branch I learns at ``config.image_lr_scale`` × lr (its ``lr_scale`` key is what
     `Learner.set_lr` multiplies by)."""
-    image = [m.image_branch for m in q_network.modules()
-             if isinstance(m, DualBranchEncoder) and m.image_branch is not None]
+    image = image_branch_of(q_network)
     params = list(loss.parameters())
-    if not image or config.image_lr_scale == 1:
+    if image is None or config.image_lr_scale == 1:
         return [{"params": params}]
-    ids = {id(p) for branch in image for p in branch.parameters()}
+    ids = {id(p) for p in image.parameters()}
     return [{"params": [p for p in params if id(p) not in ids]},
             {"params": [p for p in params if id(p) in ids], "lr": config.lr * config.image_lr_scale,
              "lr_scale": config.image_lr_scale}]

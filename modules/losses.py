@@ -21,7 +21,7 @@ from torchrl.modules import QValueActor, set_recurrent_mode
 from torchrl.objectives import DQNLoss, ValueEstimators
 
 from modules.drqn import is_recurrent
-from modules.q_network import CLUTTER_STRIPS, IMAGE_FEATURES, NUM_ACTIONS, DualBranchEncoder, training_mode
+from modules.q_network import CLUTTER_STRIPS, IMAGE_FEATURES, NUM_ACTIONS, image_branch_of, training_mode
 from modules.q_targets import QTargetEstimator
 
 
@@ -77,9 +77,8 @@ class DQNStarLoss(DQNLoss):
             action_space=action_spec,
         )
         self.recurrent = is_recurrent(q_network)
-        encoder = next((m for m in q_network.modules() if isinstance(m, DualBranchEncoder)), None)
         # In a tuple, so that the loss does not register branch I a second time (its state dict stays the same).
-        self._image_branch = (None if encoder is None else encoder.image_branch,)
+        self._image_branch = (image_branch_of(q_network),)
         # Without branch I (grid-only) there are no features to ask: the weight is unused.
         self.clutter_weight = float(clutter_weight) if self._image_branch[0] is not None else 0.0
         if self.clutter_weight > 0:

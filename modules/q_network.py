@@ -38,8 +38,9 @@ MAP_FEATURES = 100
 
 IMAGE_ACTIVATIONS = ("relu", "prelu", "none")
 """The activation after branch I's last dense layer (10 units): ``relu`` is the table's; ``prelu`` and ``none``
-(linear features) cannot die. A ReLU over 10 units after Dropout(0.5) dies in training: all 10 units output 0 on
-every frame of a trained model, so its Q-values ignore the camera (docs/results.md, "Does the camera matter?")."""
+(linear features) cannot be zero on every frame. In trained models with the table's ReLU all 10 units were zero
+on every frame; what dies first is the third conv stage under one Adam rate of 1e-3
+(`modules.LearnerConfig.image_lr_scale`; docs/results.md, "Does the camera matter?")."""
 
 
 class ImageBranch(nn.Sequential):
@@ -81,6 +82,11 @@ class ImageBranch(nn.Sequential):
             nn.Linear(256, IMAGE_FEATURES),
             {"relu": nn.ReLU, "prelu": lambda: nn.PReLU(IMAGE_FEATURES), "none": nn.Identity}[activation](),
         )
+
+
+def image_branch_of(module: nn.Module) -> ImageBranch | None:
+    """Branch I inside `module` (a Q-network, DRQN* or a loss around one), or None when it has none."""
+    return next((m.image_branch for m in module.modules() if isinstance(m, DualBranchEncoder)), None)
 
 
 def table_order(branch: ImageBranch) -> nn.Sequential:

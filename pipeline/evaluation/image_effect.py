@@ -15,7 +15,7 @@ import torch
 from tensordict import TensorDictBase
 from torchrl.modules import set_recurrent_mode
 
-from modules.q_network import DualBranchEncoder, training_mode
+from modules.q_network import image_branch_of, training_mode
 
 REPLACEMENTS = ("foreign", "blank")
 """What a state's frame is replaced by: ``foreign`` another state's frame of the same batch (rolled by one),
@@ -38,13 +38,7 @@ class ImageEffect:
         return self.mean_abs_dq / self.q_spread if self.q_spread > 0 else 0.0
 
     def to_dict(self) -> dict:
-        return {**asdict(self), "dq_over_spread": self.dq_over_spread}
-
-
-def image_encoder(q_net: torch.nn.Module) -> DualBranchEncoder | None:
-    """The dual-branch encoder inside `q_net` (DQN*, DDQN*, EDDQN or DRQN*), or None without branch I."""
-    encoder = next((m for m in q_net.modules() if isinstance(m, DualBranchEncoder)), None)
-    return encoder if encoder is not None and encoder.image_branch is not None else None
+        return {**asdict(self), "dq_over_spread": round(self.dq_over_spread, 6)}
 
 
 def _replaced(images: torch.Tensor, replacement: str) -> torch.Tensor:
@@ -63,9 +57,8 @@ def _greedy(q: torch.Tensor, mask: torch.Tensor | None) -> torch.Tensor:
 def _passes(q_net: torch.nn.Module, states: TensorDictBase, replacement: str,
             images: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Q with the states' own frames, Q with the replaced frames (fp32, dropout off) and branch I's outputs."""
-    encoder = image_encoder(q_net)
     features: list[torch.Tensor] = []
-    hook = encoder.image_branch.register_forward_hook(lambda _m, _i, out: features.append(out.detach()))
+    hook = image_branch_of(q_net).register_forward_hook(lambda _m, _i, out: features.append(out.detach()))
     try:
         # fp32 throughout (a bf16 replay's frames widen exactly); DRQN* reads [N, T] slices as sequences.
         states = states.select(*[k for k in ("image", "decision_map", "visits", "action_mask", "is_init",
@@ -85,7 +78,7 @@ def per_state_effect(q_net: torch.nn.Module, states: TensorDictBase, replacement
                      images: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor] | None:
     """For each state: the largest |ΔQ| over the moves and whether the greedy valid move changes when its frame
     is replaced (as in `image_effect`); None for a network without branch I."""
-    if image_encoder(q_net) is None or "image" not in states.keys():
+    if image_branch_of(q_net) is None or "image" not in states.keys():
         return None
     q, q_new, _ = _passes(q_net, states, replacement, images)
     mask = states.get("action_mask", None)
@@ -99,7 +92,7 @@ def image_effect(q_net: torch.nn.Module, states: TensorDictBase, replacement: st
 
     Each state's ``image`` is replaced by `images` when given (e.g. the same scenes in fog), else by
     `replacement`; the greedy move is taken among the ``action_mask``'s valid moves where the batch has one."""
-    if image_encoder(q_net) is None or "image" not in states.keys():
+    if image_branch_of(q_net) is None or "image" not in states.keys():
         return None
     q, q_new, out = _passes(q_net, states, replacement, images)
     mask = states.get("action_mask", None)
@@ -116,4 +109,4 @@ def image_effect(q_net: torch.nn.Module, states: TensorDictBase, replacement: st
     )
 
 
-__all__ = ["REPLACEMENTS", "ImageEffect", "image_effect", "image_encoder", "per_state_effect"]
+__all__ = ["REPLACEMENTS", "ImageEffect", "image_effect", "per_state_effect"]

@@ -438,9 +438,7 @@ def _loop(t: Training) -> None:
 def _probe_image(t: Training, samples: list) -> None:
     """Branch I's zeros and effect on the decision over this batch's replayed states (no draw of its own, so the
     run's numbers stay those of a run without the probe): metrics.csv's image_* columns and the logger."""
-    effect = image_effect(t.q_net, torch.cat(samples)) if samples else None
-    t.state["image_effect"] = None if effect is None else {k: round(v, 6) if isinstance(v, float) else v
-                                                          for k, v in effect.to_dict().items()}
+    t.state["image_effect"] = image_effect(t.q_net, torch.cat(samples)).to_dict()
 
 
 FINAL_PROBE_STATES = 1024
