@@ -14,6 +14,7 @@ import copy
 import math
 import time
 import uuid
+import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass, fields
 
@@ -449,7 +450,9 @@ def final_image_effect(t: Training) -> dict | None:
     replaced by another state's (``foreign``) and by a blank one; None without branch I."""
     if "image" in t.not_replayed or len(t.replay) == 0:
         return None
-    states = as_sequences(t.replay.sample(FINAL_PROBE_STATES), t.sequence_length)
+    with warnings.catch_warnings():  # the replay's "conflicting batch_sizes" warning: the larger sample is meant
+        warnings.simplefilter("ignore", UserWarning)
+        states = as_sequences(t.replay.sample(FINAL_PROBE_STATES), t.sequence_length)
     effects = {r: image_effect(t.q_net, states.to(t.device), r) for r in REPLACEMENTS}
     return {r: e.to_dict() for r, e in effects.items() if e is not None} or None
 
