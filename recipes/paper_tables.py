@@ -1,11 +1,16 @@
-"""The paper's tables and figures: train each algorithm, fly Tests I–X learning online, tabulate over seeds.
+"""The paper's evaluation with trained agents: one resumable job per (algorithm, seed) trains, then flies Tests
+I–X in the paper's order learning online; the tables are built from whatever has finished.
 
-    python recipes/paper_tables.py                       # quick preset: minutes, one seed
-    python recipes/paper_tables.py preset=full           # the paper's protocol, five seeds (hours)
-    python recipes/paper_tables.py tables_only=true root=runs/paper_tables-full-<date>   # re-tabulate
+    python recipes/paper_tables.py                              # quick preset: a smoke run, minutes
+    python recipes/paper_tables.py preset=standard              # tuned settings, 5 algorithms x 3 seeds (hours)
+    python recipes/paper_tables.py preset=standard seeds=[0] algos=[ddqn,eddqn]
+    python recipes/paper_tables.py preset=paper                 # settings=paper and the paper's mission rule
+    python recipes/paper_tables.py preset=standard launcher.name=ray launcher.address=auto   # a Ray cluster
+    python recipes/paper_tables.py preset=standard launcher.name=submitit launcher.slurm_partition=cpu  # Slurm
+    python recipes/paper_tables.py preset=standard tables_only=true                          # tables now
 
-Writes <root>/<algo>-<seed>/ (training run + sequence/NN-<test>/ missions) and <root>/tables/ (Markdown and
-CSV tables in the paper's layout, comparison.md against the paper's numbers, routes_<test>.png).
+The same command run again skips finished jobs and tests and continues killed ones. Writes
+runs/paper_tables-<preset>/ (protocol.json, <algo>-<seed>/ with sequence/NN-<test>/, jobs/, tables/).
 """
 
 from __future__ import annotations
@@ -15,14 +20,12 @@ import time
 from pathlib import Path
 
 import hydra
-from hydra import compose
 from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
-from pipeline.cli.tables_recipe import fly_tests, plan_paper_tables, print_tables  # noqa: E402
-from pipeline.training.train import train  # noqa: E402
+from pipeline.cli.tables_recipe import plan_protocol, print_status, print_tables, run_protocol  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 
@@ -31,20 +34,13 @@ CONFIG_DIR = Path(__file__).resolve().parent / "config"
 def main(cfg: DictConfig) -> None:
     started = time.perf_counter()
     try:
-        plan = plan_paper_tables(cfg)  # algorithms and tests checked; one training run per seed and algorithm
+        protocol = plan_protocol(cfg)  # presets, algorithms, tests, launcher and root checked; nothing written
     except ValueError as err:
         end_process(exit_status(err))
-    for run in plan.runs:  # none with tables_only=true
-        t0 = time.perf_counter()
-        try:  # the main recipe's config, from the same search path as this one
-            t = train(compose("eddqn_forest", overrides=run.overrides))
-        except ValueError as err:  # a bad preset override or a run directory in use: one line, exit 2
-            end_process(exit_status(err))
-        try:
-            fly_tests(cfg, plan, run, time.perf_counter() - t0)
-        finally:
-            t.close()
-    print_tables(plan.root, started)
+    if not protocol.tables_only:
+        statuses = run_protocol(protocol)
+        print_status(statuses)
+    print_tables(protocol.root, started)
 
 
 if __name__ == "__main__":

@@ -1,74 +1,103 @@
-"""What recipes/paper_tables.py does: for each algorithm and seed, train, then Tests I–X; then the tables."""
+"""What recipes/paper_tables.py does: check the protocol, hand its jobs to a launcher, build the tables."""
 
 from __future__ import annotations
 
-import datetime as dt
+import json
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from modules import check_algo
+from pipeline.evaluation.jobs import MissionRules, ProtocolJob, job_status
+from pipeline.evaluation.launchers import LauncherConfig, launch
 from pipeline.evaluation.mission import mission_spec
-from pipeline.evaluation.protocol import run_sequence
 from pipeline.evaluation.reports import build_tables
-from pipeline.training.agent import load_agent
+
+PRESETS = ("quick", "standard", "paper", "full")
+PROTOCOL_FILE = "protocol.json"
 
 
 @dataclass(frozen=True)
-class TableRun:
-    """One training run of the tables: an algorithm, a seed, its run directory and the main recipe's overrides."""
-
-    algo: str
-    seed: int
-    run_dir: Path
-    overrides: list[str]
-
-
-@dataclass(frozen=True)
-class TablesPlan:
-    """The checked config: where everything goes, the tests to fly and the training runs (none: tables only)."""
+class Protocol:
+    """The checked config: where everything goes, what every job shares, which jobs and where they run."""
 
     root: Path
-    tests: list[str]
-    runs: list[TableRun]
+    preset: str
+    algos: tuple[str, ...]
+    seeds: tuple[int, ...]
+    tests: tuple[str, ...]
+    train_overrides: tuple[str, ...]
+    rules: MissionRules
+    launcher: LauncherConfig
+    tables_only: bool
+
+    def jobs(self) -> list[ProtocolJob]:
+        return [ProtocolJob(str(self.root), algo, seed, self.train_overrides, self.tests, self.rules)
+                for seed in self.seeds for algo in self.algos]
+
+    def identity(self) -> dict:
+        """What a root's runs must share to be tabulated together (algorithms and seeds may grow)."""
+        return {"preset": self.preset, "train_overrides": list(self.train_overrides), "tests": list(self.tests),
+                "rules": asdict(self.rules)}
 
 
-def plan_paper_tables(cfg: DictConfig) -> TablesPlan:
-    """The runs `cfg` asks for, every algorithm and test name checked first (a ValueError of one line)."""
+def _node(cfg: DictConfig, key: str) -> dict:
+    return OmegaConf.to_container(cfg[key], resolve=True) if key in cfg and cfg[key] is not None else {}
+
+
+def plan_protocol(cfg: DictConfig) -> Protocol:
+    """`cfg` checked (each bad value a ValueError of one line, before anything is written)."""
     preset = cfg.preset
-    algos = [check_algo(str(a)) for a in cfg.algos]
-    tests = [mission_spec(str(t)).name for t in cfg.tests]
-    stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
-    root = Path(cfg.root) if cfg.root else Path("runs") / f"paper_tables-{preset.name}-{stamp}"
-    runs = []
-    if not cfg.tables_only:
-        for seed in preset.seeds:
-            for algo in algos:
-                run_dir = root / f"{algo}-{seed}"
-                overrides = [f"algo={algo}", f"seed={seed}", f"run.dir={run_dir}",
-                             f"run.progress={str(bool(cfg.progress)).lower()}", "evaluation.video=false",
-                             "evaluation.max_decision_maps=1", *preset.train_overrides]
-                runs.append(TableRun(algo, int(seed), run_dir, overrides))
-    return TablesPlan(root, tests, runs)
+    if str(preset.name) not in PRESETS:
+        raise ValueError(f"preset must be one of {', '.join(PRESETS)}; got {preset.name!r}")
+    algos = tuple(check_algo(str(a)) for a in cfg.algos)
+    tests = tuple(mission_spec(str(t)).name for t in cfg.tests)
+    seeds = tuple(int(s) for s in (cfg.seeds if cfg.get("seeds") is not None else preset.seeds))
+    if not algos or not seeds or not tests:
+        raise ValueError("algos, seeds and tests must each name at least one")
+    try:
+        rules = MissionRules(**_node(preset, "mission"))
+        launcher = LauncherConfig(**_node(cfg, "launcher"))
+    except TypeError as err:  # an unknown key
+        raise ValueError(str(err).replace("__init__()", "preset.mission / launcher")) from None
+    if rules.mode not in ("multirotor", "computer_vision"):
+        raise ValueError(f"preset.mission.mode must be multirotor or computer_vision; got {rules.mode!r}")
+    root = Path(cfg.root) if cfg.root else Path("runs") / f"paper_tables-{preset.name}"
+    protocol = Protocol(root.resolve(), str(preset.name), algos, seeds, tests,
+                        tuple(str(o) for o in preset.train_overrides), rules, launcher, bool(cfg.tables_only))
+    saved = protocol.root / PROTOCOL_FILE
+    if saved.is_file() and not protocol.tables_only:
+        theirs = json.loads(saved.read_text())
+        if theirs != protocol.identity():
+            diff = sorted(k for k in theirs.keys() | protocol.identity().keys()
+                          if theirs.get(k) != protocol.identity().get(k))
+            raise ValueError(f"root={str(cfg.root or root)!r} holds another protocol's runs (its {', '.join(diff)} "
+                             f"differ: see {saved}); choose another root (nothing was written)")
+    return protocol
 
 
-def fly_tests(cfg: DictConfig, plan: TablesPlan, run: TableRun, trained_s: float) -> None:
-    """Tests I–X with the agent `run` trained, learning online from one to the next (evaluation/protocol.py)."""
-    preset = cfg.preset
-    _, agent = load_agent(run.run_dir)
-    print(f"[{run.algo} seed {run.seed}] trained in {trained_s:.0f} s; flying Tests I–X", flush=True)
-    run_sequence(agent, run.run_dir / "sequence", tests=plan.tests, mode=str(preset.mode), seed=run.seed,
-                 max_decision_maps=int(preset.max_decision_maps), max_steps=preset.max_steps,
-                 bars=bool(cfg.progress), progress=lambda name, r, a=run.algo: print(
-                     f"  {a} {name}: {'success' if r.success else 'failed'}, {r.decision_maps} "
-                     f"maps, {r.steps} steps, sim {r.sim_time_s:.0f} s, wall {r.wall_time_s:.0f} s",
-                     flush=True))
+def run_protocol(protocol: Protocol) -> dict[str, dict]:
+    """Write protocol.json, then run every job that is not done on the chosen launcher; statuses by job."""
+    protocol.root.mkdir(parents=True, exist_ok=True)
+    (protocol.root / PROTOCOL_FILE).write_text(json.dumps(protocol.identity(), indent=2) + "\n")
+    jobs = protocol.jobs()
+    todo = [job for job in jobs if job_status(job)["state"] != "done"]
+    print(f"protocol {protocol.preset} in {protocol.root}: {len(jobs)} jobs, {len(jobs) - len(todo)} done, "
+          f"{len(todo)} to run on launcher {protocol.launcher.name}", flush=True)
+    launch(todo, protocol.launcher)
+    return {job.name: job_status(job) for job in jobs}
+
+
+def print_status(statuses: dict[str, dict]) -> None:
+    for name, status in statuses.items():
+        extra = f" ({status['why']}; log {status['log']})" if status["state"] == "failed" else ""
+        print(f"  {name}: {status['state']}, {status.get('tests', 0)} tests flown{extra}", flush=True)
 
 
 def print_tables(root: Path, started: float) -> None:
-    """Build every table the runs under `root` allow (pipeline/evaluation/reports.py) and print them."""
+    """Build every table the finished runs under `root` allow (pipeline/evaluation/reports.py) and print them."""
     written = build_tables(root)
     print(f"tables in {root / 'tables'} ({len(written)} files) after {time.perf_counter() - started:.0f} s:")
     for path in written:

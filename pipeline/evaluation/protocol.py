@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -28,6 +29,7 @@ from pipeline.evaluation.mission import (
 )
 from pipeline.evaluation.plots import route_map, write_gif
 from pipeline.training.agent import Agent
+from pipeline.training.checkpoint import TrainCheckpoint
 
 
 def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
@@ -57,16 +59,25 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
 
 def write_mission_json(path: Path, report: MissionReport, mission: str, algo: str) -> None:
     """mission.json, one schema wherever a mission is flown (a test of the sequence, recipes/mission.py, the
-    training recipe's evaluation mission): the mission's name, the algorithm, then `MissionReport.to_dict()`."""
-    Path(path).write_text(json.dumps({"mission": mission, "algo": algo, **report.to_dict()}, indent=2) + "\n")
+    training recipe's evaluation mission): the mission's name, the algorithm, then `MissionReport.to_dict()`.
+    Written atomically: a mission directory with mission.json holds a finished mission."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    tmp.write_text(json.dumps({"mission": mission, "algo": algo, **report.to_dict()}, indent=2) + "\n")
+    os.replace(tmp, path)
 
 
 def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Path, frames: list | None,
-                 save_checkpoint: bool = True) -> None:
-    """mission.json, mission_row.{md,csv}, mission_route.png, mission.gif, config.yaml and the updated checkpoint."""
+                 save_checkpoint: bool = True, model: bool = False) -> None:
+    """checkpoint/ (weights and replay: what the next mission continues from), with `model` model/ (the weights
+    alone, sealed the same way), mission_row.{md,csv}, mission_route.png, mission.gif, config.yaml, and last
+    mission.json, the mark that the mission's directory is complete."""
     out.mkdir(parents=True, exist_ok=True)
+    if save_checkpoint:
+        agent.checkpoint(out / "checkpoint").save()
+    if model:
+        TrainCheckpoint(out / "model", agent.algo, loss=agent.learner.loss, optimizer=agent.learner.optimizer).save()
     row = {"mission": spec.name, "method": agent.algo, **report.row()}
-    write_mission_json(out / "mission.json", report, spec.name, agent.algo)
     with open(out / "mission_row.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(row))
         writer.writeheader()
@@ -77,8 +88,7 @@ def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Pa
     if frames:
         write_gif(frames[:900], out / "mission.gif")
     (out / "config.yaml").write_text(OmegaConf.to_yaml(agent.cfg, resolve=True))
-    if save_checkpoint:
-        agent.checkpoint(out / "checkpoint").save()
+    write_mission_json(out / "mission.json", report, spec.name, agent.algo)
 
 
 def run_sequence(agent: Agent, out: Path, *, tests: Sequence[str] = TEST_SEQUENCE, mode: str = "multirotor",

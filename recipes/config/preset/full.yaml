@@ -1,7 +1,12 @@
-# The paper's experiment: training to the 50-streak criterion (cap 1 500 episodes), multirotor missions, five seeds.
+# The standard preset over five seeds (the paper's tables average one run each; five give a usable interval).
 name: full
 seeds: [0, 1, 2, 3, 4]
-train_overrides: [logger=none]
-mode: multirotor
-max_decision_maps: 400
-max_steps: null
+train_overrides: [train.max_frames=40000, evaluation.episodes=100, logger=csv]
+mission:
+  mode: multirotor
+  max_decision_maps: 200   # a test fails beyond this (a trained model flies F400 in ~65)
+  max_steps: null
+  loop_limit: 3
+  retarget_failed: true
+  epsilon: null
+  learn: true

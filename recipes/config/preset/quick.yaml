@@ -1,8 +1,14 @@
-# Minutes, not hours: one seed, a short training budget, computer-vision missions capped at a few decision maps.
-# The numbers show the pipeline end to end; they are not the paper's experiment.
+# A smoke run of the whole protocol in minutes (CI): one seed, 256 training frames, computer-vision missions
+# capped at a few decision maps. The agents are untrained: the numbers show the pipeline, not the paper.
 name: quick
 seeds: [0]
-train_overrides: [train.max_frames=256, train.updates_per_batch=4, logger=none]
-mode: computer_vision
-max_decision_maps: 8
-max_steps: 40
+train_overrides: [train.max_frames=256, train.min_frames=0, train.updates_per_batch=4, evaluation.episodes=0,
+                  logger=none]
+mission:
+  mode: computer_vision
+  max_decision_maps: 8
+  max_steps: 40
+  loop_limit: 3
+  retarget_failed: true
+  epsilon: null
+  learn: true
