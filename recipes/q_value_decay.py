@@ -6,6 +6,12 @@ with the paper's hyper-parameters; the box plots show the Q-value assigned to th
 dashed line is the self-loop fixed point of each target rule: r / (1 − γ) for DDQN*, r / (1 + γ) for EDDQN.
 
     python recipes/q_value_decay.py [rounds=40] [next_state=same] [logger=wandb]
+    python recipes/q_value_decay.py runs=runs/paper_tables-standard   # the trained models of the protocol
+
+With `runs` (a protocol root, recipes/paper_tables.py), each algorithm starts from its trained model
+`<runs>/<algo>-<seed>` instead: its network, its learner's settings and 100 states of its own replay, every
+reward set to the free-cell one and no episode ending, so the boxes show where each target rule drives the
+Q-values a trained agent holds.
 
 Writes config.yaml, q_values.csv, summary.json and one PNG per algorithm into the run directory.
 """
@@ -16,6 +22,7 @@ import copy
 import csv
 import json
 import sys
+import warnings
 from pathlib import Path
 
 import hydra
@@ -33,7 +40,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a check
 
 from modules import LearnerConfig, check_algo, make_learner, make_q_network  # noqa: E402
 from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
-from pipeline.training.agent import learner_config  # noqa: E402
+from pipeline.training.agent import learner_config, load_agent  # noqa: E402
 from pipeline.training.config_check import check_config, check_value, unknown_keys  # noqa: E402
 from pipeline.training.loggers import RunLogger, check_logger  # noqa: E402
 from pipeline.training.run_dir import RunDirectory  # noqa: E402
@@ -74,7 +81,7 @@ def assigned_q_values(q_network: torch.nn.Module, samples: TensorDict) -> torch.
     """Q(s_i, a_i) of every sample, without dropout (as the agent reads them)."""
     training = q_network.training
     q_network.eval()
-    q = q_network(samples.select("image", "decision_map").clone())["action_value"]
+    q = q_network(samples.select(*q_network.in_keys).clone())["action_value"]
     q_network.train(training)
     return q.gather(-1, samples["action"].unsqueeze(-1)).squeeze(-1)
 
@@ -97,7 +104,29 @@ def box_plot(history: torch.Tensor, algo: str, fixed_point: float, ylim: tuple[f
 
 
 KEYS = {"seed": int, "samples": int, "reward": float, "rounds": int, "next_state": str, "algos": list[str],
-        "learner": dict, "logger": dict, "run": dict}  # recipes/config/q_value_decay.yaml
+        "learner": dict, "logger": dict, "run": dict, "runs": str | None}  # recipes/config/q_value_decay.yaml
+
+
+def trained_start(runs: Path, algo: str, seed: int, n: int, reward: float):
+    """(network, learner, its settings, samples) of the trained `<runs>/<algo>-<seed>`: n replayed states, each
+    rewarded `reward`, none ending an episode."""
+    run_dir = Path(runs) / f"{algo}-{seed}"
+    if not (run_dir / "summary.json").is_file():
+        raise ValueError(f"runs={str(runs)!r} has no finished training run {algo}-{seed} "
+                         f"(no {run_dir / 'summary.json'})")
+    _, agent = load_agent(run_dir)
+    if agent.sequence_length is not None:
+        raise ValueError(f"algos: {algo} is recurrent; the Q-value decay samples single transitions (ddqn, eddqn, dqn)")
+    if len(agent.replay) < n:
+        raise ValueError(f"samples={n} is more than the {len(agent.replay)} transitions replayed by {run_dir}")
+    with warnings.catch_warnings():  # the replay's "conflicting batch_sizes" warning: the larger sample is meant
+        warnings.simplefilter("ignore", UserWarning)
+        samples = agent.replay.sample(batch_size=n).clone()
+    samples["next", "reward"] = torch.full_like(samples["next", "reward"], reward)
+    for key in ("done", "terminated", "truncated"):
+        if ("next", key) in samples.keys(True):
+            samples["next", key] = torch.zeros_like(samples["next", key])
+    return agent.q_net, agent.learner, agent.learner_cfg, samples
 
 
 def check(cfg: DictConfig) -> LearnerConfig:
@@ -115,6 +144,8 @@ def check(cfg: DictConfig) -> LearnerConfig:
     unknown_keys("run", run, ("root", "dir"))
     check_value("run.root", run.get("root"), str)
     check_value("run.dir", run.get("dir"), str | None)
+    if cfg.get("runs") is not None and not Path(cfg.runs).is_dir():
+        raise ValueError(f"runs={cfg.runs!r} is not a directory (a protocol root of recipes/paper_tables.py)")
     return learner_config(cfg)
 
 
@@ -145,19 +176,27 @@ def main(cfg: DictConfig) -> None:
     histories: dict[str, torch.Tensor] = {}
     fixed_points: dict[str, float] = {}
     for algo in cfg.algos:
-        q_network = copy.deepcopy(initial_network)
-        learner = make_learner(algo, q_network, config=config)
+        lcfg = config
+        if cfg.get("runs") is None:
+            q_network = copy.deepcopy(initial_network)
+            learner = make_learner(algo, q_network, config=config)
+        else:
+            try:
+                q_network, learner, lcfg, samples = trained_start(Path(cfg.runs), algo, cfg.seed, cfg.samples,
+                                                                  cfg.reward)
+            except ValueError as err:
+                end_process(exit_status(err))
         history = [assigned_q_values(q_network, samples)]
         for round_ in tqdm(range(1, cfg.rounds + 1), desc=f"{algo} update rounds", unit="round", dynamic_ncols=True):
             order = torch.randperm(cfg.samples, generator=generator)
-            for batch_index in order.split(config.batch_size):
+            for batch_index in order.split(lcfg.batch_size):
                 learner.update(samples[batch_index].clone())
             history.append(assigned_q_values(q_network, samples))
             q1, median, q3 = torch.quantile(history[-1], torch.tensor([0.25, 0.5, 0.75])).tolist()
             logger.log_scalars({f"{algo}/q_q1": q1, f"{algo}/q_median": median, f"{algo}/q_q3": q3}, step=round_)
         histories[algo] = torch.stack(history)
         # A sample whose successor is itself settles where q = r + sign * gamma * q.
-        fixed_points[algo] = cfg.reward / (1 - learner.loss.bootstrap_sign * config.gamma)
+        fixed_points[algo] = cfg.reward / (1 - learner.loss.bootstrap_sign * lcfg.gamma)
         medians = histories[algo].median(dim=1).values
         print(
             f"{algo}: median Q  round 0 {medians[0]:+.4f}  round {cfg.rounds // 2} {medians[cfg.rounds // 2]:+.4f}"

@@ -27,48 +27,67 @@ def write_run(root: Path, algo: str, seed: int, summary: dict, missions: dict[st
 
 
 def mission(success: bool, time: float, obstacles: int, predictions: int, corrections: int, random: int,
-            spl: float = 0.0) -> dict:
+            spl: float = 0.0, **extra) -> dict:
     return dict(success=success, sim_time_s=time, obstacles=obstacles, predictions=predictions,
-                corrections=corrections, random=random, spl=spl)
+                corrections=corrections, random=random, spl=spl, **extra)
 
 
-def test_mean_and_interval_over_seeds():
-    assert mean_ci([3.0]) == (3.0, 3.0, 3.0)
-    m, lo, hi = mean_ci([1.0, 2.0, 3.0, 4.0])
-    assert m == pytest.approx(2.5)
-    assert 1.0 <= lo < 2.5 < hi <= 4.0  # a bootstrap interval of the mean lies within the samples' range
+def test_mean_and_student_t_interval_over_seeds():
+    assert mean_ci([3.0]) == (3.0, None)
+    m, half = mean_ci([1.0, 2.0, 3.0, 4.0])
+    # sd = sqrt(5/3) = 1.29099; t(0.975, 3) = 3.18245; half = 3.18245 * 1.29099 / 2
+    assert m == pytest.approx(2.5) and half == pytest.approx(2.0543, abs=1e-4)
     assert fmt([2.0]) == "2.0" and fmt([]) == "–"
     assert fmt([1.0, 1.0, 1.0]) == "1.0 ± 0.0"
+    assert fmt([0.5, 0.0], 3) == "0.250 ± 3.177"  # t(0.975, 1) = 12.706; sd 0.35355 / sqrt(2)
 
 
-def test_tables_in_the_paper_layout(tmp_path):
+WEATHER = ("s15", "d15", "f15", "s30", "d30", "f30")
+
+
+def test_tables_in_the_paper_layout_with_the_papers_numbers_beside(tmp_path):
     for seed, (t100, ok) in enumerate([(300.0, True), (500.0, False)]):
+        flights = {"F100": mission(ok, t100, 8, 200, 100, 20, spl=0.5 if ok else 0.0, steps_per_map=[10, 12],
+                                   optimal_steps_per_map=[8, None])}
+        flights.update({t: mission(True, 1000.0, 10, 900, 400, 50, spl=0.6) for t in WEATHER})
         write_run(tmp_path, "eddqn", seed, dict(steps_avg=10.0 + seed, completed=40 + 10 * seed, reward_avg=-1.0,
-                                                time_s=600.0, reached_criterion=bool(seed)),
-                  {"F100": mission(ok, t100, 8, 200, 100, 20, spl=0.5 if ok else 0.0),
-                   "s15": mission(True, 1000.0, 10, 900, 400, 50)})
+                                                time_s=600.0, reached_criterion=bool(seed), env_steps=40000),
+                  flights)
     write_run(tmp_path, "drqn100", 0, dict(steps_avg=20.0, completed=5, reward_avg=-3.0, time_s=120.0,
-                                           reached_criterion=False),
-              {"s15": mission(False, 800.0, 4, 700, 300, 40)})
+                                           reached_criterion=True, env_steps=31000),
+              {t: mission(t != "s15", 800.0, 4, 700, 300, 40) for t in WEATHER})
     written = {p.name for p in build_tables(tmp_path)}
-    assert {"training_forest.md", "test_sizes.md", "test_weather.md", "ddrn_ours.md", "comparison.md"} <= written
+    assert {"training_forest.md", "test_sizes.md", "test_weather.md", "ddrn_ours.md", "summary.md"} <= written
     with open(tmp_path / "tables" / "training_forest.csv") as f:
         rows = {r["Approach"]: r for r in csv.DictReader(f)}
-    assert rows["EDDQN"]["seeds"] == "2" and rows["EDDQN"]["criterion reached"] == "1/2"
-    assert rows["EDDQN"]["Steps (avg)"].startswith("10.50 ± ")  # (10 + 11) / 2
-    assert rows["EDDQN"]["Completed"].startswith("45.0 ± ")  # (40 + 50) / 2
-    assert rows["DRQN*100"]["Time (min)"] == "2.0"  # 120 s, one seed: no interval
+    assert rows["EDDQN"]["seeds"] == "2"
+    assert rows["EDDQN"]["criterion reached"] == "1/2 (not reached in 40 000 frames)"
+    assert rows["EDDQN"]["Steps (avg)"] == "10.50 ± 6.35 / 64.21"  # (10 + 11) / 2; 12.706 * 0.7071 / sqrt(2)
+    assert rows["EDDQN"]["Completed"] == "45 ± 64 / 321"
+    assert rows["DRQN*100"]["Time (min)"] == "2.0 / 659.4"  # 120 s, one seed; the paper's 10.99 h
     with open(tmp_path / "tables" / "test_sizes.csv") as f:
         [row] = list(csv.DictReader(f))
-    assert row["Method"] == "EDDQN" and row["Test"] == "I F100" and row["success"] == "1/2"
-    assert row["Time (s)"].startswith("400.0 ± ")  # (300 + 500) / 2
-    assert row["SPL"].startswith("0.250")  # (0.5 + 0) / 2
+    assert row["Method"] == "EDDQN" and row["Test"] == "I F100" and row["completed"] == "1/2"
+    assert row["Time (ours / paper)"] == "300.0 s / 368.2 s"  # the completed flight only
+    assert row["Obstacles (ours / paper)"] == "8 / 8"
+    assert row["SPL"] == "0.250 ± 3.177"  # every flight, a failure counting 0
+    assert row["steps ÷ optimum"] == "1.25"  # 10 / 8: the map without an optimum left out
+    with open(tmp_path / "tables" / "test_weather.csv") as f:
+        rows = {(r["Method"], r["Test"]): r for r in csv.DictReader(f)}
+    assert rows[("DRQN*100", "III s15")]["completed"] == "0/1"
+    assert rows[("DRQN*100", "III s15")]["Time (ours / paper)"] == "fail / 26.38 min"
+    assert rows[("EDDQN", "VI s30")]["Time (ours / paper)"] == "16.67 ± 0.00 min / 30.96 min"
     with open(tmp_path / "tables" / "ddrn_ours.csv") as f:
         rows = list(csv.DictReader(f))
-    assert [(r["Test"], r["Approach"]) for r in rows] == [("III", "DRQN*100"), ("III", "EDDQN")]
-    assert rows[1]["Time (min)"].startswith("16.67")  # 1000 s
-    comparison = (tmp_path / "tables" / "comparison.md").read_text()
-    assert "| EDDQN | 10.50 / 64.21 | 45.0 / 321 |" in comparison
+    # DRQN*100 failed s15, so only EDDQN completed all six: the table is built from it alone
+    assert [(r["Test"], r["Approach"]) for r in rows] == [(t, "EDDQN") for t in ("III", "IV", "V", "VI", "VII",
+                                                                                "VIII")]
+    assert rows[0]["Time (min)"] == "16.67 ± 0.00 / 29.63"
+    assert "(EDDQN; the paper: DRQN*100 and EDDQN)" in (tmp_path / "tables" / "ddrn_ours.md").read_text()
+    with open(tmp_path / "tables" / "summary.csv") as f:
+        rows = {r["Approach"]: r for r in csv.DictReader(f)}
+    assert rows["EDDQN"]["tests completed per seed (ours / paper, of 10)"] == "6.5 / 10"  # (7 + 6) / 2
+    assert rows["DRQN*100"]["all weather tests completed"] == "no"
     assert (tmp_path / "tables" / "routes_F100.png").exists()
 
 
@@ -79,11 +98,12 @@ def paper_tables(*overrides: str) -> subprocess.CompletedProcess:
 
 
 def test_the_tables_recipe_rebuilds_tables_from_run_directories(tmp_path):
-    write_run(tmp_path, "eddqn", 0, dict(steps_avg=10.0, completed=40, reward_avg=-1.0, time_s=600.0,
+    write_run(tmp_path, "eddqn", 0, dict(steps_avg=10.0, completed=40, reward_avg=-1.0, time_s=600.0, env_steps=9000,
                                          reached_criterion=True), {"F100": mission(True, 300.0, 8, 200, 100, 20)})
     proc = paper_tables("tables_only=true", f"root={tmp_path}", "progress=false")
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert f"tables in {tmp_path / 'tables'}" in proc.stdout and "| EDDQN | I F100 | 1/1 |" in proc.stdout
+    assert f"tables in {tmp_path / 'tables'}" in proc.stdout
+    assert "| EDDQN | I F100 | 1/1 | 300.0 s / 368.2 s |" in proc.stdout
 
 
 def test_the_tables_recipe_refuses_an_unknown_algorithm_with_one_line(tmp_path):

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import json
+import shutil
+import subprocess
+import sys
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -96,8 +99,29 @@ def print_status(statuses: dict[str, dict]) -> None:
         print(f"  {name}: {status['state']}, {status.get('tests', 0)} tests flown{extra}", flush=True)
 
 
+def q_value_decay_figure(root: Path, seed: int = 0) -> Path | None:
+    """recipes/q_value_decay.py from the trained DDQN* and EDDQN of `seed`, once both have trained, into
+    <root>/tables/q_value_decay/ (the paper's box plots, from trained models); None while one is missing."""
+    out = root / "tables" / f"q_value_decay-{seed}"
+    if (out / "summary.json").is_file():
+        return out
+    if not all((root / f"{algo}-{seed}" / "summary.json").is_file() for algo in ("ddqn", "eddqn")):
+        return None
+    shutil.rmtree(out, ignore_errors=True)  # an earlier attempt that did not finish
+    recipe = Path(__file__).resolve().parents[2] / "recipes" / "q_value_decay.py"
+    proc = subprocess.run([sys.executable, str(recipe), f"runs={root}", f"seed={seed}", f"run.dir={out}",
+                           "logger=none"], capture_output=True, text=True)
+    if proc.returncode != 0:
+        print(f"q-value decay from the trained models failed: {proc.stderr.strip().splitlines()[-1:]}", flush=True)
+        return None
+    return out
+
+
 def print_tables(root: Path, started: float) -> None:
     """Build every table the finished runs under `root` allow (pipeline/evaluation/reports.py) and print them."""
+    decay = q_value_decay_figure(root)
+    if decay is not None:
+        print(f"q-value decay of the trained DDQN* and EDDQN: {decay}")
     written = build_tables(root)
     print(f"tables in {root / 'tables'} ({len(written)} files) after {time.perf_counter() - started:.0f} s:")
     for path in written:

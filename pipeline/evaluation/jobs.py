@@ -106,7 +106,7 @@ def training_done(job: ProtocolJob) -> bool:
     return (job.run_dir / "summary.json").is_file()
 
 
-def tests_done(job: ProtocolJob) -> int:
+def finished_tests(job: ProtocolJob) -> int:
     """How many tests of the sequence have finished (in order: a test runs only after the one before)."""
     done = 0
     while done < len(job.tests) and (job.test_dir(done) / "mission.json").is_file():
@@ -118,7 +118,7 @@ def job_status(job: ProtocolJob) -> dict:
     """{'state': pending | training | flying | done | failed, ...} as the files say (never a live object)."""
     status_file = job.job_dir / "status.json"
     recorded = json.loads(status_file.read_text()) if status_file.is_file() else {}
-    flown = tests_done(job)
+    flown = finished_tests(job)
     if flown == len(job.tests) and training_done(job):
         return {"state": "done", "tests": flown, **{k: v for k, v in recorded.items() if k != "state"}}
     if recorded.get("state") == "failed":
@@ -172,7 +172,7 @@ def _fly(job: ProtocolJob) -> None:
     """Fly the tests not yet flown, from the model the last finished test left (or training's)."""
     from pipeline.training.agent import load_agent
 
-    start = tests_done(job)
+    start = finished_tests(job)
     if start == len(job.tests):
         return
     source = job.test_dir(start - 1) if start else job.run_dir
@@ -209,7 +209,7 @@ def run_job(job: ProtocolJob) -> dict:
         if not training_done(job):
             _train(job)
         _fly(job)
-        status = {"state": "done", "tests": tests_done(job), "wall_s": round(time.perf_counter() - started, 1)}
+        status = {"state": "done", "tests": finished_tests(job), "wall_s": round(time.perf_counter() - started, 1)}
         _write_json(job.job_dir / "status.json", status)
         return status
     finally:

@@ -1,59 +1,64 @@
-"""The paper's tables, rebuilt from run directories: mean ± 95 % bootstrap CI over seeds, in the paper's layout.
+"""The paper's tables, rebuilt from a protocol root's files, with the paper's numbers beside ours in every one.
 
 Reads `<root>/<algo>-<seed>/summary.json` (training) and `<root>/<algo>-<seed>/sequence/NN-<test>/mission.json`
-(Tests I–X) and writes, for each table, `<name>.md` and `<name>.csv` under `<root>/tables/`, plus a route-density
-figure per test. Tables: training_forest, test_sizes (F100, F400), test_weather (III–VIII), ddrn_ours (DRQN*100
-vs EDDQN on III–VIII), test_domains (P, S). Time is simulated flight time for missions, wall time for training.
+(Tests I–X; only finished tests have one) and writes, for each table, `<name>.md` and `<name>.csv` under
+`<root>/tables/`, a route-density figure per test and summary.md (tests completed, canopy against the paper).
+
+How a cell reads:
+- ours is the mean ± the half-width of a 95 % Student-t interval over seeds (one seed: the value alone);
+- `x / y` is ours / the paper's (one run per approach in the paper);
+- a mission's time, obstacles, predictions, corrections and random are over the flights that reached ĝ only; a test
+  no seed completed reads "fail", as the paper prints it; the column "completed" says k of n seeds;
+- SPL (0 for a failed flight) and steps ÷ optimum (each decision map's steps over its BFS optimum, summed over
+  the completed flights) are ours alone;
+- missions' time is simulated flight time, in the paper's unit (seconds for F100, minutes elsewhere); training's
+  is wall time in minutes on the machine that ran it.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import math
 from collections import defaultdict
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-import torch
-from torchrl.collectors import bootstrap_estimate
+from scipy import stats
+
+from pipeline.evaluation import paper_numbers as paper
 
 METHOD_NAMES = {"dqn": "DQN*", "ddqn": "DDQN*", "drqn100": "DRQN*100", "drqn1000": "DRQN*1000", "eddqn": "EDDQN"}
 METHOD_ORDER = ("dqn", "ddqn", "drqn100", "drqn1000", "eddqn")
 WEATHER_TESTS = ("s15", "d15", "f15", "s30", "d30", "f30")
 TEST_ROMAN = {"F100": "I", "F400": "II", "s15": "III", "d15": "IV", "f15": "V", "s30": "VI", "d30": "VII",
               "f30": "VIII", "P400": "IX", "S400": "X"}
-MISSION_COLUMNS = (("time", "Time (s)", "sim_time_s"), ("obstacles", "Obstacles", "obstacles"),
-                   ("predictions", "Predictions", "predictions"), ("corrections", "Corrections", "corrections"),
-                   ("random", "Random", "random"))
-
-# The paper's numbers for the comparison (Tables training_forest and test_sizes; EDDQN = "Our approach").
-PAPER_TRAINING = {"dqn": (111.38, 142, -24.94, "64.24 min"), "ddqn": (99.53, 190, -21.80, "1.21 h"),
-                  "drqn100": (179.84, 310, -42.44, "10.99 h"), "drqn1000": (180.67, 311, -42.62, "11.17 h"),
-                  "eddqn": (64.21, 321, -42.42, "4.11 h")}
-PAPER_SIZES = {("dqn", "F100"): (362.1, 12, 231, 4, 19), ("ddqn", "F100"): (353.0, 16, 221, 0, 11),
-               ("drqn100", "F100"): (350.5, 8, 224, 104, 14), ("drqn1000", "F100"): (1709.4, 28, 1306, 636, 64),
-               ("eddqn", "F100"): (368.2, 8, 233, 117, 21), ("dqn", "F400"): (1360.2, 121, 746, 18, 40),
-               ("ddqn", "F400"): (1477.2, 156, 749, 403, 37), ("drqn100", "F400"): (1319.4, 119, 786, 288, 40),
-               ("drqn1000", "F400"): (1847.4, 158, 1082, 229, 56), ("eddqn", "F400"): (1620.0, 142, 954, 476, 41)}
+MISSION_COLUMNS = (("Obstacles", "obstacles"), ("Predictions", "predictions"), ("Corrections", "corrections"),
+                   ("Random", "random"))
+FAIL = "fail"
 
 
-def mean_ci(values: Sequence[float], seed: int = 0) -> tuple[float, float, float]:
-    """Mean and 95 % percentile-bootstrap interval over seeds (TorchRL's `bootstrap_estimate`)."""
-    x = torch.tensor([float(v) for v in values], dtype=torch.float64)
-    if len(x) == 1:
-        return float(x[0]), float(x[0]), float(x[0])
-    est = bootstrap_estimate(x, statistic="mean", generator=torch.Generator().manual_seed(seed))
-    return float(est["estimate"]), float(est["ci_low"]), float(est["ci_high"])
+def mean_ci(values: Sequence[float]) -> tuple[float, float | None]:
+    """The mean and the half-width of its 95 % Student-t interval (None for a single value)."""
+    x = np.asarray([float(v) for v in values], dtype=np.float64)
+    if len(x) < 2:
+        return float(x[0]), None
+    return float(x.mean()), float(stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / math.sqrt(len(x)))
 
 
 def fmt(values: Sequence[float], digits: int = 1) -> str:
+    """`m ± h` over seeds, `m` for one, `–` for none."""
     if not len(values):
         return "–"
-    m, lo, hi = mean_ci(values)
-    if len(values) == 1:
-        return f"{m:.{digits}f}"
-    return f"{m:.{digits}f} ± {max(m - lo, hi - m):.{digits}f}"
+    m, half = mean_ci(values)
+    return f"{m:.{digits}f}" if half is None else f"{m:.{digits}f} ± {half:.{digits}f}"
+
+
+def beside(ours: str, theirs) -> str:
+    """Ours / the paper's ("fail" where it printed fail, – where it has no number)."""
+    theirs = "–" if theirs == "–" else FAIL if theirs is None else theirs
+    return f"{ours} / {theirs}"
 
 
 def collect(root: Path) -> tuple[dict, dict]:
@@ -64,6 +69,7 @@ def collect(root: Path) -> tuple[dict, dict]:
         training[summary["algo"]].append(summary)
         for mission_path in sorted((summary_path.parent / "sequence").glob("*/mission.json")):
             report = json.loads(mission_path.read_text())
+            report["seed"] = summary.get("seed")
             missions[(report["algo"], report["mission"])].append(report)
     return training, missions
 
@@ -84,93 +90,152 @@ def _methods(present) -> list[str]:
     return [m for m in METHOD_ORDER if m in present]
 
 
-def _mission_row(reports: list[dict]) -> list[str]:
+def steps_over_optimum(report: dict) -> float | None:
+    """A flight's steps over the BFS optimum of its decision maps (maps without an optimum left out)."""
+    pairs = [(s, o) for s, o in zip(report.get("steps_per_map", []), report.get("optimal_steps_per_map", []))
+             if o]
+    return sum(s for s, _ in pairs) / sum(o for _, o in pairs) if pairs else None
+
+
+def _time(report: dict, test: str) -> float:
+    return report["sim_time_s"] if test in paper.SECONDS_TESTS else report["sim_time_s"] / 60
+
+
+def _unit(test: str) -> str:
+    return "s" if test in paper.SECONDS_TESTS else "min"
+
+
+def mission_cells(reports: list[dict], method: str, test: str) -> list[str]:
+    """completed, time, obstacles, predictions, corrections, random (each ours / paper), SPL, steps ÷ optimum."""
     ok = [r for r in reports if r["success"]]
+    theirs = paper.MISSIONS.get(test, {}).get(method, "–")
     cells = [f"{len(ok)}/{len(reports)}"]
-    cells += [fmt([r[key] for r in reports], 1 if key == "sim_time_s" else 1) for _, _, key in MISSION_COLUMNS]
+    time_digits = 1 if test in paper.SECONDS_TESTS else 2
+    ours_time = fmt([_time(r, test) for r in ok], time_digits) if ok else FAIL
+    cells.append(beside(f"{ours_time} {_unit(test)}" if ok else FAIL,
+                        theirs if theirs in ("–", None) else f"{theirs[0]:.{time_digits}f} {_unit(test)}"))
+    for i, (_, key) in enumerate(MISSION_COLUMNS):
+        cells.append(beside(fmt([r[key] for r in ok], 0) if ok else FAIL,
+                            theirs if theirs in ("–", None) else theirs[i + 1]))
     cells.append(fmt([r["spl"] for r in reports], 3))
+    ratios = [x for x in (steps_over_optimum(r) for r in ok) if x is not None]
+    cells.append(fmt(ratios, 2))
     return cells
 
 
+MISSION_HEADER = ["Method", "Test", "completed", "Time (ours / paper)",
+                  *[f"{c} (ours / paper)" for c, _ in MISSION_COLUMNS], "SPL", "steps ÷ optimum"]
+
+
+def _mission_table(out: Path, missions: dict, name: str, tests: Sequence[str], caption: str) -> Path | None:
+    methods = _methods({m for m, _ in missions})
+    rows = [[METHOD_NAMES[m], f"{TEST_ROMAN[t]} {t}", *mission_cells(missions[(m, t)], m, t)]
+            for t in tests for m in methods if missions.get((m, t))]
+    return _write(out, name, MISSION_HEADER, rows, caption) if rows else None
+
+
+def training_table(out: Path, training: dict) -> Path:
+    rows = []
+    for m in _methods(training):
+        s, p = training[m], paper.TRAINING[m]
+        missed = [x["env_steps"] for x in s if not x["reached_criterion"]]
+        reached = f"{len(s) - len(missed)}/{len(s)}"
+        if missed:
+            reached += f" (not reached in {max(missed):,} frames)".replace(",", " ")
+        rows.append([METHOD_NAMES[m], len(s), beside(fmt([x["steps_avg"] or 0 for x in s], 2), p[0]),
+                     beside(fmt([x["completed"] for x in s], 0), p[1]),
+                     beside(fmt([x["reward_avg"] or 0 for x in s], 2), p[2]),
+                     beside(fmt([x["time_s"] / 60 for x in s], 1), f"{p[3]:.1f}"), reached,
+                     fmt([x["env_steps"] for x in s], 0)])
+    return _write(out, "training_forest", ["Approach", "seeds", "Steps (avg)", "Completed", "Reward (avg)",
+                                           "Time (min)", "criterion reached", "env steps"], rows,
+                  "Table training_forest: training in the forest (computer-vision mode); ours / the paper, ours "
+                  "mean ± 95 % t-interval over seeds, our time is wall time on one CPU core")
+
+
+def completes_all_weather(missions: dict, method: str) -> bool:
+    """Flown in all six weather tests by at least one seed, and every flight reached ĝ."""
+    return all(missions.get((method, t)) and all(r["success"] for r in missions[(method, t)])
+               for t in WEATHER_TESTS)
+
+
+def ddrn_ours_table(out: Path, missions: dict) -> Path:
+    """Table ddrn_ours, built from the approaches that completed all six weather tests (the paper: DRQN*100 and
+    EDDQN), not from a fixed pair."""
+    chosen = [m for m in _methods({m for m, _ in missions}) if completes_all_weather(missions, m)]
+    rows = []
+    for t in WEATHER_TESTS:
+        for m in chosen:
+            r = missions[(m, t)]
+            p = paper.DDRN_OURS[t].get(m, ("–", "–", "–"))
+            rows.append([TEST_ROMAN[t], METHOD_NAMES[m], beside(fmt([x["steps_avg"] for x in r], 2), p[0]),
+                         beside(fmt([x["reward_avg"] for x in r], 4), p[1]),
+                         beside(fmt([x["sim_time_s"] / 60 for x in r], 2), p[2]), fmt([x["spl"] for x in r], 3)])
+    names = ", ".join(METHOD_NAMES[m] for m in chosen) or "none"
+    return _write(out, "ddrn_ours", ["Test", "Approach", "Steps (avg)", "Reward (avg)", "Time (min)", "SPL"], rows,
+                  f"Table ddrn_ours: the approaches that completed all six weather tests on every seed ({names}; "
+                  "the paper: DRQN*100 and EDDQN); ours / the paper")
+
+
+def summary_table(out: Path, training: dict, missions: dict) -> Path:
+    """Per approach: seeds, tests completed (ours per seed / the paper's), mean SPL over every flight."""
+    rows = []
+    for m in _methods(training):
+        seeds = len(training[m])
+        flown = [r for (mm, _), rs in missions.items() if mm == m for r in rs]
+        tests = [t for t in TEST_ROMAN if missions.get((m, t))]
+        ours = sum(r["success"] for r in flown) / seeds if seeds else 0.0
+        theirs = sum(paper.MISSIONS[t][m] is not None for t in TEST_ROMAN)
+        per_seed = defaultdict(list)
+        for r in flown:
+            per_seed[r.get("seed")].append(r["spl"])
+        rows.append([METHOD_NAMES[m], seeds, len(tests), f"{ours:.1f} / {theirs}",
+                     "yes" if completes_all_weather(missions, m) else "no",
+                     fmt([float(np.mean(v)) for v in per_seed.values()], 3) if flown else "–"])
+    return _write(out, "summary", ["Approach", "seeds", "tests flown", "tests completed per seed (ours / paper, of 10)",
+                                   "all weather tests completed", "SPL (mean of the tests flown)"], rows,
+                  "Canopy against the paper: Tests I–X")
+
+
 def build_tables(root: Path) -> list[Path]:
-    """Write every table the runs under `root` allow; returns the Markdown files."""
+    """Write every table the finished runs under `root` allow; returns the Markdown files."""
     root = Path(root)
     out = root / "tables"
     training, missions = collect(root)
     written = []
     if training:
-        rows = []
-        for m in _methods(training):
-            s = training[m]
-            rows.append([METHOD_NAMES[m], len(s), fmt([x["steps_avg"] or 0 for x in s], 2),
-                         fmt([x["completed"] for x in s], 1), fmt([x["reward_avg"] or 0 for x in s], 2),
-                         fmt([x["time_s"] / 60 for x in s], 1), f"{sum(x['reached_criterion'] for x in s)}/{len(s)}"])
-        written.append(_write(out, "training_forest", ["Approach", "seeds", "Steps (avg)", "Completed",
-                                                      "Reward (avg)", "Time (min)", "criterion reached"], rows,
-                              "Training in the forest (computer-vision mode), mean ± 95 % CI over seeds"))
-    header = ["Method", "Test", "success", *[c[1] for c in MISSION_COLUMNS], "SPL"]
+        written.append(training_table(out, training))
     for name, tests, caption in (
-        ("test_sizes", ("F100", "F400"), "Forest missions without weather (Tests I, II)"),
-        ("test_weather", WEATHER_TESTS, "Forest, 400 m, under weather (Tests III–VIII)"),
-        ("test_domains", ("P400", "S400"), "Unseen domains, 400 m (Tests IX, X)"),
+        ("test_sizes", ("F100", "F400"), "Table test_sizes: forest missions without weather (Tests I, II)"),
+        ("test_weather", WEATHER_TESTS, "Table test_weather: forest, 400 m, under weather (Tests III–VIII)"),
+        ("test_domains", ("P400", "S400"), "Table test_domains: unseen domains, 400 m (Tests IX, X)"),
     ):
-        rows = [[METHOD_NAMES[m], f"{TEST_ROMAN[t]} {t}", *_mission_row(missions[(m, t)])]
-                for t in tests for m in _methods({k[0] for k in missions}) if missions.get((m, t))]
-        if rows:
-            written.append(_write(out, name, header, rows, caption + ", mean ± 95 % CI over seeds"))
-    rows = []
-    for t in WEATHER_TESTS:
-        for m in ("drqn100", "eddqn"):
-            reports = missions.get((m, t), [])
-            if reports:
-                rows.append([TEST_ROMAN[t], METHOD_NAMES[m], fmt([r["steps_avg"] for r in reports], 2),
-                             fmt([r["reward_avg"] for r in reports], 4),
-                             fmt([r["sim_time_s"] / 60 for r in reports], 2)])
-    if rows:
-        written.append(_write(out, "ddrn_ours", ["Test", "Approach", "Steps (avg)", "Reward (avg)", "Time (min)"],
-                              rows, "DRQN*100 against EDDQN under weather"))
-    written.append(comparison(training, missions, out))
-    route_density_figures(missions, out)
+        table = _mission_table(out, missions, name, tests, caption + "; ours / the paper, ours mean ± 95 % "
+                               "t-interval over the seeds that completed the test")
+        if table is not None:
+            written.append(table)
+    if any(t in WEATHER_TESTS for _, t in missions):
+        written.append(ddrn_ours_table(out, missions))
+    if training:
+        written.append(summary_table(out, training, missions))
+    figures = route_density_figures(missions, out)
+    keep = {p.name for p in written} | {p.with_suffix(".csv").name for p in written} | {p.name for p in figures}
+    for stale in [*out.glob("*.md"), *out.glob("*.csv"), *out.glob("routes_*.png")]:  # from an earlier build
+        if stale.name not in keep:
+            stale.unlink()
     return written
 
 
-def comparison(training: dict, missions: dict, out: Path) -> Path:
-    """Our figures beside the paper's, where the paper gives numbers (training table, Tests I and II)."""
-    lines = ["**Ours against the paper** (ours: mean over seeds; the paper: one run each)", "",
-             "| Approach | Steps avg (ours / paper) | Completed (ours / paper) | Reward avg (ours / paper) |",
-             "|---|---|---|---|"]
-    for m in _methods(training):
-        s, p = training[m], PAPER_TRAINING[m]
-        lines.append(f"| {METHOD_NAMES[m]} | {np.mean([x['steps_avg'] or 0 for x in s]):.2f} / {p[0]} | "
-                     f"{np.mean([x['completed'] for x in s]):.1f} / {p[1]} | "
-                     f"{np.mean([x['reward_avg'] or 0 for x in s]):.2f} / {p[2]} |")
-    lines += ["", "| Method | Test | success | Time s (ours / paper) | Obstacles | Predictions | Corrections "
-              "| Random |", "|---|---|---|---|---|---|---|---|"]
-    for (m, t), p in PAPER_SIZES.items():
-        r = missions.get((m, t))
-        if not r:
-            continue
-        def mean(key: str, reports: list[dict] = r) -> float:
-            return float(np.mean([x[key] for x in reports]))
-
-        lines.append(f"| {METHOD_NAMES[m]} | {t} | {sum(x['success'] for x in r)}/{len(r)} | "
-                     f"{mean('sim_time_s'):.0f} / {p[0]:.0f} | {mean('obstacles'):.0f} / {p[1]} | "
-                     f"{mean('predictions'):.0f} / {p[2]} | {mean('corrections'):.0f} / {p[3]} | "
-                     f"{mean('random'):.0f} / {p[4]} |")
-    out.mkdir(parents=True, exist_ok=True)
-    path = out / "comparison.md"
-    path.write_text("\n".join(lines) + "\n")
-    return path
-
-
-def route_density_figures(missions: dict, out: Path) -> None:
-    """Per test: visited-cell density of every method's routes (over seeds), obstacles met as red circles."""
+def route_density_figures(missions: dict, out: Path) -> list[Path]:
+    """Per test: visited-cell density of every method's routes (over seeds), obstacles met as red circles (the
+    paper's weather figure); returns the PNG files."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     tests = sorted({t for _, t in missions}, key=lambda t: list(TEST_ROMAN).index(t) if t in TEST_ROMAN else 99)
+    paths = []
     for t in tests:
         methods = [m for m in METHOD_ORDER if missions.get((m, t))]
         fig, axes = plt.subplots(1, len(methods), figsize=(3.2 * len(methods), 3.4), squeeze=False)
@@ -194,3 +259,5 @@ def route_density_figures(missions: dict, out: Path) -> None:
         fig.tight_layout()
         fig.savefig(out / f"routes_{t}.png", dpi=100)
         plt.close(fig)
+        paths.append(out / f"routes_{t}.png")
+    return paths

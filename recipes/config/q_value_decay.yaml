@@ -12,6 +12,7 @@ reward: -0.04             # r_valid of Eq. (1)
 rounds: 40                # update rounds; each round updates every sample once (mini-batches of learner.batch_size)
 next_state: shuffled      # s' of sample i: "shuffled" (another sample's state) or "same" (s' = s, a revisit)
 algos: [ddqn, eddqn]
+runs: null                # a protocol root (recipes/paper_tables.py): start from its trained <algo>-<seed> models
 learner:                  # modules.LearnerConfig; the paper's Table hyper-parameters
   gamma: 0.95
   lr: 0.001
