@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
-import statistics
 import sys
 from pathlib import Path
 
@@ -23,20 +21,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from time_to_solve import run_once  # noqa: E402
 
+from pipeline.evaluation.reports import fmt  # noqa: E402
+
 ALGOS = ("dqn", "ddqn", "eddqn", "drqn100", "drqn1000")
-T_975 = {1: 12.706, 2: 4.303, 3: 3.182, 4: 2.776, 5: 2.571, 6: 2.447, 7: 2.365, 8: 2.306, 9: 2.262}
 
 
 def mean_ci(values: list[float]) -> str:
-    """'mean ± half-width' of a 95 % Student-t interval ('mean' alone for one value)."""
-    values = [v for v in values if v is not None]
-    if not values:
-        return "–"
-    m = statistics.fmean(values)
-    if len(values) < 2:
-        return f"{m:.2f}"
-    half = T_975.get(len(values) - 1, 1.96) * statistics.stdev(values) / math.sqrt(len(values))
-    return f"{m:.2f} ± {half:.2f}"
+    """'mean ± half-width' of a 95 % Student-t interval ('mean' alone for one value; the tables' own `fmt`)."""
+    return fmt([v for v in values if v is not None], 2)
 
 
 def row(algo: str, summaries: list[dict]) -> str:

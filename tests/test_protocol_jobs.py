@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.cli.tables_recipe import q_value_decay_figure
 from pipeline.evaluation.jobs import MissionRules, ProtocolJob, finished_tests, job_status
 from pipeline.evaluation.launchers import LauncherConfig, launch
 
@@ -32,9 +33,9 @@ def files_of(job: ProtocolJob) -> dict[str, bytes]:
 
 
 def test_local_jobs_end_done_and_a_rerun_changes_nothing(tmp_path):
-    jobs = [tiny_job(tmp_path, "ddqn"), tiny_job(tmp_path, "dqn")]
+    jobs = [tiny_job(tmp_path, algo, extra=("train.max_frames=128",)) for algo in ("ddqn", "eddqn")]  # 100 states
     statuses = launch(jobs, LauncherConfig(workers=2))
-    assert {name: s["state"] for name, s in statuses.items()} == {"ddqn-0": "done", "dqn-0": "done"}
+    assert {name: s["state"] for name, s in statuses.items()} == {"ddqn-0": "done", "eddqn-0": "done"}
     for job in jobs:
         assert finished_tests(job) == 2 and (job.run_dir / "summary.json").is_file()
         first, last = job.test_dir(0), job.test_dir(1)
@@ -47,6 +48,12 @@ def test_local_jobs_end_done_and_a_rerun_changes_nothing(tmp_path):
     launch(jobs, LauncherConfig(workers=2))
     assert {job.name: files_of(job) for job in jobs} == before
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps  # nothing rewritten
+    # The Q-value decay figure, from the two trained models (their networks, learners and replayed states).
+    decay = q_value_decay_figure(tmp_path)
+    summary = json.loads((decay / "summary.json").read_text())
+    assert set(summary) == {"ddqn", "eddqn"} and len(summary["ddqn"]["median_per_round"]) == 41
+    assert summary["eddqn"]["self_loop_fixed_point"] == pytest.approx(-0.04 / 1.95)  # r / (1 + γ)
+    assert (decay / "q_value_decay_eddqn.png").is_file()
 
 
 def test_a_test_killed_in_flight_is_flown_again_from_the_model_the_previous_test_left(tmp_path):

@@ -1,9 +1,10 @@
-"""The paper's evaluation protocol (Tables test_sequence and visibility): Tests I–X flown one after another by a
-trained agent that keeps learning online through the sequence, as the paper's models do. `fly` is one such
-mission (recipes/mission.py flies one on its own), `write_report` its mission directory.
+"""One test of the paper's evaluation protocol (Tables test_sequence and visibility) flown by a trained agent that
+keeps learning online, as the paper's models do through Tests I–X: `fly` is the mission, `write_report` its
+mission directory. The sequence itself, resumable test by test, is pipeline/evaluation/jobs.py;
+recipes/mission.py flies one test on its own.
 
-Every test writes a mission directory under `<run dir>/sequence/NN-<test>/`; the tables are built from those
-files afterwards (pipeline/evaluation/reports.py), never from live objects.
+The tables are built from the mission directories afterwards (pipeline/evaluation/reports.py), never from live
+objects.
 """
 
 from __future__ import annotations
@@ -11,7 +12,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-from collections.abc import Sequence
 from pathlib import Path
 
 import torch
@@ -21,10 +21,8 @@ from modules import make_policy
 from pipeline.evaluation.mission import (
     LOOP_LIMIT,
     RETARGET_FAILED,
-    TEST_SEQUENCE,
     MissionReport,
     MissionSpec,
-    mission_spec,
     run_mission,
 )
 from pipeline.evaluation.plots import route_map, write_gif
@@ -89,25 +87,3 @@ def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Pa
         write_gif(frames[:900], out / "mission.gif")
     (out / "config.yaml").write_text(OmegaConf.to_yaml(agent.cfg, resolve=True))
     write_mission_json(out / "mission.json", report, spec.name, agent.algo)
-
-
-def run_sequence(agent: Agent, out: Path, *, tests: Sequence[str] = TEST_SEQUENCE, mode: str = "multirotor",
-                 seed: int = 0, learn: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
-                 loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = RETARGET_FAILED, progress=None,
-                 bars: bool = False) -> list[MissionReport]:
-    """Fly `tests` in order with `agent` (which learns from each mission when `learn`); write each report.
-
-    `progress(name, report)` is called after each test; `bars` draws a progress bar over each test's decision maps.
-    """
-    specs = [mission_spec(name) for name in tests]  # unknown names fail before the first flight
-    reports = []
-    for index, spec in enumerate(specs):
-        report = fly(agent, spec, mode=mode, seed=seed + index, learn=learn, max_decision_maps=max_decision_maps,
-                     max_steps=max_steps, loop_limit=loop_limit, retarget_failed=retarget_failed, progress=bars)
-        last = index == len(specs) - 1
-        write_report(report, spec, agent, Path(out) / f"{index + 1:02d}-{spec.name}", frames=None,
-                     save_checkpoint=last)
-        reports.append(report)
-        if progress is not None:
-            progress(spec.name, report)
-    return reports
