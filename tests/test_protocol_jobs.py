@@ -170,3 +170,18 @@ def test_a_root_of_another_protocol_is_refused(tmp_path):
                                  f"train_overrides differ: see {tmp_path / 'protocol.json'}); choose another root "
                                  "(nothing was written)"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["protocol.json"]
+
+
+def test_the_quick_preset_end_to_end_through_the_recipe(tmp_path):
+    """The CI smoke run: images, 256 frames, two tests and the paired weather flights; a rerun runs nothing."""
+    root = tmp_path / "quick"
+    args = ("algos=[ddqn]", "tests=[F100,s15]", f"root={root}", "launcher.workers=1")
+    proc = paper_tables(*args)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "ddqn-0: done, 2 tests flown" in proc.stdout
+    tables = {p.name for p in (root / "tables").glob("*.md")}
+    assert {"training_forest.md", "test_sizes.md", "test_weather.md", "summary.md", "weather_pairs.md",
+            "weather_order.md"} <= tables
+    assert len(list((root / "ddqn-0" / "weather_pairs").glob("*/mission.json"))) == 7  # F400 + six weathers
+    again = paper_tables(*args)
+    assert "1 jobs, 1 done, 0 to run" in again.stdout

@@ -112,3 +112,32 @@ def test_the_tables_recipe_refuses_an_unknown_algorithm_with_one_line(tmp_path):
     assert [line for line in proc.stderr.splitlines() if line.startswith("error:")] == [
         "error: algo must be one of eddqn, ddqn, dqn, drqn100, drqn1000; got 'rainbow'"]
     assert not (tmp_path / "root").exists()
+
+
+def write_pair(root: Path, algo: str, seed: int, draw: int, test: str, steps: int, route: list) -> None:
+    d = root / f"{algo}-{seed}" / "weather_pairs" / f"{draw}-{test}"
+    d.mkdir(parents=True)
+    (d / "mission.json").write_text(json.dumps({"algo": algo, "mission": test, "steps": steps, "route": route,
+                                                "success": True, "spl": 100 / steps, "blocked": []}))
+
+
+def test_weather_pairs_against_the_clear_flight_of_the_same_draw(tmp_path):
+    for seed in (0, 1):
+        write_run(tmp_path, "ddqn", seed, dict(steps_avg=10.0, completed=40, reward_avg=-1.0, time_s=600.0,
+                                               reached_criterion=True, env_steps=30000), {})
+    clear = [[0, 0], [0, 1]]
+    # seed 0: clear 100 steps; s15 110 (another route), s30 120. seed 1: clear 200; s15 200 (the same route), s30 180
+    for seed, (c, light, heavy) in enumerate([(100, 110, 120), (200, 200, 180)]):
+        write_pair(tmp_path, "ddqn", seed, 0, "F400", c, clear)
+        write_pair(tmp_path, "ddqn", seed, 0, "s15", light, clear if light == c else [[0, 0], [1, 0]])
+        write_pair(tmp_path, "ddqn", seed, 0, "s30", heavy, [[0, 0], [1, 1]])
+    build_tables(tmp_path)
+    with open(tmp_path / "tables" / "weather_pairs.csv") as f:
+        rows = {r["Test"]: r for r in csv.DictReader(f)}
+    assert rows["III s15"]["pairs"] == "2" and rows["III s15"]["route differs from clear"] == "1/2"
+    assert rows["III s15"]["steps ÷ clear's"].startswith("1.05 ± ")  # (1.10 + 1.00) / 2
+    assert rows["VI s30"]["steps ÷ clear's"].startswith("1.05 ± ")  # (1.20 + 0.90) / 2
+    assert rows["VI s30"]["route differs from clear"] == "2/2"
+    with open(tmp_path / "tables" / "weather_order.csv") as f:
+        [snow] = list(csv.DictReader(f))
+    assert snow["kind"] == "snow" and snow["heavy costs more"] == "1/2" and snow["same steps"] == "0/2"

@@ -35,13 +35,17 @@ class Protocol:
     rules: MissionRules
     launcher: LauncherConfig
     tables_only: bool
+    weather_draws: int = 0  # paired F400 flights per weather (jobs.py's weather pairs)
+    weather_mode: str = "computer_vision"
 
     def jobs(self) -> list[ProtocolJob]:
-        return [ProtocolJob(str(self.root), algo, seed, self.train_overrides, self.tests, self.rules)
+        return [ProtocolJob(str(self.root), algo, seed, self.train_overrides, self.tests, self.rules,
+                            self.weather_draws, self.weather_mode)
                 for seed in self.seeds for algo in self.algos]
 
     def identity(self) -> dict:
-        """What a root's runs must share to be tabulated together (algorithms and seeds may grow)."""
+        """What a root's runs must share to be tabulated together (algorithms, seeds and weather draws may
+        grow)."""
         return {"preset": self.preset, "train_overrides": list(self.train_overrides), "tests": list(self.tests),
                 "rules": asdict(self.rules)}
 
@@ -67,9 +71,15 @@ def plan_protocol(cfg: DictConfig) -> Protocol:
         raise ValueError(str(err).replace("__init__()", "preset.mission / launcher")) from None
     if rules.mode not in ("multirotor", "computer_vision"):
         raise ValueError(f"preset.mission.mode must be multirotor or computer_vision; got {rules.mode!r}")
+    draws, pair_mode = preset.get("weather_draws", 0), str(preset.get("weather_mode", "computer_vision"))
+    if not isinstance(draws, int) or draws < 0:
+        raise ValueError(f"preset.weather_draws must be an int >= 0; got {draws!r}")
+    if pair_mode not in ("multirotor", "computer_vision"):
+        raise ValueError(f"preset.weather_mode must be multirotor or computer_vision; got {pair_mode!r}")
     root = Path(cfg.root) if cfg.root else Path("runs") / f"paper_tables-{preset.name}"
     protocol = Protocol(root.resolve(), str(preset.name), algos, seeds, tests,
-                        tuple(str(o) for o in preset.train_overrides), rules, launcher, bool(cfg.tables_only))
+                        tuple(str(o) for o in preset.train_overrides), rules, launcher, bool(cfg.tables_only),
+                        draws, pair_mode)
     saved = protocol.root / PROTOCOL_FILE
     if saved.is_file() and not protocol.tables_only:
         theirs = json.loads(saved.read_text())

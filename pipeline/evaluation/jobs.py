@@ -11,6 +11,10 @@ A protocol root holds:
                                        mission_row.{md,csv}, mission_route.png, config.yaml, model/ (the weights
                                        the test left, sealed), checkpoint/ (weights + replay; only the newest
                                        test keeps it: it is what the next test starts from)
+    <root>/<algo>-<seed>/weather_pairs/D-<test>/
+                                       with `weather_draws`: the trained model (not the sequence's) flies F400 clear
+                                       and under each weather with the same ε-draw D, frozen, so that the only
+                                       difference between the flights of one draw is what the camera sees
     <root>/jobs/<algo>-<seed>/         job.json (the job), job.log, status.json (done / failed and why), .lock
 
 Running a job again continues it: a finished training is not repeated, a killed one resumes from its last
@@ -36,6 +40,8 @@ from pipeline.evaluation.protocol import fly, write_report
 from pipeline.training.run_dir import RunDirectoryBusy, RunLock
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "recipes" / "config"
+WEATHER_PAIR_TESTS = ("F400", "s15", "d15", "f15", "s30", "d30", "f30")
+WEATHER_PAIR_SEED = 10_000  # draw D flies with seed 10 000 + D, apart from the sequence's seeds
 BUSY = 75  # the worker's exit status when another process holds its job (EX_TEMPFAIL): not a failure
 
 
@@ -62,6 +68,8 @@ class ProtocolJob:
     train_overrides: tuple[str, ...] = ()  # on top of the main job's config (recipes/config/eddqn_forest.yaml)
     tests: tuple[str, ...] = TEST_SEQUENCE
     rules: MissionRules = field(default_factory=MissionRules)
+    weather_draws: int = 0  # paired weather flights per weather test (F400 clear and s15…f30, the same ε-draws)
+    weather_mode: str = "computer_vision"  # the paired flights' sim mode (the same frames as multirotor, no physics)
 
     @property
     def name(self) -> str:
@@ -81,6 +89,10 @@ class ProtocolJob:
 
     def test_dir(self, index: int) -> Path:
         return self.run_dir / "sequence" / f"{index + 1:02d}-{self.tests[index]}"
+
+    def pair_dirs(self) -> list[Path]:
+        return [self.run_dir / "weather_pairs" / f"{draw}-{test}" for draw in range(self.weather_draws)
+                for test in WEATHER_PAIR_TESTS]
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), indent=2) + "\n"
@@ -114,12 +126,16 @@ def finished_tests(job: ProtocolJob) -> int:
     return done
 
 
+def finished_pairs(job: ProtocolJob) -> int:
+    return sum((d / "mission.json").is_file() for d in job.pair_dirs())
+
+
 def job_status(job: ProtocolJob) -> dict:
     """{'state': pending | training | flying | done | failed, ...} as the files say (never a live object)."""
     status_file = job.job_dir / "status.json"
     recorded = json.loads(status_file.read_text()) if status_file.is_file() else {}
     flown = finished_tests(job)
-    if flown == len(job.tests) and training_done(job):
+    if flown == len(job.tests) and training_done(job) and finished_pairs(job) == len(job.pair_dirs()):
         return {"state": "done", "tests": flown, **{k: v for k, v in recorded.items() if k != "state"}}
     if recorded.get("state") == "failed":
         return {**recorded, "tests": flown}
@@ -195,6 +211,28 @@ def _fly(job: ProtocolJob) -> None:
               f"{report.wall_time_s:.0f} s", flush=True)
 
 
+def _fly_weather_pairs(job: ProtocolJob) -> None:
+    """F400 clear and under each weather from the trained model, frozen, draw by draw with the same ε-draws."""
+    from pipeline.training.agent import load_agent
+
+    todo = [d for d in job.pair_dirs() if not (d / "mission.json").is_file()]
+    if not todo:
+        return
+    _, agent = load_agent(job.run_dir)
+    rules = job.rules
+    print(f"[{job.name}] weather pairs: {len(todo)} flights in {job.weather_mode} mode", flush=True)
+    for out in todo:
+        draw, test = out.name.split("-", 1)
+        spec = mission_spec(test)
+        shutil.rmtree(out, ignore_errors=True)
+        report = fly(agent, spec, mode=job.weather_mode, seed=WEATHER_PAIR_SEED + int(draw), learn=False,
+                     max_decision_maps=rules.max_decision_maps, max_steps=rules.max_steps,
+                     loop_limit=rules.loop_limit, retarget_failed=rules.retarget_failed, epsilon=rules.epsilon)
+        write_report(report, spec, agent, out, frames=None, save_checkpoint=False)
+        print(f"[{job.name}] pair {draw} {test}: {'success' if report.success else 'failed'}, {report.steps} steps, "
+              f"SPL {report.spl:.3f}", flush=True)
+
+
 def run_job(job: ProtocolJob) -> dict:
     """Train (or continue) and fly what is left of `job`; returns its status. One writer per job: a second
     process on the same job is refused (pipeline/training/run_dir.py's lock)."""
@@ -209,7 +247,9 @@ def run_job(job: ProtocolJob) -> dict:
         if not training_done(job):
             _train(job)
         _fly(job)
-        status = {"state": "done", "tests": finished_tests(job), "wall_s": round(time.perf_counter() - started, 1)}
+        _fly_weather_pairs(job)
+        status = {"state": "done", "tests": finished_tests(job), "pairs": finished_pairs(job),
+                  "wall_s": round(time.perf_counter() - started, 1)}
         _write_json(job.job_dir / "status.json", status)
         return status
     finally:

@@ -1,7 +1,8 @@
 """The paper's tables, rebuilt from a protocol root's files, with the paper's numbers beside ours in every one.
 
 Reads `<root>/<algo>-<seed>/summary.json` (training) and `<root>/<algo>-<seed>/sequence/NN-<test>/mission.json`
-(Tests I–X; only finished tests have one) and writes, for each table, `<name>.md` and `<name>.csv` under
+(Tests I–X; only finished tests have one), `<root>/<algo>-<seed>/weather_pairs/` (the paired weather flights) and
+writes, for each table, `<name>.md` and `<name>.csv` under
 `<root>/tables/`, a route-density figure per test and summary.md (tests completed, canopy against the paper).
 
 How a cell reads:
@@ -197,6 +198,57 @@ def summary_table(out: Path, training: dict, missions: dict) -> Path:
                   "Canopy against the paper: Tests I–X")
 
 
+def collect_pairs(root: Path) -> dict:
+    """pairs[algo][(seed, draw)][test] = report, from `<root>/<algo>-<seed>/weather_pairs/<draw>-<test>/`."""
+    pairs: dict = defaultdict(lambda: defaultdict(dict))
+    for path in sorted(Path(root).glob("*/weather_pairs/*/mission.json")):
+        report = json.loads(path.read_text())
+        summary = json.loads((path.parents[2] / "summary.json").read_text())
+        draw = int(path.parent.name.split("-", 1)[0])
+        pairs[report["algo"]][(summary.get("seed"), draw)][report["mission"]] = report
+    return pairs
+
+
+WEATHER_KINDS = (("snow", "s15", "s30"), ("dust", "d15", "d30"), ("fog", "f15", "f30"))
+
+
+def weather_pair_tables(out: Path, pairs: dict) -> list[Path]:
+    """The paired weather comparison: per weather, the steps against the clear F400 of the same model and ε-draw
+    and whether the route differs; per kind, whether the heavy weather costs more steps than the light one."""
+    rows, order = [], []
+    for m in _methods(pairs):
+        flights = pairs[m]
+        for t in WEATHER_TESTS:
+            both = [(f["F400"], f[t]) for f in flights.values() if "F400" in f and t in f]
+            if not both:
+                continue
+            ratios = [w["steps"] / c["steps"] for c, w in both]
+            differs = sum(w["route"] != c["route"] for c, w in both)
+            rows.append([METHOD_NAMES[m], f"{TEST_ROMAN[t]} {t}", len(both),
+                         f"{sum(w['success'] for _, w in both)}/{len(both)}",
+                         f"{fmt([c['steps'] for c, _ in both], 0)} → {fmt([w['steps'] for _, w in both], 0)}",
+                         fmt(ratios, 2), f"{differs}/{len(both)}", fmt([w["spl"] for _, w in both], 3)])
+        for kind, light, heavy in WEATHER_KINDS:
+            both = [(f[light], f[heavy]) for f in flights.values() if light in f and heavy in f]
+            if both:
+                more = sum(h["steps"] > lt["steps"] for lt, h in both)
+                same = sum(h["steps"] == lt["steps"] for lt, h in both)
+                order.append([METHOD_NAMES[m], kind, len(both), fmt([lt["steps"] for lt, _ in both], 0),
+                              fmt([h["steps"] for _, h in both], 0), f"{more}/{len(both)}", f"{same}/{len(both)}"])
+    written = []
+    if rows:
+        written.append(_write(out, "weather_pairs", ["Method", "Test", "pairs", "completed", "steps, clear → weather",
+                                                     "steps ÷ clear's", "route differs from clear", "SPL"], rows,
+                              "Weather against the clear F400 of the same trained model and ε-draw (frozen, "
+                              "computer-vision mode; pairs = seeds × draws)"))
+    if order:
+        written.append(_write(out, "weather_order", ["Method", "kind", "pairs", "steps, light (15 %)",
+                                                     "steps, heavy (30 %)", "heavy costs more", "same steps"],
+                              order, "Heavy weather against light, the same model and ε-draw (the paper: "
+                                     "lower visibility costs more time, predictions and corrections)"))
+    return written
+
+
 def build_tables(root: Path) -> list[Path]:
     """Write every table the finished runs under `root` allow; returns the Markdown files."""
     root = Path(root)
@@ -218,6 +270,7 @@ def build_tables(root: Path) -> list[Path]:
         written.append(ddrn_ours_table(out, missions))
     if training:
         written.append(summary_table(out, training, missions))
+    written += weather_pair_tables(out, collect_pairs(root))
     figures = route_density_figures(missions, out)
     keep = {p.name for p in written} | {p.with_suffix(".csv").name for p in written} | {p.name for p in figures}
     for stale in [*out.glob("*.md"), *out.glob("*.csv"), *out.glob("routes_*.png")]:  # from an earlier build

@@ -10,3 +10,5 @@ mission:
   retarget_failed: true
   epsilon: null
   learn: true
+weather_draws: 3             # the trained model flies F400 clear and under each weather with the same 3 ε-draws,
+weather_mode: computer_vision  # frozen: the weather table's paired comparison (heavy against light, against clear)

@@ -12,3 +12,5 @@ mission:
   retarget_failed: false
   epsilon: null
   learn: true
+weather_draws: 0             # paired weather flights (F400 clear and each weather, the same ε-draws, frozen model)
+weather_mode: computer_vision

@@ -12,3 +12,5 @@ mission:
   retarget_failed: true
   epsilon: null
   learn: true
+weather_draws: 1             # paired weather flights (F400 clear and each weather, the same ε-draw, frozen model)
+weather_mode: computer_vision

@@ -12,3 +12,5 @@ mission:
   retarget_failed: true
   epsilon: null              # null: the run's learner.epsilon_mission (0.05, the paper's)
   learn: true
+weather_draws: 3             # the trained model flies F400 clear and under each weather with the same 3 ε-draws,
+weather_mode: computer_vision  # frozen: the weather table's paired comparison (heavy against light, against clear)
