@@ -1,7 +1,7 @@
 """canopy's learning core: dual-branch Q-network, DRQN*, the policy and the EDDQN / DDQN* / DQN* losses."""
 
 from modules.action_control import ActionControl, action_counts
-from modules.algorithms import ALGOS, check_algo, make_loss, make_q_network, recurrent_algo
+from modules.algorithms import ALGORITHMS, ALGOS, Algorithm, check_algo, make_loss, make_q_network, recurrent_algo
 from modules.drqn import DRQNet
 from modules.exploration import ValidEGreedyModule
 from modules.learner import Learner, LearnerConfig, make_learner
@@ -11,7 +11,9 @@ from modules.q_network import MAP_BRANCHES, DualBranchEncoder, DualBranchQNet, D
 from modules.q_targets import QTargetEstimator
 
 __all__ = [
+    "ALGORITHMS",
     "ALGOS",
+    "Algorithm",
     "ActionControl",
     "DDQNStarLoss",
     "DQNStarLoss",

@@ -15,11 +15,12 @@ from __future__ import annotations
 
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from dataclasses import dataclass
 
 import torch
 from tensordict.nn import TensorDictModule
 from torch import nn
+
+from modules.configs import IMAGE_ACTIVATIONS, MAP_BRANCHES, NetworkConfig  # noqa: F401  (re-exported)
 
 NUM_ACTIONS = 4
 """forward, backward, left, right (Section "Network Structure", last paragraph)."""
@@ -36,11 +37,7 @@ MAP_FEATURES = 100
 
 
 
-IMAGE_ACTIVATIONS = ("relu", "prelu", "none")
-"""The activation after branch I's last dense layer (10 units): ``relu`` is the table's; ``prelu`` and ``none``
-(linear features) cannot be zero on every frame. In trained models with the table's ReLU all 10 units were zero
-on every frame; what dies first is the third conv stage under one Adam rate of 1e-3
-(`modules.LearnerConfig.image_lr_scale`; docs/results.md, "Does the camera matter?")."""
+
 
 
 class ImageBranch(nn.Sequential):
@@ -98,9 +95,7 @@ def table_order(branch: ImageBranch) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-MAP_BRANCHES = ("conv", "dense")
-"""Two readings of branch M: "preserves the original size through multiple convolutions and uses PReLU"
-(the text, ``conv``: the default, it generalises) and a dense layer of 100 units (the table, ``dense``)."""
+
 
 MAP_SIZE = 10
 """m̂ is 10 × 10 cells."""
@@ -140,50 +135,7 @@ def free_space_distances(passable: torch.Tensor, target: torch.Tensor) -> torch.
     return dist
 
 
-@dataclass(frozen=True)
-class NetworkConfig:
-    """The Q-network's shape; ``map_branch="dense", image_activation="relu"`` (the other planes and the readout
-    off) is the paper's table."""
 
-    map_branch: str = "conv"
-    """``conv``: size-preserving 3×3 convolutions over one plane per cell kind; ``dense``: Dense(100) on the codes."""
-    image_branch: bool = True
-    """Branch I on the camera frame; ``False`` is the map-only ablation (grid-only runs need no frame)."""
-    image_activation: str = "none"
-    """The activation of branch I's 10 output features (`IMAGE_ACTIVATIONS`): ``relu`` is the table's and dies in
-    training (a map-only agent); ``none`` keeps them linear (a departure from the paper)."""
-    visit_plane: bool = False
-    """An extra input plane with how often each m̂ cell was entered (a departure from the paper: breaks loops)."""
-    distance_plane: bool = False
-    """An extra input plane with each m̂ cell's free-space distance to T_cell (moves through cells not known to be
-    blocked: what `modules.free_space_planner` plans on), computed in the network from m̂ alone. A departure from
-    the paper: it hands branch M the reachability that its two convolutions do not compute (dead ends)."""
-    uav_readout: bool = False
-    """Branch M also outputs the last conv layer's features at the UAV's own cell, beside its dense layer: the same
-    local rule ("which neighbour leads on") read the same way wherever the UAV stands in m̂, where the dense layer
-    must learn it once per position (a departure from the paper's table)."""
-    map_convs: tuple[int, ...] = (32, 64)
-    """Output channels of the conv branch's 3×3 'same' convolutions, one entry per layer ("multiple convolutions":
-    the paper gives no number). Two layers see 5 × 5 cells around each cell; n layers see (2n + 1)²."""
-
-    def __post_init__(self) -> None:
-        if self.map_branch not in MAP_BRANCHES:
-            raise ValueError(f"algo.map_branch must be one of {', '.join(MAP_BRANCHES)}; got {self.map_branch!r}")
-        if self.image_activation not in IMAGE_ACTIVATIONS:
-            raise ValueError(f"algo.image_activation must be one of {', '.join(IMAGE_ACTIVATIONS)}; "
-                             f"got {self.image_activation!r}")
-        for name in ("image_branch", "visit_plane", "distance_plane", "uav_readout"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"algo.{name} must be true or false; got {getattr(self, name)!r}")
-        convs = tuple(self.map_convs) if isinstance(self.map_convs, (list, tuple)) else None
-        if not convs or not all(isinstance(c, int) and not isinstance(c, bool) and c > 0 for c in convs):
-            raise ValueError("algo.map_convs must be a non-empty list of positive channel counts; "
-                             f"got {self.map_convs!r}")
-        object.__setattr__(self, "map_convs", convs)  # a YAML list becomes the tuple the dataclass compares by
-
-    def in_keys(self) -> tuple[str, ...]:
-        """The TensorDict keys the network reads, in its forward's order."""
-        return (("image",) if self.image_branch else ()) + ("decision_map",) + (("visits",) if self.visit_plane else ())
 
 
 class MapBranch(nn.Sequential):
