@@ -8,7 +8,7 @@ from modules import make_policy
 from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED, run_mission
 from pipeline.evaluation.plots import route_map, training_curves, write_gif
 from pipeline.evaluation.protocol import write_mission_json
-from pipeline.training.train import Training, train
+from pipeline.training.train import Training, train, update_step
 
 
 def command_line_overrides() -> list[str]:
@@ -55,10 +55,12 @@ def report_training(t: Training) -> None:
     policy = make_policy(t.acting_net, epsilon=t.learner_cfg.epsilon_mission, correction=bool(ev.correction),
                          greedy_masked=t.learner_cfg.greedy_masked, action_spec=t.action_spec)
     frames: list | None = [] if ev.video else None
+    update = update_step(t) if ev.learn else None
+    if update is not None and t.acting_net is not t.q_net:
+        update.acting_net = t.acting_net  # the policy acts with a CPU copy of a learner that lives elsewhere
     report = run_mission(t.env_factory, policy, distance=float(ev.mission_distance),
-                         max_decision_maps=int(ev.max_decision_maps), seed=int(t.cfg.seed),
-                         learner=t.learner if ev.learn else None, replay=t.replay if ev.learn else None,
-                         sequence_length=t.sequence_length, frames=frames, progress=bool(t.cfg.run.progress),
+                         max_decision_maps=int(ev.max_decision_maps), seed=int(t.cfg.seed), update=update,
+                         frames_before=int(t.state["frames"]), frames=frames, progress=bool(t.cfg.run.progress),
                          label=f"evaluation mission F{float(ev.mission_distance):.0f}",
                          loop_limit=ev.get("loop_limit", LOOP_LIMIT),  # a run from before these keys
                          retarget_failed=bool(ev.get("retarget_failed", RETARGET_FAILED)))

@@ -24,7 +24,8 @@ from envs.factory import EnvFactory
 from envs.metrics import path_length, shortest_path_length, spl
 from envs.navigation import move_vector
 from modules import action_counts
-from pipeline.training.replay import NOT_REPLAYED, as_sequences
+from pipeline.training.replay import NOT_REPLAYED
+from pipeline.training.update_step import UpdateStep
 
 
 @dataclass(frozen=True)
@@ -129,17 +130,18 @@ class MissionReport:
 
 
 def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distance: float = 100.0,
-                max_decision_maps: int = 60, seed: int = 0, learner=None, replay=None,
-                sequence_length: int | None = None, frames: list | None = None, progress: bool = False,
+                max_decision_maps: int = 60, seed: int = 0, update: UpdateStep | None = None,
+                frames_before: int = 0, frames: list | None = None, progress: bool = False,
                 label: str | None = None, loop_limit: int | None = LOOP_LIMIT,
                 retarget_failed: bool = RETARGET_FAILED) -> MissionReport:
     """Fly one mission; `frames`, when a list, receives the camera frames for a video.
 
     `loop_limit` and `retarget_failed` are the mission's rules for a failed decision map (see `LOOP_LIMIT`).
 
-    With `learner` and `replay`, each finished decision map goes to the replay and one mini-batch update follows
-    (DRQN*: slices of `sequence_length`). `progress` draws a bar over the decision maps (a 400 m multirotor
-    mission takes minutes), named `label` (default `mission F<distance>`).
+    With `update` (pipeline/training/update_step.py, training's own learning round), each finished decision map
+    goes to the replay and one mini-batch update follows, with the schedules at `frames_before` (the agent's env
+    steps before the mission) plus the mission's steps. `progress` draws a bar over the decision maps (a 400 m
+    multirotor mission takes minutes), named `label` (default `mission F<distance>`).
     """
     if max_decision_maps < 1:
         raise ValueError(f"max_decision_maps must be a positive int; got {max_decision_maps!r}")
@@ -187,14 +189,11 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                 report.reached_per_map.append(bool(nxt["terminated"]))
                 report.reward_per_map.append(map_reward)
                 map_steps, map_reward = 0, 0.0
-                if learner is not None and replay is not None:
-                    replay.extend(torch.stack(episode))
-                    if len(replay) >= replay.batch_size:
-                        batch = as_sequences(replay.sample(), sequence_length)
-                        learner.update(batch)
-                        replay.update_tensordict_priority(batch)  # prioritised replay; uniform: a no-op
-                        report.updates += 1
-                        policy.eval()
+                if update is not None:
+                    update.replay.extend(torch.stack(episode))
+                    if update.ready():
+                        report.updates += len(update(frames_before + report.steps)[0])
+                        policy.eval()  # act without dropout (the loss switches modes for its own passes)
                 episode = []
                 if bool(nxt["terminated"]) and nxt["position"].tolist() == report.goal:
                     report.success = True

@@ -28,6 +28,7 @@ from pipeline.evaluation.mission import (
 from pipeline.evaluation.plots import route_map, write_gif
 from pipeline.training.agent import Agent
 from pipeline.training.checkpoint import TrainCheckpoint
+from pipeline.training.update_step import UpdateStep, learner_device
 
 
 def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
@@ -49,19 +50,26 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
     policy = make_policy(agent.q_net, epsilon=epsilon, correction=correction,
                          greedy_masked=agent.learner_cfg.greedy_masked, action_spec=agent.action_spec)
     torch.manual_seed(seed)
-    return run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
-                       learner=agent.learner if learn else None, replay=agent.replay if learn else None,
-                       sequence_length=agent.sequence_length, frames=frames, progress=progress,
-                       label=f"mission {spec.name}", loop_limit=loop_limit, retarget_failed=retarget_failed)
+    update = UpdateStep(agent.learner, agent.replay, agent.learner_cfg, agent.sequence_length,
+                        learner_device(agent.learner)) if learn else None
+    report = run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
+                         update=update, frames_before=agent.frames, frames=frames, progress=progress,
+                         label=f"mission {spec.name}", loop_limit=loop_limit, retarget_failed=retarget_failed)
+    if learn:
+        agent.frames += report.steps
+    return report
 
 
-def write_mission_json(path: Path, report: MissionReport, mission: str, algo: str) -> None:
+def write_mission_json(path: Path, report: MissionReport, mission: str, algo: str,
+                       agent_frames: int | None = None) -> None:
     """mission.json, one schema wherever a mission is flown (a test of the sequence, recipes/mission.py, the
-    training recipe's evaluation mission): the mission's name, the algorithm, then `MissionReport.to_dict()`.
-    Written atomically: a mission directory with mission.json holds a finished mission."""
+    training recipe's evaluation mission): the mission's name, the algorithm, the env steps the agent has learned
+    from by the mission's end (`agent_frames`: the schedules' clock, read back by `load_agent`), then
+    `MissionReport.to_dict()`. Written atomically: a mission directory with mission.json holds a finished mission."""
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps({"mission": mission, "algo": algo, **report.to_dict()}, indent=2) + "\n")
+    head = {"mission": mission, "algo": algo, **({} if agent_frames is None else {"agent_frames": agent_frames})}
+    tmp.write_text(json.dumps({**head, **report.to_dict()}, indent=2) + "\n")
     os.replace(tmp, path)
 
 
@@ -86,4 +94,4 @@ def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Pa
     if frames:
         write_gif(frames[:900], out / "mission.gif")
     (out / "config.yaml").write_text(OmegaConf.to_yaml(agent.cfg, resolve=True))
-    write_mission_json(out / "mission.json", report, spec.name, agent.algo)
+    write_mission_json(out / "mission.json", report, spec.name, agent.algo, agent.frames)

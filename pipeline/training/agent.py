@@ -4,6 +4,7 @@ stopped ("second phase", section "Learning Setting")."""
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -119,6 +120,7 @@ class Agent:
     env_factory: EnvFactory
     sequence_length: int | None  # DRQN*: replayed slice length; None for feed-forward networks
     action_spec: object  # the env's action spec
+    frames: int = 0  # env steps learned from so far (training, then missions): the schedules' clock
 
     def checkpoint(self, path: Path, **extra) -> TrainCheckpoint:
         """A checkpoint of this agent (network, target, optimiser, replay) plus `extra` components at `path`."""
@@ -169,4 +171,14 @@ def load_agent(run_dir: str | Path) -> tuple[RunDirectory, Agent]:
     run = RunDirectory.existing(run_dir, key="checkpoint")
     agent = build_agent(saved_config(run))
     agent.checkpoint(run.checkpoint_dir).load(components=AGENT_COMPONENTS, allow_legacy=True)
+    agent.frames = learned_frames(run.path)
     return run, agent
+
+
+def learned_frames(path: Path) -> int:
+    """The env steps the agent saved in `path` has learned from: a training run's summary.json `env_steps`, a
+    mission directory's mission.json `agent_frames` (0 where neither says: a run killed before its summary)."""
+    for name, key in (("summary.json", "env_steps"), ("mission.json", "agent_frames")):
+        if (Path(path) / name).is_file():
+            return int(json.loads((Path(path) / name).read_text()).get(key) or 0)
+    return 0

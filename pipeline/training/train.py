@@ -49,6 +49,7 @@ from pipeline.training.episodes import EpisodeTracker, finished_episodes
 from pipeline.training.loggers import RunLogger, check_logger
 from pipeline.training.replay import as_sequences
 from pipeline.training.run_dir import RunDirectory
+from pipeline.training.update_step import UpdateStep
 from pipeline.training.weight_average import finish_with_average, make_weight_average
 
 
@@ -306,6 +307,11 @@ def epsilon(t: Training) -> float:
     return round(float(explorer(t.policy).eps), 6)
 
 
+def update_step(t: Training) -> UpdateStep:
+    """The learning round shared with missions (pipeline/training/update_step.py), on this run's learner."""
+    return UpdateStep(t.learner, t.replay, t.learner_cfg, t.sequence_length, t.device, t.q_net, t.weight_average)
+
+
 def _sync_weights(t: Training) -> None:
     if t.device.type == "cpu" and str(t.cfg.collector.kind) == "single":
         return  # the policy shares the learner's network
@@ -363,18 +369,10 @@ def _loop(t: Training) -> None:
 
         tick = time.perf_counter()
         losses, samples = [], []
-        if len(t.replay) >= max(s.warmup_frames, t.learner_cfg.batch_size):
-            t.learner.set_lr(t.learner_cfg.lr_at(state["frames"]))  # a function of frames, so a resume follows it
-            if t.learner_cfg.prioritized:
-                t.replay.sampler.beta = t.learner_cfg.priority_beta_at(state["frames"])
-            for _ in range(s.updates_per_batch):
-                sample = as_sequences(t.replay.sample(), t.sequence_length).to(t.device)
-                samples.append(sample)
-                losses.append(float(t.learner.update(sample)))
-                t.replay.update_tensordict_priority(sample)  # the loss wrote "td_error"; uniform replay: a no-op
-                state["updates"] += 1
-                if t.weight_average is not None and state["frames"] >= t.learner_cfg.average_start_frames:
-                    t.weight_average.update_parameters(t.q_net)
+        update = update_step(t)
+        if update.ready(s.warmup_frames):
+            losses, samples = update(state["frames"], s.updates_per_batch)
+            state["updates"] += len(losses)
             _sync_weights(t)
             # The first batch that learns, then every image_probe_every batches.
             if (s.image_probe_every and "image" not in t.not_replayed
