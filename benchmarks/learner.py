@@ -42,6 +42,11 @@ from modules.precision import autocast, use_channels_last
 from modules.q_network import DualBranchTorchNet, table_order
 
 
+def inputs(td: TensorDict) -> list[torch.Tensor]:
+    """The torch network's positional inputs, in `NetworkConfig.in_keys()` order: [image,] decision_map[, visits]."""
+    return [td[k] for k in ("image", "decision_map", "visits") if k in td.keys()]
+
+
 def synthetic_batch(batch_size: int, seed: int, image: bool = True) -> TensorDict:
     """Random transitions with the env's keys and shapes (the learner's cost does not depend on the values);
     without `image`, the map-only ones."""
@@ -54,6 +59,7 @@ def synthetic_batch(batch_size: int, seed: int, image: bool = True) -> TensorDic
         return {
             **frame,
             "decision_map": torch.rand(batch_size, 10, 10, generator=g) * 2 - 1,
+            "visits": torch.randint(0, 4, (batch_size, 10, 10), generator=g).float(),  # the main job's visit plane
             "action_mask": mask,
         }
 
@@ -85,13 +91,13 @@ class PlainEDDQN:
 
     def loss(self, batch: TensorDict) -> torch.Tensor:
         nxt = batch["next"]
-        q = self.online(batch["image"], batch["decision_map"]).gather(-1, batch["action"].unsqueeze(-1))
+        q = self.online(*inputs(batch)).gather(-1, batch["action"].unsqueeze(-1))
         with torch.no_grad():
             training = self.online.training
             self.online.eval()
-            chooser = self.online(nxt["image"], nxt["decision_map"]).masked_fill(~nxt["action_mask"], -torch.inf)
+            chooser = self.online(*inputs(nxt)).masked_fill(~nxt["action_mask"], -torch.inf)
             self.online.train(training)
-            bootstrap = self.target(nxt["image"], nxt["decision_map"]).gather(-1, chooser.argmax(-1, keepdim=True))
+            bootstrap = self.target(*inputs(nxt)).gather(-1, chooser.argmax(-1, keepdim=True))
             y = nxt["reward"] - self.gamma * (~nxt["terminated"]) * bootstrap
         return F.mse_loss(q, y)
 

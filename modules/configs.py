@@ -23,8 +23,8 @@ MAP_BRANCHES = ("conv", "dense")
 
 @dataclass(frozen=True)
 class NetworkConfig:
-    """The Q-network's shape; ``map_branch="dense", image_activation="relu"`` (the other planes and the readout
-    off) is the paper's table."""
+    """The Q-network's shape. The defaults are the main job's (`recipes/config/eddqn_forest.yaml`, checked equal in
+    the tests); :meth:`paper` is the paper's table."""
 
     map_branch: str = "conv"
     """``conv``: size-preserving 3×3 convolutions over one plane per cell kind; ``dense``: Dense(100) on the codes."""
@@ -33,19 +33,26 @@ class NetworkConfig:
     image_activation: str = "none"
     """The activation of branch I's 10 output features (`IMAGE_ACTIVATIONS`): ``relu`` is the table's and dies in
     training (a map-only agent); ``none`` keeps them linear (a departure from the paper)."""
-    visit_plane: bool = False
+    visit_plane: bool = True
     """An extra input plane with how often each m̂ cell was entered (a departure from the paper: breaks loops)."""
     distance_plane: bool = False
     """An extra input plane with each m̂ cell's free-space distance to T_cell (moves through cells not known to be
     blocked: what `modules.free_space_planner` plans on), computed in the network from m̂ alone. A departure from
     the paper: it hands branch M the reachability that its two convolutions do not compute (dead ends)."""
-    uav_readout: bool = False
+    uav_readout: bool = True
     """Branch M also outputs the last conv layer's features at the UAV's own cell, beside its dense layer: the same
     local rule ("which neighbour leads on") read the same way wherever the UAV stands in m̂, where the dense layer
     must learn it once per position (a departure from the paper's table)."""
     map_convs: tuple[int, ...] = (32, 64)
     """Output channels of the conv branch's 3×3 'same' convolutions, one entry per layer ("multiple convolutions":
     the paper gives no number). Two layers see 5 × 5 cells around each cell; n layers see (2n + 1)²."""
+
+    @classmethod
+    def paper(cls, **changes) -> NetworkConfig:
+        """Table network_structure as written: the dense map branch, branch I ending in ReLU, no extra planes, no
+        readout (`settings=paper`'s `algo:` node)."""
+        values = dict(map_branch="dense", image_activation="relu", visit_plane=False, uav_readout=False)
+        return cls(**{**values, **changes})
 
     def __post_init__(self) -> None:
         if self.map_branch not in MAP_BRANCHES:

@@ -17,16 +17,19 @@ from torchrl.data import Categorical, TensorSpec
 from torchrl.modules import QValueActor
 
 from modules.action_control import ActionControl
+from modules.configs import LearnerConfig
 from modules.exploration import ValidEGreedyModule
 from modules.q_network import NUM_ACTIONS
+
+DEFAULTS = LearnerConfig()  # the main job's ε and greedy rule, written once (modules/configs.py)
 
 
 def make_policy(
     q_network: TensorDictModuleBase,
     *,
-    epsilon: float = 0.1,
+    epsilon: float = DEFAULTS.epsilon_train,
     correction: bool = False,
-    greedy_masked: bool = False,
+    greedy_masked: bool = DEFAULTS.greedy_masked,
     epsilon_start: float | None = None,
     anneal_frames: int = 0,
     epsilon_revisit: float | None = None,

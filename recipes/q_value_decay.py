@@ -38,7 +38,7 @@ from tqdm import tqdm  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from modules import LearnerConfig, check_algo, make_learner, make_q_network  # noqa: E402
+from modules import LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network  # noqa: E402
 from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
 from pipeline.training.agent import learner_config, load_agent  # noqa: E402
 from pipeline.training.config_check import check_config, check_value, unknown_keys  # noqa: E402
@@ -162,7 +162,7 @@ def main(cfg: DictConfig) -> None:
 
     # Data and model: the same samples and the same initial network for every algorithm.
     samples = synthetic_samples(cfg.samples, cfg.reward, cfg.next_state, generator)
-    initial_network = make_q_network("ddqn")
+    initial_network = make_q_network("ddqn", network=NetworkConfig.paper())  # the paper's table, as its figure
     logger = RunLogger(
         cfg.logger.backend,
         run.path,

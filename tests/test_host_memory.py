@@ -13,7 +13,7 @@ from tests.conftest import ROOT
 
 GLIBC = platform.system() == "Linux" and platform.libc_ver()[0] == "glibc"
 
-# Two learners from the same initial weights, six updates each at batch 16 of the paper's network (image branch):
+# Two learners from the same initial weights, six updates each at batch 16 of the main job's network (image branch):
 # the first under glibc's defaults, the second after keep_freed_memory(). Prints each update's minor page faults and
 # a digest of each learner's weights. One fresh interpreter, because the setting is the whole process's.
 PROBE = """

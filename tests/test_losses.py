@@ -22,6 +22,7 @@ from modules import (
     DRQNet,
     EDDQNLoss,
     LearnerConfig,
+    NetworkConfig,
     make_learner,
     make_loss,
     make_policy,
@@ -29,6 +30,7 @@ from modules import (
 )
 
 pytestmark = pytest.mark.filterwarnings("ignore:No target network updater:UserWarning")
+PLAIN = NetworkConfig(visit_plane=False, uav_readout=False)  # the conv branch on m̂ and the frame, nothing added
 
 T, F = True, False
 GAMMA = 0.5
@@ -184,7 +186,7 @@ def test_paper_preset_is_the_table_and_defaults_differ_only_where_measured():
                       "greedy_masked", "image_lr_scale", "clutter_weight"}
     with pytest.raises(ValueError, match="gamma must be in"):
         dataclasses.replace(config, gamma=1.5)
-    learner = make_learner("eddqn", make_q_network("eddqn"), config=config)
+    learner = make_learner("eddqn", make_q_network("eddqn", network=PLAIN), config=config)
     assert learner.loss.value_estimator.gamma.item() == pytest.approx(0.95)
     assert learner.optimizer.defaults["lr"] == 1e-3 and learner.optimizer.defaults["betas"] == (0.9, 0.999)
     assert learner.target_updater.value_network_update_interval == 10
@@ -192,7 +194,7 @@ def test_paper_preset_is_the_table_and_defaults_differ_only_where_measured():
 
 
 def test_branch_i_learns_at_its_share_of_the_rate_and_follows_the_schedule():
-    net = make_q_network("ddqn")
+    net = make_q_network("ddqn", network=PLAIN)
     learner = make_learner("ddqn", net, config=LearnerConfig(lr=1e-3, image_lr_scale=0.1))
     rest, image = learner.optimizer.param_groups
     branch = {id(p) for p in net.module.encoder.image_branch.parameters()}
@@ -212,7 +214,7 @@ def test_make_loss_picks_the_target_rule_and_rejects_unknown_names():
 
 
 def test_bootstrap_has_no_dropout_and_the_policy_mode_is_restored():
-    net = make_q_network("eddqn")
+    net = make_q_network("eddqn", network=PLAIN)
     policy = make_policy(net)  # eval mode
     loss = make_loss("eddqn", net)
     g = torch.Generator().manual_seed(0)
@@ -290,7 +292,7 @@ def _stepwise_q(net: DRQNet, obs_seq: TensorDict, h0: torch.Tensor, c0: torch.Te
 
 
 def test_drqn_targets_run_the_target_lstm_from_the_stored_state():
-    net = DRQNet(100).eval()
+    net = DRQNet(100, network=PLAIN).eval()
     episode = _episode(net, length=6, seed=0)
     loss = make_loss("drqn100", net, config=LearnerConfig(gamma=GAMMA)).eval()
     with torch.no_grad():
@@ -316,7 +318,7 @@ def test_drqn_targets_run_the_target_lstm_from_the_stored_state():
 
 
 def test_drqn_learns_on_slice_sampler_batches_and_rejects_flat_ones():
-    net = DRQNet(100).eval()
+    net = DRQNet(100, network=PLAIN).eval()
     data = torch.cat([_episode(net, length=5, seed=s) for s in range(3)])
     buffer = TensorDictReplayBuffer(
         storage=LazyTensorStorage(800),

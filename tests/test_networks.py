@@ -9,7 +9,8 @@ from torchrl.modules import set_recurrent_mode
 from modules import DRQNet, DualBranchQNet, NetworkConfig, make_q_network
 from modules.q_network import DISTANCE_CAP, MAP_CODES, MapPlanes, table_order
 
-PAPER_TABLE = NetworkConfig(map_branch="dense", image_activation="relu")  # Table network_structure as listed
+PAPER_TABLE = NetworkConfig.paper()  # Table network_structure as listed
+PLAIN = NetworkConfig(visit_plane=False, uav_readout=False)  # the conv branch on m̂ and the frame, nothing added
 
 
 def _obs(*batch: int, seed: int = 0) -> TensorDict:
@@ -31,7 +32,7 @@ def test_image_branch_layer_shapes_follow_keras_valid_padding():
         (64, 15, 15), (64, 7, 7), (64, 7, 7),
         (3136,), (256,), (256,), (256,), (10,), (10,),
     ]  # fmt: skip
-    branch = DualBranchQNet().module.encoder.image_branch
+    branch = DualBranchQNet(network=PLAIN).module.encoder.image_branch
     x = torch.zeros(1, 1, 84, 84)
     shapes = []
     for layer in branch:
@@ -42,7 +43,7 @@ def test_image_branch_layer_shapes_follow_keras_valid_padding():
 
 def test_pooling_before_relu_gives_the_tables_values_and_gradients_bit_for_bit():
     torch.manual_seed(0)
-    branch = DualBranchQNet().module.encoder.image_branch.eval()
+    branch = DualBranchQNet(network=PLAIN).module.encoder.image_branch.eval()
     table = table_order(branch)
     assert [type(m).__name__ for m in list(table)[:3]] == ["Conv2d", "ReLU", "MaxPool2d"]
     x = torch.randn(4, 1, 84, 84)  # about half of every conv output negative: ReLU matters at each stage
@@ -95,7 +96,7 @@ def conv_map_branch(planes: int) -> int:
 
 def test_conv_map_branch_parameter_count_and_shapes_by_hand():
     assert conv_map_branch(6) == 1_760 + 18_496 + 640_100 + 196 == 660_552
-    net = DualBranchQNet()  # the default: the text's size-preserving convolutions
+    net = DualBranchQNet(network=PLAIN)  # the default: the text's size-preserving convolutions
     assert sum(p.numel() for p in net.parameters()) == IMAGE_BRANCH + 660_552 + (110 * 4 + 4)
     branch = net.module.encoder.map_branch
     x = branch.planes(torch.zeros(2, 10, 10))
@@ -105,7 +106,7 @@ def test_conv_map_branch_parameter_count_and_shapes_by_hand():
         assert x.shape[-2:] == (10, 10)  # size-preserving
     assert branch(torch.zeros(2, 10, 10)).shape == (2, 100)
     # Map-only with the visit plane: 7 planes, the head reads 100 features.
-    map_only = DualBranchQNet(network=NetworkConfig(image_branch=False, visit_plane=True))
+    map_only = DualBranchQNet(network=NetworkConfig(image_branch=False, uav_readout=False))
     assert map_only.in_keys == ["decision_map", "visits"]
     assert sum(p.numel() for p in map_only.parameters()) == conv_map_branch(7) + (100 * 4 + 4) == 661_244
 
@@ -113,7 +114,7 @@ def test_conv_map_branch_parameter_count_and_shapes_by_hand():
 def test_map_convs_set_the_conv_branch_depth():
     # 7 planes → 32 → 64 → 64 → 64: weights 7·9·32 + 32 (bias) + 32 (PReLU), 32·9·64 + 64 + 64, then two of
     # 64·9·64 + 64 + 64, and the dense 6 400 → 100 (+ 100 bias, 100 PReLU).
-    deep = NetworkConfig(image_branch=False, visit_plane=True, map_convs=[32, 64, 64, 64])
+    deep = NetworkConfig(image_branch=False, uav_readout=False, map_convs=[32, 64, 64, 64])
     assert deep.map_convs == (32, 64, 64, 64)  # a YAML list is kept as a tuple
     branch = DualBranchQNet(network=deep).module.encoder.map_branch
     assert sum(p.numel() for p in branch.parameters()) == 2_080 + 18_560 + 2 * 36_992 + 640_200 == 734_824
@@ -182,7 +183,7 @@ def test_distance_plane_is_the_free_space_planners_breadth_first_distance():
     want = np.minimum(np.stack([distances_to_target(m) for m in maps]), DISTANCE_CAP)
     assert np.array_equal(got.round().numpy().astype(int), want)
     assert (want < DISTANCE_CAP).mean() > 0.2 and (want == DISTANCE_CAP).mean() > 0.2  # both kinds occur
-    net = DualBranchQNet(network=NetworkConfig(image_branch=False, visit_plane=True, distance_plane=True))
+    net = DualBranchQNet(network=NetworkConfig(image_branch=False, uav_readout=False, distance_plane=True))
     assert net.in_keys == ["decision_map", "visits"]  # computed from m̂: no new observation key
     assert sum(p.numel() for p in net.parameters()) == conv_map_branch(8) + (100 * 4 + 4)
 
@@ -190,7 +191,7 @@ def test_distance_plane_is_the_free_space_planners_breadth_first_distance():
 def test_uav_readout_appends_the_last_conv_features_at_the_uavs_cell():
     import envs.navigation as nav
 
-    net = DualBranchQNet(network=NetworkConfig(image_branch=False, visit_plane=True, uav_readout=True))
+    net = DualBranchQNet(network=NetworkConfig(image_branch=False))
     branch = net.module.encoder.map_branch
     assert net.module.encoder.out_features == 100 + 64
     # The same weights as without the readout; only the head reads 64 more features: 164 · 4 + 4.
@@ -214,11 +215,11 @@ def test_bad_network_options_are_one_line_errors():
         with pytest.raises(ValueError, match=r"algo.map_convs must be a non-empty list of positive channel counts"):
             NetworkConfig(map_convs=bad)
     with pytest.raises(ValueError, match=r"visit_plane needs algo.map_branch=conv"):
-        DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=True))
+        DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=True, uav_readout=False))
     with pytest.raises(ValueError, match=r"algo.uav_readout needs algo.map_branch=conv"):
-        DualBranchQNet(network=NetworkConfig(map_branch="dense", uav_readout=True))
+        DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=False, uav_readout=True))
     with pytest.raises(ValueError, match=r"algo.distance_plane needs algo.map_branch=conv"):
-        DualBranchQNet(network=NetworkConfig(map_branch="dense", distance_plane=True))
+        DualBranchQNet(network=NetworkConfig.paper(distance_plane=True))
     with pytest.raises(ValueError, match=r"algo.distance_plane must be true or false; got 'yes'"):
         NetworkConfig(distance_plane="yes")
 
@@ -229,22 +230,22 @@ def test_drqn_parameter_count_by_hand():
         # nn.LSTM: 4 gates, each with input weights, recurrent weights and two bias vectors.
         lstm = 4 * (110 * hidden + hidden * hidden + 2 * hidden)
         head = hidden * 4 + 4
-        net = make_q_network(f"drqn{hidden}")
+        net = make_q_network(f"drqn{hidden}", network=PLAIN)
         assert net.lstm.lstm.hidden_size == hidden
         assert sum(p.numel() for p in net.parameters()) == encoder + lstm + head
 
 
 def test_q_network_reads_and_writes_the_contract_keys():
-    net = DualBranchQNet()
+    net = DualBranchQNet(network=PLAIN)
     assert net.in_keys == ["image", "decision_map"]
     assert net.out_keys == ["action_value"]
-    custom = DualBranchQNet(in_keys=("frame", "local_map"), out_key="q")
+    custom = DualBranchQNet(in_keys=("frame", "local_map"), out_key="q", network=PLAIN)
     out = custom(TensorDict(frame=torch.zeros(2, 1, 84, 84), local_map=torch.zeros(2, 10, 10), batch_size=[2]))
     assert out["q"].shape == (2, 4)
 
 
 def test_time_distributed_batches_give_the_per_sample_values():
-    net = DualBranchQNet().eval()
+    net = DualBranchQNet(network=PLAIN).eval()
     obs = _obs(2, 3)
     batched = net(obs.clone())["action_value"]
     assert batched.shape == (2, 3, 4)
@@ -254,7 +255,7 @@ def test_time_distributed_batches_give_the_per_sample_values():
 
 
 def test_dropout_only_in_train_mode():
-    net = DualBranchQNet()
+    net = DualBranchQNet(network=PLAIN)
     obs = _obs(4)
     net.eval()
     assert torch.equal(net(obs.clone())["action_value"], net(obs.clone())["action_value"])
@@ -277,7 +278,7 @@ def _first_step(hidden: int, seed: int) -> TensorDict:
 
 
 def test_drqn_carries_hidden_state_across_steps_and_resets_at_is_init():
-    net = DRQNet(100).eval()
+    net = DRQNet(100, network=PLAIN).eval()
     step0 = net(_first_step(100, seed=0))
     assert step0["next", "recurrent_state_h"].abs().sum() > 0
     step1 = step_mdp(step0, exclude_action=False)  # carries ("next", recurrent_state_*) to the root
@@ -292,7 +293,7 @@ def test_drqn_carries_hidden_state_across_steps_and_resets_at_is_init():
 
 
 def test_drqn_sequence_pass_matches_step_by_step_rollout():
-    net = DRQNet(100).eval()
+    net = DRQNet(100, network=PLAIN).eval()
     steps, td = [], _first_step(100, seed=0)
     for t in range(4):
         td = net(td)
@@ -308,6 +309,6 @@ def test_drqn_sequence_pass_matches_step_by_step_rollout():
 
 
 def test_drqn_primer_registers_the_recurrent_states():
-    primer = DRQNet(1000).make_tensordict_primer()
+    primer = DRQNet(1000, network=PLAIN).make_tensordict_primer()
     assert primer.primers["recurrent_state_h"].shape == (1, 1000)
     assert primer.primers["recurrent_state_c"].shape == (1, 1000)

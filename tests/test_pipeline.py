@@ -220,7 +220,7 @@ def test_settings_paper_is_learner_config_paper():
     from modules import NetworkConfig
     from pipeline.training.agent import network_config
 
-    assert network_config(cfg) == NetworkConfig(map_branch="dense", image_activation="relu")  # the table, nothing added
+    assert network_config(cfg) == NetworkConfig.paper()  # the table, nothing added
 
 
 def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():
@@ -238,9 +238,7 @@ def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():
         cfg = compose("eddqn_forest")
     agent = agent_config(cfg)
     assert agent.env == EnvConfig() and agent.learner == LearnerConfig()
-    # the fields whose recipe defaults depart from the network's: the visit plane and the readout at the UAV's cell
-    # (docs/architecture.md, Loops and Where branch M is read)
-    assert agent.network == NetworkConfig(visit_plane=True, uav_readout=True)
+    assert agent.network == NetworkConfig()  # the visit plane and the readout too: the Python API's default
     for node, cls in (("train", TrainSettings), ("evaluation", EvaluationSettings), ("run", RunSettings)):
         assert cls(**cfg[node]) == cls(), node
     from pipeline.collection.collectors import OPTIONS
@@ -253,6 +251,19 @@ def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():
         # slurm: submitit's parameters in the file, none by default
         assert {k: v for k, v in options.items() if k != "slurm"} == {k: v for k, v in defaults.items()
                                                                        if k != "slurm"}, kind
+
+
+def test_the_python_api_builds_the_main_jobs_network_and_policy():
+    import inspect
+
+    from modules import LearnerConfig, NetworkConfig, make_policy, make_q_network
+
+    net = make_q_network("ddqn")
+    assert list(net.in_keys) == ["image", "decision_map", "visits"]  # the visit plane is on, as in the main job
+    assert net.module.encoder.network == NetworkConfig() and NetworkConfig().uav_readout
+    policy = make_policy(net)
+    assert float(policy[1].eps) == pytest.approx(LearnerConfig().epsilon_train)
+    assert inspect.signature(make_policy).parameters["greedy_masked"].default is LearnerConfig().greedy_masked is True
 
 
 def test_a_resumed_run_continues_its_wandb_run_and_its_csv_logger(tmp_path):

@@ -137,7 +137,7 @@ def _policy_input() -> TensorDict:
 
 def test_mission_policy_unmasked_argmax_then_correction():
     # Greedy over all moves: 1 and 0, both invalid; corrected to the valid moves closest to T_cell: 3 and 2.
-    policy = make_policy(_stub_q_network(), epsilon=0.0, correction=True)
+    policy = make_policy(_stub_q_network(), epsilon=0.0, correction=True, greedy_masked=False)
     out = policy(_policy_input())
     assert out["action"].tolist() == [3, 2]
     assert out["corrected"].tolist() == [T, T]
@@ -145,7 +145,7 @@ def test_mission_policy_unmasked_argmax_then_correction():
 
 
 def test_training_policy_executes_the_prediction_uncorrected():
-    policy = make_policy(_stub_q_network(), epsilon=0.0, correction=False)
+    policy = make_policy(_stub_q_network(), epsilon=0.0, correction=False, greedy_masked=False)
     out = policy(_policy_input())
     assert out["action"].tolist() == [1, 0]
     assert action_counts(out) == {"predictions": 2, "corrections": 0, "random": 0}

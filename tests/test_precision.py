@@ -7,9 +7,11 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from modules import LearnerConfig, make_learner, make_q_network
+from modules import LearnerConfig, NetworkConfig, make_learner, make_q_network
 from modules import precision as precision_module
 from modules.precision import autocast, cpu_bf16_flags, float_outputs, resolve_precision
+
+PLAIN = NetworkConfig(visit_plane=False, uav_readout=False)  # the conv branch on m̂ and the frame, nothing added
 
 pytestmark = pytest.mark.filterwarnings("ignore:No target network updater:UserWarning")
 
@@ -56,7 +58,7 @@ def _batch(batch_size: int = 8, seed: int = 0) -> TensorDict:
 
 def _learners(algo: str = "eddqn") -> tuple:
     torch.manual_seed(0)
-    net = make_q_network(algo)
+    net = make_q_network(algo, network=PLAIN)
     fp32, bf16 = (
         make_learner(algo, copy.deepcopy(net), config=LearnerConfig(gamma=GAMMA, precision=p)) for p in ("fp32", "bf16")
     )
@@ -110,7 +112,7 @@ def test_fp32_learner_keeps_fp32_and_stores_the_image_convs_channels_last_on_cpu
     assert not any(m._forward_hooks for m in fp32.loss.value_network.modules())  # no cast hook
     # The layout changes the kernels, not the function: Q-values within fp32 rounding of contiguous weights.
     torch.manual_seed(0)
-    contiguous = make_learner("eddqn", make_q_network("eddqn"), config=LearnerConfig(precision="fp32"),
+    contiguous = make_learner("eddqn", make_q_network("eddqn", network=PLAIN), config=LearnerConfig(precision="fp32"),
                               channels_last=False)
     assert all(p.is_contiguous() for p in contiguous.loss.value_network_params.values(True, True))
     batch = _batch()
@@ -123,14 +125,14 @@ def test_fp32_learner_keeps_fp32_and_stores_the_image_convs_channels_last_on_cpu
 def test_map_only_fp32_learner_is_left_as_it_was():
     from modules import NetworkConfig
 
-    net = make_q_network("ddqn", network=NetworkConfig(image_branch=False, visit_plane=True))
+    net = make_q_network("ddqn", network=NetworkConfig(image_branch=False, uav_readout=False))
     learner = make_learner("ddqn", net, config=LearnerConfig(precision="fp32"))
     assert all(p.is_contiguous() for p in learner.loss.value_network_params.values(True, True))
 
 
 def test_drqn_bf16_update_is_finite():
     torch.manual_seed(0)
-    learner = make_learner("drqn100", config=LearnerConfig(precision="bf16"))
+    learner = make_learner("drqn100", make_q_network("drqn100", network=PLAIN), config=LearnerConfig(precision="bf16"))
     b, t = 2, 3
     batch = _batch(b * t).reshape(b, t)
     for td in (batch, batch["next"]):
@@ -143,7 +145,7 @@ def test_drqn_bf16_update_is_finite():
 
 
 def test_the_cast_hook_survives_pickling():
-    net = float_outputs(float_outputs(make_q_network("ddqn")))  # idempotent: one hook
+    net = float_outputs(float_outputs(make_q_network("ddqn", network=PLAIN)))  # idempotent: one hook
     assert len(net._forward_hooks) == 1
     copy_ = pickle.loads(pickle.dumps(net))
     with torch.no_grad(), autocast("bf16", "cpu"):
@@ -183,7 +185,7 @@ def test_a_bf16_learner_replays_frames_stored_in_bf16_with_identical_updates(tmp
     from pipeline.training.replay import bf16_stored_keys, make_replay_buffer
 
     torch.manual_seed(0)
-    net = make_q_network("ddqn")
+    net = make_q_network("ddqn", network=PLAIN)
     bf16, twin = (make_learner("ddqn", copy.deepcopy(net), config=LearnerConfig(precision="bf16")) for _ in range(2))
     keys = bf16_stored_keys(bf16.loss.value_network.in_keys, bf16.precision)
     assert keys == ("image", ("next", "image"))
