@@ -39,9 +39,12 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
   a dead end cycle: fail its T_cells, hop to a cell a few steps away, put them back, fail them again (17 failed
   maps of 36 in one F100, docs/results.md, "A cycle of decision maps"); asking for progress as well is the leave
   rule of the Bug algorithms (Lumelsky and Stepanov, 1987), and ends such a cycle.
-- Constraints: a move outside T_sa or outside m̂ is *invalid* and a move into an obstacle (a known P_o cell, or
-  one the probe finds within 1 m) is *blocked*; both are hard constraints (the move is voided) with rewards
-  -0.75 and -1.5. Revisiting a route cell is a soft constraint (-0.25). A free cell costs -0.04; T_cell pays +1.
+- Constraints: a move outside T_sa or outside m̂ is *invalid* and a move into an obstacle (one the probe finds
+  within 1 m) is *blocked*; both are hard constraints (the move is voided) with rewards -0.75 and -1.5. The
+  action mask leaves known P_o cells out, but a move into one is still sensed again when it is tried (a boxed-in
+  UAV is offered every move): a savanna animal that blocked a cell and walked on must not wall the UAV in for
+  the rest of the mission (it did: 190 decision maps of 100 blocked moves each in one S400). Revisiting a route
+  cell is a soft constraint (-0.25). A free cell costs -0.04; T_cell pays +1.
 """
 
 from __future__ import annotations
@@ -394,12 +397,13 @@ class Navigator:
         cell = self.position + self.move_vector(action)
         if not (self.in_window(cell) and self.area.contains(cell)):
             outcome = Outcome.INVALID
-        elif self.is_known_obstacle(cell) or self.probe(cell):
+        elif self.probe(cell):  # sensed now, a known obstacle too: what stood there may have walked on
             outcome = Outcome.BLOCKED
             self.obstacles[self._index(cell)] = True
             if (cell == self.target).all():  # T_cell turned out to be an obstacle: head for the next best cell
                 self._choose_target()
         else:
+            self.obstacles[self._index(cell)] = False  # a moving obstacle (an animal) that has left the cell
             outcome = Outcome.REACHED if (cell == self.target).all() else (
                 Outcome.REVISIT if self.is_route(cell) else Outcome.VALID)
             self.position = cell

@@ -32,7 +32,9 @@ def q_policy(seed: int = 0):
     """The EDDQN Q-network and its ε-greedy acting policy (training setting), with seeded initial weights."""
     torch.manual_seed(seed)
     net = make_q_network("eddqn")
-    return net, make_policy(net, epsilon=0.1)
+    # unmasked, so that every action_value shows the weights a worker acts with (a masked greedy writes the
+    # dtype's lowest value for invalid moves)
+    return net, make_policy(net, epsilon=0.1, greedy_masked=False)
 
 
 def mark_weights(net: torch.nn.Module, values=(1.0, 2.0, 3.0, 4.0)) -> torch.Tensor:

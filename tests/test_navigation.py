@@ -349,3 +349,17 @@ def test_a_success_that_gets_no_closer_to_the_goal_keeps_the_failed_t_cells_asid
     assert nav.failed_targets == {(7, 6)}  # no progress: (7, 6) stays aside
     nav.new_decision_map()
     assert nav.target.tolist() != [7, 6]
+
+
+def test_a_cell_an_animal_has_left_is_sensed_again_and_entered():
+    # An animal stood on (3, 2) and (2, 3): both were bumped into and recorded. It walks on: the probe finds them
+    # free now. Boxed in (the other two moves leave T_sa), the UAV is offered every move; the one it tries is
+    # sensed again, entered, and no longer a known obstacle.
+    walking = {(3, 2), (2, 3)}
+    nav = Navigator((2, 2), (12, 12), probe=lambda cell: tuple(int(v) for v in cell) in walking)
+    assert nav.step(F).outcome == Outcome.BLOCKED and nav.step(L).outcome == Outcome.BLOCKED
+    assert nav.action_mask().tolist() == [True, True, True, True]
+    walking.clear()
+    assert nav.step(F).outcome == Outcome.VALID
+    assert nav.position.tolist() == [3, 2] and not nav.is_known_obstacle(np.array([3, 2]))
+    assert nav.is_known_obstacle(np.array([2, 3]))  # not tried again: still recorded
