@@ -1,10 +1,13 @@
-"""The main job: EDDQN in computer-vision mode on the default forest until 50 consecutive successful decision maps
-(or 1 500 episodes), then one F100-style evaluation mission. Every other algorithm is `algo=<name>`.
+"""The main job: DDQN* in computer-vision mode on the default forest past 50 consecutive successful decision maps
+(to at least `train.min_frames`, or 1 500 episodes), a greedy evaluation on an unseen forest, then one F100-style
+mission. The file keeps the paper's name; DDQN* is the default because EDDQN's target (Eq. eddqn) does not learn
+to navigate (docs/results.md). Every other algorithm is `algo=<name>`.
 
-    python recipes/eddqn_forest.py                              # the paper's EDDQN, embedded defaults
-    python recipes/eddqn_forest.py algo=ddqn env.seed=3         # DDQN* on another forest
+    python recipes/eddqn_forest.py                              # DDQN*, the embedded defaults
+    python recipes/eddqn_forest.py algo=eddqn settings=paper    # the paper's EDDQN as written
+    python recipes/eddqn_forest.py algo=dqn env.seed=3          # DQN* on another forest
     python recipes/eddqn_forest.py collector=multi_sync collector.workers=2 logger=csv
-    python recipes/eddqn_forest.py resume=runs/<date>-eddqn-0   # continue a killed run
+    python recipes/eddqn_forest.py resume=runs/<date>-ddqn-0    # continue a killed run
 """
 
 from __future__ import annotations
