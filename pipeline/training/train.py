@@ -325,13 +325,15 @@ def _save(t: Training) -> None:
 
 
 def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
-    """Run the loop until the success streak, the episode cap or the frame cap; then write summary.json.
+    """Run the loop until the success streak, the episode cap or the frame cap; then the greedy evaluation and
+    summary.json.
 
     The run directory stays locked by this process until `Training.close` (or the process's end): the recipe
     still writes its plots and mission into it. On an error the collector is shut down and the lock released."""
     t = build(cfg, overrides)
     try:
         _loop(t)
+        _evaluate_and_summarize(t)
     except BaseException:
         try:
             t.collector.shutdown()
@@ -350,60 +352,32 @@ def _finished(t: Training) -> bool:
 
 
 def _loop(t: Training) -> None:
-    s, state, tracker = t.settings, t.state, t.tracker
+    """Collect a batch, extend the replay, learn, record the finished episodes, checkpoint; until `_finished`."""
+    s, state = t.settings, t.state
     if t.cfg.run.progress:
         print(f"learner: {t.algo} updates in {t.learner.precision} on {t.device.type} "
               f"(learner.precision={t.learner_cfg.precision}); network {network_config(t.cfg)}", flush=True)
-    progress = tqdm(total=s.max_episodes, initial=tracker.episodes, desc=f"train {t.algo}", unit="ep",
+    progress = tqdm(total=s.max_episodes, initial=t.tracker.episodes, desc=f"train {t.algo}", unit="ep",
                     disable=not t.cfg.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state["wall_time"]
+    update = update_step(t)
     tick = time.perf_counter()
     iterator = iter(t.collector) if not _finished(t) else iter(())  # a resume of a finished run collects nothing
     for batch in iterator:
-        now = time.perf_counter()
-        state["collect_time"] += now - tick
+        state["collect_time"] += time.perf_counter() - tick
         frames_before = state["frames"]
         state["frames"] += batch.numel()
         state["batches"] += 1
         t.replay.extend(batch.exclude(*t.not_replayed).reshape(-1))
 
         tick = time.perf_counter()
-        losses, samples = [], []
-        update = update_step(t)
-        if update.ready(s.warmup_frames):
-            losses, samples = update(state["frames"], s.updates_per_batch)
-            state["updates"] += len(losses)
-            _sync_weights(t)
-            # The first batch that learns, then every image_probe_every batches.
-            if (s.image_probe_every and "image" not in t.not_replayed
-                    and (state["image_effect"] is None or state["batches"] % s.image_probe_every == 0)):
-                _probe_image(t, samples)
-        t.policy.eval()  # act without dropout (the loss switches modes for its own passes)
+        learned = _learn(t, update)
         state["learn_time"] += time.perf_counter() - tick
-        if losses:
-            state["loss"] = sum(losses) / len(losses)
-            if not math.isfinite(state["loss"]):
-                raise TrainingDiverged(f"training diverged: the loss became {state['loss']} at update "
-                                       f"{state['updates']}; the last good checkpoint in {t.checkpoint.path} was kept")
         state["q_mean"] = float(batch["chosen_action_value"].float().mean())
 
-        rows = []
-        probe = state.get("image_effect") or {}
-        width = batch.shape[0] if batch.ndim > 1 else 1
-        for ep in finished_episodes(batch):
-            tracker.record(ep)
-            if tracker.solved and state["solved_at_frames"] is None:
-                state["solved_at_frames"] = frames_before + (ep.t + 1) * width
-                state["solved_at_updates"] = state["updates"] - len(losses)
-            rows.append(dict(episode=tracker.episodes, frames=frames_before + (ep.t + 1) * width,
-                             updates=state["updates"], steps=ep.steps, reward=round(ep.reward, 6),
-                             success=int(ep.success), streak=tracker.streak, loss=state["loss"],
-                             q_mean=round(state["q_mean"], 6), epsilon=epsilon(t),
-                             image_zero=probe.get("zero_share"), image_dq=probe.get("dq_over_spread"),
-                             image_flip=probe.get("action_changed"), wall_time=round(time.perf_counter() - started, 3)))
-        t.run.append_metrics(rows)
+        rows = _record_episodes(t, batch, frames_before, learned, started)
         progress.update(len(rows))
-        progress.set_postfix(streak=tracker.streak, eps=f"{epsilon(t):.2f}",
+        progress.set_postfix(streak=t.tracker.streak, eps=f"{epsilon(t):.2f}",
                              loss=f"{state['loss']:.4f}" if state["loss"] is not None else "-")
         _log_batch(t, batch, rows)
         state["wall_time"] = time.perf_counter() - started
@@ -419,6 +393,53 @@ def _loop(t: Training) -> None:
     progress.close()
     t.collector.shutdown()
     state["wall_time"] = time.perf_counter() - started
+
+
+def _learn(t: Training, update: UpdateStep) -> int:
+    """`train.updates_per_batch` updates once the replay is warm, the collector's weights, branch I's probe (the
+    first batch that learns, then every `image_probe_every`); the loss checked finite. Returns the updates made."""
+    s, state = t.settings, t.state
+    losses = []
+    if update.ready(s.warmup_frames):
+        losses, samples = update(state["frames"], s.updates_per_batch)
+        state["updates"] += len(losses)
+        _sync_weights(t)
+        if (s.image_probe_every and "image" not in t.not_replayed
+                and (state["image_effect"] is None or state["batches"] % s.image_probe_every == 0)):
+            _probe_image(t, samples)
+    t.policy.eval()  # act without dropout (the loss switches modes for its own passes)
+    if losses:
+        state["loss"] = sum(losses) / len(losses)
+        if not math.isfinite(state["loss"]):
+            raise TrainingDiverged(f"training diverged: the loss became {state['loss']} at update "
+                                   f"{state['updates']}; the last good checkpoint in {t.checkpoint.path} was kept")
+    return len(losses)
+
+
+def _record_episodes(t: Training, batch, frames_before: int, learned: int, started: float) -> list[dict]:
+    """The batch's finished decision-map episodes into the tracker (the 50-streak criterion) and metrics.csv."""
+    state, tracker = t.state, t.tracker
+    rows = []
+    probe = state.get("image_effect") or {}
+    width = batch.shape[0] if batch.ndim > 1 else 1
+    for ep in finished_episodes(batch):
+        tracker.record(ep)
+        if tracker.solved and state["solved_at_frames"] is None:
+            state["solved_at_frames"] = frames_before + (ep.t + 1) * width
+            state["solved_at_updates"] = state["updates"] - learned
+        rows.append(dict(episode=tracker.episodes, frames=frames_before + (ep.t + 1) * width,
+                         updates=state["updates"], steps=ep.steps, reward=round(ep.reward, 6),
+                         success=int(ep.success), streak=tracker.streak, loss=state["loss"],
+                         q_mean=round(state["q_mean"], 6), epsilon=epsilon(t),
+                         image_zero=probe.get("zero_share"), image_dq=probe.get("dq_over_spread"),
+                         image_flip=probe.get("action_changed"), wall_time=round(time.perf_counter() - started, 3)))
+    t.run.append_metrics(rows)
+    return rows
+
+
+def _evaluate_and_summarize(t: Training) -> None:
+    """The last checkpoint, the summary (Table training_forest's columns, branch I's effect), the greedy
+    evaluation on an unseen forest; summary.json."""
     if not t.checkpoint.exists():
         _save(t)
     summary = summarize(t)
