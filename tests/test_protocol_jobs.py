@@ -183,5 +183,7 @@ def test_the_quick_preset_end_to_end_through_the_recipe(tmp_path):
     assert {"training_forest.md", "test_sizes.md", "test_weather.md", "summary.md", "weather_pairs.md",
             "weather_order.md"} <= tables
     assert len(list((root / "ddqn-0" / "weather_pairs").glob("*/mission.json"))) == 7  # F400 + six weathers
+    jobs = (root / "tables" / "jobs.csv").read_text().splitlines()
+    assert jobs[1] == "ddqn-0,done,2/2,7/7,–,"  # what the tables hold: nothing missing
     again = paper_tables(*args)
     assert "1 jobs, 1 done, 0 to run" in again.stdout

@@ -191,7 +191,8 @@ def summary_table(out: Path, training: dict, missions: dict) -> Path:
         for r in flown:
             per_seed[r.get("seed")].append(r["spl"])
         rows.append([METHOD_NAMES[m], seeds, len(tests), f"{ours:.1f} / {theirs}",
-                     "yes" if completes_all_weather(missions, m) else "no",
+                     "yes" if completes_all_weather(missions, m) else
+                     "no" if all(missions.get((m, t)) for t in WEATHER_TESTS) else "not all flown yet",
                      fmt([float(np.mean(v)) for v in per_seed.values()], 3) if flown else "–"])
     return _write(out, "summary", ["Approach", "seeds", "tests flown", "tests completed per seed (ours / paper, of 10)",
                                    "all weather tests completed", "SPL (mean of the tests flown)"], rows,
@@ -249,6 +250,26 @@ def weather_pair_tables(out: Path, pairs: dict) -> list[Path]:
     return written
 
 
+def jobs_table(out: Path, root: Path) -> Path | None:
+    """Which jobs of the root have finished, which are still running or failed (with the log to read), and so
+    which cells of the other tables are missing; from jobs/<job>/job.json and the job's files."""
+    from pipeline.evaluation.jobs import ProtocolJob, finished_pairs, job_status
+
+    rows = []
+    for spec in sorted(Path(root).glob("jobs/*/job.json")):
+        job = ProtocolJob.from_json(spec.read_text())
+        status = job_status(job)
+        flown = [t for i, t in enumerate(job.tests) if (job.test_dir(i) / "mission.json").is_file()]
+        missing = [t for t in job.tests if t not in flown]
+        rows.append([job.name, status["state"], f"{len(flown)}/{len(job.tests)}",
+                     f"{finished_pairs(job)}/{len(job.pair_dirs())}", ", ".join(missing) or "–",
+                     status.get("why", "") and f"{status['why']} (log: {status['log']})"])
+    if not rows:
+        return None
+    return _write(out, "jobs", ["job", "state", "tests flown", "weather pairs", "tests missing", "failure"], rows,
+                  "The protocol's jobs: what the tables hold and what they still miss (rerun the command to continue)")
+
+
 def build_tables(root: Path) -> list[Path]:
     """Write every table the finished runs under `root` allow; returns the Markdown files."""
     root = Path(root)
@@ -271,6 +292,9 @@ def build_tables(root: Path) -> list[Path]:
     if training:
         written.append(summary_table(out, training, missions))
     written += weather_pair_tables(out, collect_pairs(root))
+    status = jobs_table(out, root)
+    if status is not None:
+        written.append(status)
     figures = route_density_figures(missions, out)
     keep = {p.name for p in written} | {p.with_suffix(".csv").name for p in written} | {p.name for p in figures}
     for stale in [*out.glob("*.md"), *out.glob("*.csv"), *out.glob("routes_*.png")]:  # from an earlier build
