@@ -230,3 +230,19 @@ def test_fog_needs_a_matching_depth_buffer():
 def test_exported_from_envs():
     assert envs.WEATHER_NAMES == ("snow15", "snow30", "dust15", "dust30", "fog15", "fog30", "none")
     assert repr(envs.weather_from_name("dust15")) == "Weather(kind='dust', intensity=0.15)"
+
+
+def test_an_env_seed_reseeds_the_weather_particles_as_well():
+    # TorchRL's TransformedEnv.set_seed seeds only the base env; EnvFactory's env also restarts the weather's
+    # particle generator (envs/factory.py, WeatherSeededEnv), so collector workers seeded apart snow apart.
+    from envs import EnvConfig
+    from envs.factory import EnvFactory
+
+    factory = EnvFactory(env=EnvConfig(mission_distance=30.0, view_distance=10.0, max_steps=8), weather="snow30")
+    env = factory()
+    weather = next(t for t in env.transform if isinstance(t, Weather))
+    for seed in (5, 6):
+        env.set_seed(seed)
+        fresh = np.random.default_rng([seed, 0x3EA7])  # Weather.set_seed's generator
+        assert weather.seed == seed and weather._rng.random() == fresh.random()
+    env.close()

@@ -35,8 +35,10 @@ from pipeline.collection.collector_guard import (
 )
 from pipeline.collection.worker_env import one_line, read_report
 
-# TorchRL's distributed and Ray collectors stop when `frames < total_frames`, so -1 ("endless" elsewhere) yields
-# nothing; an unreachable count makes them endless too.
+# TorchRL 0.15's DistributedCollector iterates `while total_frames < self.total_frames` (collectors/distributed/
+# generic.py, `_iterator_dist`), so -1 ("endless" in its docstring) yields nothing; an unreachable count makes it
+# endless. RayCollector's iterators loop the same way, but RayBackend gathers from the actors itself and never
+# runs them: for Ray the count only has to be valid.
 ENDLESS = 2**62
 LAUNCHERS = ("mp", "submitit")
 BACKENDS = ("gloo", "mpi", "nccl", "ucc")
@@ -213,8 +215,11 @@ def _quietly(fn: Callable[[], Any]) -> None:
 class RayWorkerCollector(Collector):
     """TorchRL's `Collector`, as each Ray actor runs it, that is always truthy.
 
-    An endless collector's `__len__` is infinite (a float), so `bool()` of one raises; Ray tests the actor's truth
-    while it stores a failed task's exception, and that TypeError kills the actor and loses the cause.
+    RayCollector builds its remote collectors with `total_frames=-1`, and torchrl 0.15's `BaseCollector.__len__`
+    raises `RuntimeError("Non-terminating collectors do not have a length")` for one, so `bool()` of it raises
+    (Python falls back to `__len__`). Ray tests the actor's truth while it stores a failed task's exception, and
+    that error kills the actor and loses the cause (tests/test_collectors.py,
+    test_ray_worker_whose_env_raises_is_named_with_its_cause).
     """
 
     def __bool__(self) -> bool:
