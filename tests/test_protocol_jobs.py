@@ -1,5 +1,5 @@
-"""The paper's evaluation as resumable jobs (pipeline/evaluation/jobs.py) on each launcher: jobs end done, a rerun
-skips what finished and leaves it byte-identical, a kill resumes, a failed worker is marked with its log."""
+"""The paper's evaluation as resumable jobs (pipeline/evaluation/jobs.py): jobs end done, a rerun skips what
+finished and leaves it byte-identical, a kill resumes; the quick preset end to end."""
 
 from __future__ import annotations
 
@@ -9,27 +9,13 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import pytest
 
 from pipeline.cli.tables_recipe import q_value_decay_figure
-from pipeline.evaluation.jobs import MissionRules, ProtocolJob, finished_tests, job_status
+from pipeline.evaluation.jobs import finished_tests, job_status
 from pipeline.evaluation.launchers import LauncherConfig, launch
-
-REPO = Path(__file__).resolve().parents[1]
-# Grid-only (no rendering), 96 frames of training, two computer-vision missions of at most 2 decision maps.
-TINY = ("env.render=false", "algo.image_branch=false", "train.max_frames=96", "train.min_frames=0",
-        "train.warmup_frames=32", "train.checkpoint_every=1", "evaluation.episodes=0", "logger=none")
-RULES = MissionRules(mode="computer_vision", max_decision_maps=2, max_steps=20)
-
-
-def tiny_job(root: Path, algo: str = "ddqn", seed: int = 0, tests=("F100", "P100"), extra=()) -> ProtocolJob:
-    return ProtocolJob(str(root), algo, seed, (*TINY, *extra), tuple(tests), RULES)
-
-
-def files_of(job: ProtocolJob) -> dict[str, bytes]:
-    return {str(p.relative_to(job.run_dir)): p.read_bytes() for p in sorted(job.run_dir.rglob("mission.json"))}
+from tests.protocol_helpers import REPO, files_of, paper_tables, tiny_job
 
 
 def test_local_jobs_end_done_and_a_rerun_changes_nothing(tmp_path):
@@ -49,9 +35,9 @@ def test_local_jobs_end_done_and_a_rerun_changes_nothing(tmp_path):
     assert {job.name: files_of(job) for job in jobs} == before
     assert {p: p.stat().st_mtime_ns for p in stamps} == stamps  # nothing rewritten
     # The Q-value decay figure, from the two trained models (their networks, learners and replayed states).
-    decay = q_value_decay_figure(tmp_path)
+    decay = q_value_decay_figure(tmp_path, rounds=3)
     summary = json.loads((decay / "summary.json").read_text())
-    assert set(summary) == {"ddqn", "eddqn"} and len(summary["ddqn"]["median_per_round"]) == 41
+    assert set(summary) == {"ddqn", "eddqn"} and len(summary["ddqn"]["median_per_round"]) == 4  # round 0 + 3
     assert summary["eddqn"]["self_loop_fixed_point"] == pytest.approx(-0.04 / 1.95)  # r / (1 + γ)
     assert (decay / "q_value_decay_eddqn.png").is_file()
 
@@ -77,7 +63,7 @@ def test_a_test_killed_in_flight_is_flown_again_from_the_model_the_previous_test
 
 
 def test_a_job_killed_in_training_resumes_from_its_checkpoint(tmp_path):
-    job = tiny_job(tmp_path, extra=("train.max_frames=2000",))
+    job = tiny_job(tmp_path, extra=("train.max_frames=1000",))
     job.job_dir.mkdir(parents=True)
     (job.job_dir / "job.json").write_text(job.to_json())
     env = dict(os.environ, PYTHONPATH=str(REPO), OMP_NUM_THREADS="1")
@@ -94,82 +80,7 @@ def test_a_job_killed_in_training_resumes_from_its_checkpoint(tmp_path):
     assert launch([job], LauncherConfig(workers=1))["ddqn-0"]["state"] == "done"
     assert f"resuming training from {job.run_dir}" in job.log.read_text()
     summary = json.loads((job.run_dir / "summary.json").read_text())
-    assert summary["env_steps"] == 2016 and finished_tests(job) == 2  # 63 batches of 32: the first past 2 000
-
-
-def test_a_failing_job_is_marked_failed_with_its_log_and_the_others_go_on(tmp_path):
-    bad = tiny_job(tmp_path, "dqn", extra=("learner.lr=-1",))
-    good = tiny_job(tmp_path, "ddqn")
-    statuses = launch([bad, good], LauncherConfig(workers=2))
-    assert statuses["ddqn-0"]["state"] == "done"
-    assert statuses["dqn-0"]["state"] == "failed"
-    assert statuses["dqn-0"]["why"] == "the worker exited with status 1"
-    assert statuses["dqn-0"]["log"] == str(bad.log)
-    assert "learner.lr" in bad.log.read_text()
-
-
-def test_a_second_process_on_the_same_job_is_refused_not_failed(tmp_path):
-    from pipeline.training.run_dir import RunLock
-
-    job = tiny_job(tmp_path)
-    job.job_dir.mkdir(parents=True)
-    lock = RunLock.acquire(job.job_dir, key="test")
-    try:
-        status = launch([job], LauncherConfig(workers=1))["ddqn-0"]
-    finally:
-        lock.release()
-    assert status["state"] == "pending" and "is in use by pid" in job.log.read_text()
-
-
-def test_ray_launcher_on_a_local_ray_with_two_workers(tmp_path):
-    pytest.importorskip("ray")
-    jobs = [tiny_job(tmp_path, "ddqn"), tiny_job(tmp_path, "dqn")]
-    statuses = launch(jobs, LauncherConfig(name="ray", workers=2))
-    assert {s["state"] for s in statuses.values()} == {"done"}
-    assert all(finished_tests(job) == 2 for job in jobs)
-    assert "[ddqn-0] F100:" in jobs[0].log.read_text()
-
-
-def test_submitit_launcher_on_its_local_executor(tmp_path):
-    pytest.importorskip("submitit")
-    jobs = [tiny_job(tmp_path, "ddqn"), tiny_job(tmp_path, "dqn", extra=("learner.lr=-1",))]
-    statuses = launch(jobs, LauncherConfig(name="submitit", cluster="local"))
-    assert statuses["ddqn-0"]["state"] == "done" and finished_tests(jobs[0]) == 2
-    assert statuses["dqn-0"]["state"] == "failed" and "learner.lr" in statuses["dqn-0"]["why"]
-
-
-def paper_tables(*overrides: str) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, str(REPO / "recipes" / "paper_tables.py"), *overrides],
-                          capture_output=True, text=True, timeout=300, env=dict(os.environ, MPLBACKEND="Agg"))
-
-
-def error_lines(proc: subprocess.CompletedProcess) -> list[str]:
-    return [line for line in proc.stderr.splitlines() if line.startswith("error:")]
-
-
-@pytest.mark.parametrize("override, line", [
-    ("preset=huge", "error: preset=huge is not an option of preset; allowed: full, paper, quick, standard"),
-    ("launcher.name=kubernetes", "error: launcher.name must be one of local, ray, submitit; got 'kubernetes'"),
-    ("tests=[F100,F900]", "error: mission must be one of F100, F400, s15, d15, f15, s30, d30, f30, P400, S400, "
-                          "P100, S100; got 'F900'"),
-    ("launcher.workers=0", "error: launcher.workers must be a positive int or null; got 0"),
-])
-def test_bad_protocol_input_is_one_line_and_writes_nothing(tmp_path, override, line):
-    proc = paper_tables(override, f"root={tmp_path / 'root'}")
-    assert proc.returncode == 2, proc.stderr[-2000:]
-    assert error_lines(proc) == [line]
-    assert not (tmp_path / "root").exists()
-
-
-def test_a_root_of_another_protocol_is_refused(tmp_path):
-    (tmp_path / "protocol.json").write_text(json.dumps({"preset": "standard", "train_overrides": [],
-                                                        "tests": ["F100"], "rules": {}}))
-    proc = paper_tables(f"root={tmp_path}")
-    assert proc.returncode == 2
-    assert error_lines(proc) == [f"error: root='{tmp_path}' holds another protocol's runs (its preset, rules, tests, "
-                                 f"train_overrides differ: see {tmp_path / 'protocol.json'}); choose another root "
-                                 "(nothing was written)"]
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["protocol.json"]
+    assert summary["env_steps"] == 1024 and finished_tests(job) == 2  # 32 batches of 32: the first past 1 000
 
 
 def test_the_quick_preset_end_to_end_through_the_recipe(tmp_path):

@@ -109,7 +109,7 @@ def print_status(statuses: dict[str, dict]) -> None:
         print(f"  {name}: {status['state']}, {status.get('tests', 0)} tests flown{extra}", flush=True)
 
 
-def q_value_decay_figure(root: Path, seed: int = 0) -> Path | None:
+def q_value_decay_figure(root: Path, seed: int = 0, rounds: int = 40) -> Path | None:
     """recipes/q_value_decay.py from the trained DDQN* and EDDQN of `seed`, once both have trained, into
     <root>/tables/q_value_decay/ (the paper's box plots, from trained models); None while one is missing."""
     out = root / "tables" / f"q_value_decay-{seed}"
@@ -120,7 +120,7 @@ def q_value_decay_figure(root: Path, seed: int = 0) -> Path | None:
     shutil.rmtree(out, ignore_errors=True)  # an earlier attempt that did not finish
     recipe = Path(__file__).resolve().parents[2] / "recipes" / "q_value_decay.py"
     proc = subprocess.run([sys.executable, str(recipe), f"runs={root}", f"seed={seed}", f"run.dir={out}",
-                           "logger=none"], capture_output=True, text=True)
+                           f"rounds={rounds}", "logger=none"], capture_output=True, text=True)
     if proc.returncode != 0:
         print(f"q-value decay from the trained models failed: {proc.stderr.strip().splitlines()[-1:]}", flush=True)
         return None
