@@ -127,3 +127,17 @@ def test_a_run_directory_has_one_writer(tmp_path):
         RunDirectory.create("unused", "ddqn", 0, str(tmp_path / "run"))
     again = RunDirectory.existing(tmp_path / "run", lock=True)  # released: a resume may take it
     again.release()
+
+
+def test_a_short_payload_of_an_earlier_canopy_is_refused_without_growing_the_file(tmp_path):
+    old = components(0)
+    path = tmp_path / "checkpoint"
+    Checkpoint(format="directory", **old).save(path, metadata={"format": "canopy-train-1", "algo": "ddqn"})
+    payload = max((p for p in path.rglob("*") if p.is_file() and p.suffix != ".json"), key=lambda p: p.stat().st_size)
+    payload.write_bytes(payload.read_bytes()[: payload.stat().st_size // 2])  # a copy cut short
+    before = files(path)
+    try:
+        TrainCheckpoint(path, "ddqn", **components(1)).load(["loss", "optimizer"], allow_legacy=True)
+    except CheckpointError:
+        pass  # refused is right; what matters is the file on disk
+    assert files(path) == before  # read from a copy: TensorDict's memory-mapped loader grows a short file
