@@ -79,6 +79,28 @@ def worker_slices(batch) -> list:
     return list(batch.unbind(0)) if batch.ndim == 2 else [batch]
 
 
+def test_multi_process_workers_see_new_weights_only_when_they_are_sent():
+    # torchrl 0.15's SharedMemWeightSyncScheme() (atomic unset) binds the sender's own tensors, so workers would act
+    # with weights changed in place before any send; the guard asks for atomic=True (collector_guard.py), so that
+    # a worker's weights change only at `update_policy_weights_`, every `collector.sync_every` batches.
+    net, policy = q_policy(seed=0)
+    collector = make_collector("multi_sync", small_factory(), policy, frames_per_batch=FRAMES, workers=WORKERS, seed=0,
+                               options=dict(timeout_s=240))
+    try:
+        batches = iter(collector)
+        next(batches)
+        marked = mark_weights(net)  # changed in place, not sent
+        unsent = [next(batches) for _ in range(2)]
+        assert collector.update_policy_weights_(TensorDict.from_module(net))
+        sent = [next(batches) for _ in range(2)]
+    finally:
+        collector.shutdown()
+    for batch in unsent:
+        values = batch["action_value"]
+        assert not torch.isclose(values, marked.expand_as(values)).all(-1).any(), "a worker saw unsent weights"
+    assert torch.allclose(sent[-1]["action_value"], marked.expand_as(sent[-1]["action_value"]))
+
+
 REFERENCE: dict[str, list] = {}  # per-worker first slices of the first sync run, shared by the kinds that follow
 
 
