@@ -411,3 +411,26 @@ def test_sync_batches_need_frames_divisible_by_workers():
     with pytest.raises(ValueError, match=r"collector.frames_per_batch \(33\) must be a multiple of collector.workers"):
         make_collector("distributed", small_factory(), policy, frames_per_batch=33, workers=2,
                        options={"sync": True})
+
+
+def test_the_async_distributed_loop_waits_politely_on_a_rank_that_is_not_done(monkeypatch):
+    # torchrl 0.15's DistributedCollector._next_async asks each rank's "_status" back to back until one is done;
+    # PoliteStore sleeps half a millisecond after each "not yet", so the learner keeps its core.
+    from pipeline.collection import distributed
+
+    class Store:
+        values = {"NODE_1_status": b"busy", "NODE_2_status": b"done", "weights": b"w"}
+
+        def get(self, key):
+            return self.values[key]
+
+        def set(self, key, value):
+            self.values[key] = value
+
+    pauses = []
+    monkeypatch.setattr(distributed.time, "sleep", pauses.append)
+    store = distributed.PoliteStore(Store())
+    assert store.get("NODE_1_status") == b"busy" and pauses == [0.0005]  # "not yet": a pause
+    assert store.get("NODE_2_status") == b"done" and store.get("weights") == b"w" and pauses == [0.0005]
+    store.set("NODE_1_status", b"done")  # everything else reaches the store itself
+    assert store.get("NODE_1_status") == b"done" and pauses == [0.0005]
