@@ -19,7 +19,7 @@ from envs import ForestEnv
 # Longest first (learning ~360 s on one worker of `-n 2` on 2 cores; collectors, faults, pipeline 150-280 s each
 # in a serial run); the rest follow in their own order.
 LONGEST_MODULES = ("test_learning.py", "test_collectors.py", "test_faults.py", "test_pipeline.py",
-                   "test_policy_trace.py", "test_mission.py")
+                   "test_protocol_jobs.py", "test_protocol_launchers.py", "test_policy_trace.py", "test_mission.py")
 
 
 def pytest_configure(config):
