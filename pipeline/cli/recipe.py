@@ -60,7 +60,7 @@ def report_training(t: Training) -> None:
         update.acting_net = t.acting_net  # the policy acts with a CPU copy of a learner that lives elsewhere
     report = run_mission(t.env_factory, policy, distance=float(ev.mission_distance),
                          max_decision_maps=int(ev.max_decision_maps), seed=int(t.cfg.seed), update=update,
-                         frames_before=int(t.state["frames"]), frames=frames, progress=bool(t.cfg.run.progress),
+                         frames_before=int(t.state.frames), frames=frames, progress=bool(t.cfg.run.progress),
                          label=f"evaluation mission F{float(ev.mission_distance):.0f}",
                          loop_limit=ev.get("loop_limit", LOOP_LIMIT),  # a run from before these keys
                          retarget_failed=bool(ev.get("retarget_failed", RETARGET_FAILED)))
@@ -68,8 +68,8 @@ def report_training(t: Training) -> None:
     write_mission_json(run.path / "mission.json", report, f"F{report.distance:.0f}", t.algo)
     if frames:
         gif = write_gif(frames[:600], run.path / "mission.gif")
-        t.logger.log_video_file("mission/video", gif, t.state["frames"])
-    t.logger.log_scalars({f"mission/{k}": float(v) for k, v in report.row().items()}, t.state["frames"])
+        t.logger.log_video_file("mission/video", gif, t.state.frames)
+    t.logger.log_scalars({f"mission/{k}": float(v) for k, v in report.row().items()}, t.state.frames)
     t.logger.finish()
 
     print(f"run directory: {run.path}")

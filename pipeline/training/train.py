@@ -47,6 +47,7 @@ from pipeline.training.config_check import check_value, unknown_keys
 from pipeline.training.env_replay import CollectorState
 from pipeline.training.episodes import EpisodeTracker, finished_episodes
 from pipeline.training.loggers import RunLogger, check_logger
+from pipeline.training.loop_state import LoopState
 from pipeline.training.replay import as_sequences
 from pipeline.training.run_dir import RunDirectory
 from pipeline.training.update_step import UpdateStep
@@ -148,7 +149,7 @@ class Training:
     replay: object
     logger: RunLogger
     checkpoint: TrainCheckpoint
-    state: dict
+    state: LoopState  # the loop's counters (pipeline/training/loop_state.py)
     tracker: EpisodeTracker
     device: torch.device
     sequence_length: int | None
@@ -259,12 +260,9 @@ def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings:
     collector = make_collector(str(col.kind), env_factory, policy, frames_per_batch=int(col.frames_per_batch),
                                workers=workers, seed=int(cfg.seed), options=_node(cfg, "collector"))
     tracker = EpisodeTracker(settings.success_streak)
-    state = {"frames": 0, "updates": 0, "batches": 0, "wall_time": 0.0, "collect_time": 0.0, "learn_time": 0.0,
-             "solved_at_frames": None, "solved_at_updates": None, "target_counter": 0, "loss": None,
-             "q_mean": None, "image_effect": None, "tracker": tracker.state_dict(),
-             "logger_run_id": uuid.uuid4().hex[:16]}
+    state = LoopState(tracker=tracker.state_dict(), logger_run_id=uuid.uuid4().hex[:16])
     single = str(col.kind) == "single"
-    extra = dict(trainer_state=state, rng=GlobalRNGState())
+    extra = dict(trainer_state=state.to_dict(), rng=GlobalRNGState())  # the checkpoint's JSON carrier
     average = make_weight_average(q_net, learner_cfg)
     if average is not None:
         extra["weight_average"] = average
@@ -278,18 +276,19 @@ def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings:
         except BaseException:
             collector.shutdown()
             raise
-        tracker.load_state_dict(state["tracker"])
-        learner.target_updater.counter = int(state["target_counter"])
+        state = LoopState.from_dict(extra["trainer_state"])
+        tracker.load_state_dict(state.tracker)
+        learner.target_updater.counter = int(state.target_counter)
         if not single:
-            explorer(policy).step(int(state["frames"]) // max(workers, 1))  # ε where the killed run left it
-        if state["batches"] > 0:
+            explorer(policy).step(int(state.frames) // max(workers, 1))  # ε where the killed run left it
+        if state.batches > 0:
             policy.eval()  # as the loop leaves it after every batch
         run.truncate_metrics(tracker.episodes)
     logger_cfg = _node(cfg, "logger")
     logger = RunLogger(logger_cfg.get("backend", "none"), run.path, exp_name=run.path.name,
                        config=OmegaConf.to_container(cfg, resolve=True), project=logger_cfg.get("project", "canopy"),
-                       mode=logger_cfg.get("mode", "offline"), run_id=state.setdefault("logger_run_id", None),
-                       resume_step=int(state["frames"]) if resume else None)
+                       mode=logger_cfg.get("mode", "offline"), run_id=state.logger_run_id,
+                       resume_step=int(state.frames) if resume else None)
     training = Training(cfg, run, algo, settings, learner_cfg, env_factory, q_net, acting_net, action_spec, policy,
                         learner, collector, replay, logger, checkpoint, state, tracker, device, sequence_length,
                         not_replayed(q_net), weight_average=average)
@@ -319,8 +318,11 @@ def _sync_weights(t: Training) -> None:
 
 
 def _save(t: Training) -> None:
-    t.state["tracker"] = t.tracker.state_dict()
-    t.state["target_counter"] = int(t.learner.target_updater.counter)
+    t.state.tracker = t.tracker.state_dict()
+    t.state.target_counter = int(t.learner.target_updater.counter)
+    carrier = t.checkpoint.components["trainer_state"]  # the dict the checkpoint writes as JSON
+    carrier.clear()
+    carrier.update(t.state.to_dict())
     t.checkpoint.save()
 
 
@@ -346,9 +348,9 @@ def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
 def _finished(t: Training) -> bool:
     """The paper's criterion (once `train.min_frames` have been collected), or a cap."""
     s, state, tracker = t.settings, t.state, t.tracker
-    return ((tracker.solved and state["frames"] >= s.min_frames) or tracker.episodes >= s.max_episodes
-            or (s.max_frames is not None and state["frames"] >= s.max_frames)
-            or (s.max_minutes is not None and state["wall_time"] >= 60 * s.max_minutes))
+    return ((tracker.solved and state.frames >= s.min_frames) or tracker.episodes >= s.max_episodes
+            or (s.max_frames is not None and state.frames >= s.max_frames)
+            or (s.max_minutes is not None and state.wall_time >= 60 * s.max_minutes))
 
 
 def _loop(t: Training) -> None:
@@ -359,40 +361,40 @@ def _loop(t: Training) -> None:
               f"(learner.precision={t.learner_cfg.precision}); network {network_config(t.cfg)}", flush=True)
     progress = tqdm(total=s.max_episodes, initial=t.tracker.episodes, desc=f"train {t.algo}", unit="ep",
                     disable=not t.cfg.run.progress, dynamic_ncols=True)
-    started = time.perf_counter() - state["wall_time"]
+    started = time.perf_counter() - state.wall_time
     update = update_step(t)
     tick = time.perf_counter()
     iterator = iter(t.collector) if not _finished(t) else iter(())  # a resume of a finished run collects nothing
     for batch in iterator:
-        state["collect_time"] += time.perf_counter() - tick
-        frames_before = state["frames"]
-        state["frames"] += batch.numel()
-        state["batches"] += 1
+        state.collect_time += time.perf_counter() - tick
+        frames_before = state.frames
+        state.frames += batch.numel()
+        state.batches += 1
         t.replay.extend(batch.exclude(*t.not_replayed).reshape(-1))
 
         tick = time.perf_counter()
         learned = _learn(t, update)
-        state["learn_time"] += time.perf_counter() - tick
-        state["q_mean"] = float(batch["chosen_action_value"].float().mean())
+        state.learn_time += time.perf_counter() - tick
+        state.q_mean = float(batch["chosen_action_value"].float().mean())
 
         rows = _record_episodes(t, batch, frames_before, learned, started)
         progress.update(len(rows))
         progress.set_postfix(streak=t.tracker.streak, eps=f"{epsilon(t):.2f}",
-                             loss=f"{state['loss']:.4f}" if state["loss"] is not None else "-")
+                             loss=f"{state.loss:.4f}" if state.loss is not None else "-")
         _log_batch(t, batch, rows)
-        state["wall_time"] = time.perf_counter() - started
+        state.wall_time = time.perf_counter() - started
 
         finished = _finished(t)
         if finished and t.weight_average is not None and finish_with_average(t.weight_average, t.q_net, t.learner):
             _sync_weights(t)  # the evaluation acts with the average too
-        if finished or state["batches"] % s.checkpoint_every == 0:
+        if finished or state.batches % s.checkpoint_every == 0:
             _save(t)
         if finished:
             break
         tick = time.perf_counter()
     progress.close()
     t.collector.shutdown()
-    state["wall_time"] = time.perf_counter() - started
+    state.wall_time = time.perf_counter() - started
 
 
 def _learn(t: Training, update: UpdateStep) -> int:
@@ -401,18 +403,18 @@ def _learn(t: Training, update: UpdateStep) -> int:
     s, state = t.settings, t.state
     losses = []
     if update.ready(s.warmup_frames):
-        losses, samples = update(state["frames"], s.updates_per_batch)
-        state["updates"] += len(losses)
+        losses, samples = update(state.frames, s.updates_per_batch)
+        state.updates += len(losses)
         _sync_weights(t)
         if (s.image_probe_every and "image" not in t.not_replayed
-                and (state["image_effect"] is None or state["batches"] % s.image_probe_every == 0)):
+                and (state.image_effect is None or state.batches % s.image_probe_every == 0)):
             _probe_image(t, samples)
     t.policy.eval()  # act without dropout (the loss switches modes for its own passes)
     if losses:
-        state["loss"] = sum(losses) / len(losses)
-        if not math.isfinite(state["loss"]):
-            raise TrainingDiverged(f"training diverged: the loss became {state['loss']} at update "
-                                   f"{state['updates']}; the last good checkpoint in {t.checkpoint.path} was kept")
+        state.loss = sum(losses) / len(losses)
+        if not math.isfinite(state.loss):
+            raise TrainingDiverged(f"training diverged: the loss became {state.loss} at update "
+                                   f"{state.updates}; the last good checkpoint in {t.checkpoint.path} was kept")
     return len(losses)
 
 
@@ -420,17 +422,17 @@ def _record_episodes(t: Training, batch, frames_before: int, learned: int, start
     """The batch's finished decision-map episodes into the tracker (the 50-streak criterion) and metrics.csv."""
     state, tracker = t.state, t.tracker
     rows = []
-    probe = state.get("image_effect") or {}
+    probe = state.image_effect or {}
     width = batch.shape[0] if batch.ndim > 1 else 1
     for ep in finished_episodes(batch):
         tracker.record(ep)
-        if tracker.solved and state["solved_at_frames"] is None:
-            state["solved_at_frames"] = frames_before + (ep.t + 1) * width
-            state["solved_at_updates"] = state["updates"] - learned
+        if tracker.solved and state.solved_at_frames is None:
+            state.solved_at_frames = frames_before + (ep.t + 1) * width
+            state.solved_at_updates = state.updates - learned
         rows.append(dict(episode=tracker.episodes, frames=frames_before + (ep.t + 1) * width,
-                         updates=state["updates"], steps=ep.steps, reward=round(ep.reward, 6),
-                         success=int(ep.success), streak=tracker.streak, loss=state["loss"],
-                         q_mean=round(state["q_mean"], 6), epsilon=epsilon(t),
+                         updates=state.updates, steps=ep.steps, reward=round(ep.reward, 6),
+                         success=int(ep.success), streak=tracker.streak, loss=state.loss,
+                         q_mean=round(state.q_mean, 6), epsilon=epsilon(t),
                          image_zero=probe.get("zero_share"), image_dq=probe.get("dq_over_spread"),
                          image_flip=probe.get("action_changed"), wall_time=round(time.perf_counter() - started, 3)))
     t.run.append_metrics(rows)
@@ -458,7 +460,7 @@ def _evaluate_and_summarize(t: Training) -> None:
 def _probe_image(t: Training, samples: list) -> None:
     """Branch I's zeros and effect on the decision over this batch's replayed states (no draw of its own, so the
     run's numbers stay those of a run without the probe): metrics.csv's image_* columns and the logger."""
-    t.state["image_effect"] = image_effect(t.q_net, torch.cat(samples)).to_dict()
+    t.state.image_effect = image_effect(t.q_net, torch.cat(samples)).to_dict()
 
 
 FINAL_PROBE_STATES = 1024
@@ -477,12 +479,12 @@ def final_image_effect(t: Training) -> dict | None:
 
 
 def _log_batch(t: Training, batch, rows: list[dict]) -> None:
-    step = t.state["frames"]
-    scalars = {"train/loss": t.state["loss"], "train/q_mean": t.state["q_mean"],
+    step = t.state.frames
+    scalars = {"train/loss": t.state.loss, "train/q_mean": t.state.q_mean,
                "train/epsilon": epsilon(t), "train/streak": t.tracker.streak,
-               "train/episodes": t.tracker.episodes, "train/updates": t.state["updates"],
+               "train/episodes": t.tracker.episodes, "train/updates": t.state.updates,
                "train/lr": t.learner_cfg.lr_at(step)}
-    probe = t.state.get("image_effect")
+    probe = t.state.image_effect
     if probe:
         scalars.update({"train/image_zero_share": probe["zero_share"], "train/image_dead_units": probe["dead_units"],
                         "train/image_dq_over_spread": probe["dq_over_spread"],
@@ -492,7 +494,7 @@ def _log_batch(t: Training, batch, rows: list[dict]) -> None:
                         "train/episode_steps": sum(r["steps"] for r in rows) / len(rows),
                         "train/success_rate": sum(r["success"] for r in rows) / len(rows)})
     t.logger.log_scalars(scalars, step)
-    if (t.state["batches"] - 1) % t.settings.log_images_every == 0:  # the first batch, then every N
+    if (t.state.batches - 1) % t.settings.log_images_every == 0:  # the first batch, then every N
         last = batch.reshape(-1)[-1]
         t.logger.log_image("train/decision_map", last["decision_map"].repeat_interleave(8, 0)
                            .repeat_interleave(8, 1).numpy(), step)
@@ -514,16 +516,16 @@ def summarize(t: Training) -> dict:
         "steps_avg": sum(steps) / len(steps) if steps else None,
         "completed": sum(int(r["success"]) for r in rows),
         "reward_avg": sum(rewards) / len(rewards) if rewards else None,
-        "time_s": round(state["wall_time"], 3),
-        "env_steps": state["frames"],
-        "updates": state["updates"],
-        "reached_criterion": state["solved_at_frames"] is not None,  # at any point (train.min_frames goes on)
+        "time_s": round(state.wall_time, 3),
+        "env_steps": state.frames,
+        "updates": state.updates,
+        "reached_criterion": state.solved_at_frames is not None,  # at any point (train.min_frames goes on)
         "success_streak_target": t.settings.success_streak,
         "best_streak": t.tracker.best_streak,
-        "env_steps_to_criterion": state["solved_at_frames"],
-        "updates_to_criterion": state["solved_at_updates"],
-        "collect_time_s": round(state["collect_time"], 3),
-        "learn_time_s": round(state["learn_time"], 3),
+        "env_steps_to_criterion": state.solved_at_frames,
+        "updates_to_criterion": state.solved_at_updates,
+        "collect_time_s": round(state.collect_time, 3),
+        "learn_time_s": round(state.learn_time, 3),
         "env_config": asdict(t.env_factory.env),
     }
 
