@@ -10,13 +10,14 @@ import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from modules import check_algo
 from pipeline.evaluation.jobs import MissionRules, ProtocolJob, job_status
 from pipeline.evaluation.launchers import LauncherConfig, launch
 from pipeline.evaluation.mission import mission_spec
 from pipeline.evaluation.reports import build_tables
+from pipeline.training.config_check import node_values
 
 PRESETS = ("quick", "standard", "paper", "full")
 PROTOCOL_FILE = "protocol.json"
@@ -50,9 +51,6 @@ class Protocol:
                 "rules": asdict(self.rules)}
 
 
-def _node(cfg: DictConfig, key: str) -> dict:
-    return OmegaConf.to_container(cfg[key], resolve=True) if key in cfg and cfg[key] is not None else {}
-
 
 def plan_protocol(cfg: DictConfig) -> Protocol:
     """`cfg` checked (each bad value a ValueError of one line, before anything is written)."""
@@ -65,8 +63,8 @@ def plan_protocol(cfg: DictConfig) -> Protocol:
     if not algos or not seeds or not tests:
         raise ValueError("algos, seeds and tests must each name at least one")
     try:
-        rules = MissionRules(**_node(preset, "mission"))
-        launcher = LauncherConfig(**_node(cfg, "launcher"))
+        rules = MissionRules(**node_values(preset, "mission"))
+        launcher = LauncherConfig(**node_values(cfg, "launcher"))
     except TypeError as err:  # an unknown key
         raise ValueError(str(err).replace("__init__()", "preset.mission / launcher")) from None
     if rules.mode not in ("multirotor", "computer_vision"):

@@ -37,7 +37,7 @@ from pathlib import Path
 
 from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED, TEST_SEQUENCE, mission_spec
 from pipeline.evaluation.protocol import fly, write_report
-from pipeline.training.run_dir import RunDirectoryBusy, RunLock
+from pipeline.training.run_dir import RunDirectoryBusy, RunLock, atomic_write
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "recipes" / "config"
 WEATHER_PAIR_TESTS = ("F400", "s15", "d15", "f15", "s30", "d30", "f30")
@@ -109,9 +109,7 @@ class ProtocolJob:
 # --- state on disk -------------------------------------------------------------------------------------------
 def _write_json(path: Path, value: dict) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(json.dumps(value, indent=2) + "\n")
-    os.replace(tmp, path)
+    atomic_write(path, json.dumps(value, indent=2) + "\n")
 
 
 def training_done(job: ProtocolJob) -> bool:
@@ -184,6 +182,13 @@ def _train(job: ProtocolJob) -> None:
         t.close()
 
 
+def _flight(agent, spec, rules: MissionRules, *, mode: str, seed: int, learn: bool):
+    """One mission of `spec` under the protocol's caps and failed-map rule (evaluation/protocol.py's `fly`)."""
+    return fly(agent, spec, mode=mode, seed=seed, learn=learn, max_decision_maps=rules.max_decision_maps,
+               max_steps=rules.max_steps, loop_limit=rules.loop_limit, retarget_failed=rules.retarget_failed,
+               epsilon=rules.epsilon)
+
+
 def _fly(job: ProtocolJob) -> None:
     """Fly the tests not yet flown, from the model the last finished test left (or training's)."""
     from pipeline.training.agent import load_agent
@@ -200,9 +205,7 @@ def _fly(job: ProtocolJob) -> None:
         out = job.test_dir(index)
         if out.exists():  # a test killed in flight: fly it again from the same model
             shutil.rmtree(out)
-        report = fly(agent, spec, mode=rules.mode, seed=job.seed + index, learn=rules.learn,
-                     max_decision_maps=rules.max_decision_maps, max_steps=rules.max_steps,
-                     loop_limit=rules.loop_limit, retarget_failed=rules.retarget_failed, epsilon=rules.epsilon)
+        report = _flight(agent, spec, rules, mode=rules.mode, seed=job.seed + index, learn=rules.learn)
         write_report(report, spec, agent, out, frames=None, save_checkpoint=True, model=True)
         if index:  # the previous test's replay is no longer needed: its weights stay in model/
             shutil.rmtree(job.test_dir(index - 1) / "checkpoint", ignore_errors=True)
@@ -225,9 +228,7 @@ def _fly_weather_pairs(job: ProtocolJob) -> None:
         draw, test = out.name.split("-", 1)
         spec = mission_spec(test)
         shutil.rmtree(out, ignore_errors=True)
-        report = fly(agent, spec, mode=job.weather_mode, seed=WEATHER_PAIR_SEED + int(draw), learn=False,
-                     max_decision_maps=rules.max_decision_maps, max_steps=rules.max_steps,
-                     loop_limit=rules.loop_limit, retarget_failed=rules.retarget_failed, epsilon=rules.epsilon)
+        report = _flight(agent, spec, rules, mode=job.weather_mode, seed=WEATHER_PAIR_SEED + int(draw), learn=False)
         write_report(report, spec, agent, out, frames=None, save_checkpoint=False)
         print(f"[{job.name}] pair {draw} {test}: {'success' if report.success else 'failed'}, {report.steps} steps, "
               f"SPL {report.spl:.3f}", flush=True)

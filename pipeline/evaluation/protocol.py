@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import csv
 import json
-import os
 from pathlib import Path
 
 import torch
@@ -28,6 +27,7 @@ from pipeline.evaluation.mission import (
 from pipeline.evaluation.plots import route_map, write_gif
 from pipeline.training.agent import Agent
 from pipeline.training.checkpoint import TrainCheckpoint
+from pipeline.training.run_dir import atomic_write
 from pipeline.training.update_step import UpdateStep, learner_device
 
 
@@ -66,11 +66,8 @@ def write_mission_json(path: Path, report: MissionReport, mission: str, algo: st
     training recipe's evaluation mission): the mission's name, the algorithm, the env steps the agent has learned
     from by the mission's end (`agent_frames`: the schedules' clock, read back by `load_agent`), then
     `MissionReport.to_dict()`. Written atomically: a mission directory with mission.json holds a finished mission."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp")
     head = {"mission": mission, "algo": algo, **({} if agent_frames is None else {"agent_frames": agent_frames})}
-    tmp.write_text(json.dumps({**head, **report.to_dict()}, indent=2) + "\n")
-    os.replace(tmp, path)
+    atomic_write(Path(path), json.dumps({**head, **report.to_dict()}, indent=2) + "\n")
 
 
 def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Path, frames: list | None,

@@ -202,11 +202,12 @@ def summary_table(out: Path, training: dict, missions: dict) -> Path:
 def collect_pairs(root: Path) -> dict:
     """pairs[algo][(seed, draw)][test] = report, from `<root>/<algo>-<seed>/weather_pairs/<draw>-<test>/`."""
     pairs: dict = defaultdict(lambda: defaultdict(dict))
-    for path in sorted(Path(root).glob("*/weather_pairs/*/mission.json")):
-        report = json.loads(path.read_text())
-        summary = json.loads((path.parents[2] / "summary.json").read_text())
-        draw = int(path.parent.name.split("-", 1)[0])
-        pairs[report["algo"]][(summary.get("seed"), draw)][report["mission"]] = report
+    for summary_path in sorted(Path(root).glob("*/summary.json")):
+        seed = json.loads(summary_path.read_text()).get("seed")
+        for path in sorted((summary_path.parent / "weather_pairs").glob("*/mission.json")):
+            report = json.loads(path.read_text())
+            draw = int(path.parent.name.split("-", 1)[0])
+            pairs[report["algo"]][(seed, draw)][report["mission"]] = report
     return pairs
 
 

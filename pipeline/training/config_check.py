@@ -21,6 +21,13 @@ from envs.checks import is_int, is_number
 T = TypeVar("T")
 
 
+def node_values(cfg: Any, key: str) -> dict:
+    """The config node `key` of `cfg` as a plain dict, resolved ({} when it is absent or null)."""
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(cfg[key], resolve=True) if key in cfg and cfg[key] is not None else {}
+
+
 def unknown_keys(node: str, given: Mapping, allowed: Sequence[str]) -> None:
     """`node`'s keys outside `allowed` fail with the allowed ones named."""
     unknown = sorted(set(given) - set(allowed))

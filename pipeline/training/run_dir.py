@@ -165,7 +165,7 @@ class RunDirectory:
         return self.path / "checkpoint"
 
     def write_config(self, text: str) -> None:
-        _atomic_write(self.path / "config.yaml", text)
+        atomic_write(self.path / "config.yaml", text)
 
     def append_metrics(self, rows: Iterable[Mapping]) -> None:
         rows = list(rows)
@@ -195,13 +195,15 @@ class RunDirectory:
         os.replace(tmp, self.metrics_csv)
 
     def write_summary(self, summary: Mapping) -> None:
-        _atomic_write(self.summary_json, json.dumps(summary, indent=2, sort_keys=True) + "\n")
+        atomic_write(self.summary_json, json.dumps(summary, indent=2, sort_keys=True) + "\n")
 
     def read_summary(self) -> dict:
         return json.loads(self.summary_json.read_text())
 
 
-def _atomic_write(path: Path, text: str) -> None:
+def atomic_write(path: Path, text: str) -> None:
+    """Write `text` to `path` through a sibling temporary file and a rename: a reader sees the old file or the
+    new one, never half of it."""
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.write_text(text)
     os.replace(tmp, path)

@@ -43,7 +43,7 @@ from pipeline.training.agent import (
 )
 from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
 from pipeline.training.config_check import build as build_settings
-from pipeline.training.config_check import check_value, unknown_keys
+from pipeline.training.config_check import check_value, node_values, unknown_keys
 from pipeline.training.env_replay import CollectorState
 from pipeline.training.episodes import EpisodeTracker, finished_episodes
 from pipeline.training.loggers import RunLogger, check_logger
@@ -126,9 +126,6 @@ def resolve_device(name: str) -> torch.device:
     return device
 
 
-def _node(cfg: DictConfig, key: str) -> dict:
-    return OmegaConf.to_container(cfg[key], resolve=True) if key in cfg else {}
-
 
 @dataclass
 class Training:
@@ -173,15 +170,15 @@ def validate(cfg: DictConfig) -> tuple[AgentConfig, TrainSettings]:
         if key in cfg:
             check_value(key, cfg[key], hint)
     resolve_device(str(cfg.device))
-    unknown_keys("algo", _node(cfg, "algo"), ALGO_KEYS)
+    unknown_keys("algo", node_values(cfg, "algo"), ALGO_KEYS)
     agent = agent_config(cfg)  # algo, learner and env nodes, parsed once
-    settings = build_settings(TrainSettings, _node(cfg, "train"), "train")
-    build_settings(EvaluationSettings, _node(cfg, "evaluation"), "evaluation")
-    build_settings(RunSettings, _node(cfg, "run"), "run")
-    col = _node(cfg, "collector")
+    settings = build_settings(TrainSettings, node_values(cfg, "train"), "train")
+    build_settings(EvaluationSettings, node_values(cfg, "evaluation"), "evaluation")
+    build_settings(RunSettings, node_values(cfg, "run"), "run")
+    col = node_values(cfg, "collector")
     check_collector(col.get("kind", "single"), col.get("workers", 1), col.get("frames_per_batch", 32), col)
     _check_n_steps(agent, col)
-    check_logger(_node(cfg, "logger"))
+    check_logger(node_values(cfg, "logger"))
     return agent, settings
 
 
@@ -258,7 +255,7 @@ def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings:
                          epsilon_revisit=learner_cfg.epsilon_revisit, revisit_code=int(Outcome.REVISIT))
     col = cfg.collector
     collector = make_collector(str(col.kind), env_factory, policy, frames_per_batch=int(col.frames_per_batch),
-                               workers=workers, seed=int(cfg.seed), options=_node(cfg, "collector"))
+                               workers=workers, seed=int(cfg.seed), options=node_values(cfg, "collector"))
     tracker = EpisodeTracker(settings.success_streak)
     state = LoopState(tracker=tracker.state_dict(), logger_run_id=uuid.uuid4().hex[:16])
     single = str(col.kind) == "single"
@@ -284,7 +281,7 @@ def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings:
         if state.batches > 0:
             policy.eval()  # as the loop leaves it after every batch
         run.truncate_metrics(tracker.episodes)
-    logger_cfg = _node(cfg, "logger")
+    logger_cfg = node_values(cfg, "logger")
     logger = RunLogger(logger_cfg.get("backend", "none"), run.path, exp_name=run.path.name,
                        config=OmegaConf.to_container(cfg, resolve=True), project=logger_cfg.get("project", "canopy"),
                        mode=logger_cfg.get("mode", "offline"), run_id=state.logger_run_id,
