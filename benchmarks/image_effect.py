@@ -9,6 +9,7 @@ acts on), then replaces each state's frame and reports how far the Q-values and 
 
     python benchmarks/image_effect.py runs/<run>                 # 200 states of the training forest
     python benchmarks/image_effect.py runs/<run> --world-seed 1000 --weather fog15,fog30,snow30
+    python benchmarks/image_effect.py runs/<run> --weather fog15,fog30,fog50,fog70   # an intensity sweep
     python benchmarks/image_effect.py runs/<run> --domain savanna --weather ''   # the moving animals
 """
 
@@ -63,7 +64,8 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--world-seed", type=int, default=None, help="the world (default: the training world)")
     parser.add_argument("--domain", default=None, help="forest | plain | savanna (default: the training domain)")
-    parser.add_argument("--weather", default="fog15,fog30", help="comma-separated weather names ('' for none)")
+    parser.add_argument("--weather", default="fog15,fog30",
+                        help="comma-separated weather names, the paper's (fog15) or any percentage (fog50); '' for none")
     args = parser.parse_args()
     torch.set_num_threads(1)
     _, agent = load_agent(args.run)

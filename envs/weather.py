@@ -23,6 +23,7 @@ detection or rewards read (decision_map, action_mask, ...) is touched, nor `dept
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from numbers import Real
 
@@ -278,11 +279,16 @@ class Weather(Transform):
 
 
 def weather_from_name(name: str, **kwargs) -> Weather:
-    """The paper's conditions by name: snow15, snow30, dust15, dust30, fog15, fog30 or none (kwargs: `Weather`)."""
-    if not isinstance(name, str) or name not in PRESETS:
-        raise ValueError(f"weather must be one of {', '.join(WEATHER_NAMES)}; got {name!r}")
-    kind, intensity = PRESETS[name]
-    return Weather(kind, intensity, **kwargs)
+    """A weather by name: the paper's snow15, snow30, dust15, dust30, fog15, fog30, or none; or any kind at a whole
+    percentage, e.g. fog5 or dust45 (intensity sweeps). kwargs: `Weather`."""
+    if isinstance(name, str) and name in PRESETS:
+        kind, intensity = PRESETS[name]
+        return Weather(kind, intensity, **kwargs)
+    match = re.fullmatch(r"(snow|dust|fog)(\d{1,3})", name) if isinstance(name, str) else None
+    if match is None or int(match[2]) > 100:
+        raise ValueError(f"weather must be one of {', '.join(WEATHER_NAMES)}, or snow, dust or fog with a "
+                         f"percentage 0-100 (e.g. fog45); got {name!r}")
+    return Weather(match[1], int(match[2]) / 100, **kwargs)
 
 
 __all__ = ["KOSCHMIEDER", "WEATHER_KINDS", "WEATHER_NAMES", "Weather", "scatter", "visibility",

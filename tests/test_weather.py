@@ -87,6 +87,12 @@ def test_composes_before_default_transforms_and_keeps_specs(env):
     # A string from a config picks the same transform.
     named = weather_from_name("fog30")
     assert (named.kind, named.intensity) == ("fog", 0.30)
+    # Any kind at a whole percentage, for intensity sweeps: dust45 is dust at 0.45, the same as Weather("dust", 0.45).
+    swept = weather_from_name("dust45", view_distance=15.0)
+    assert (swept.kind, swept.intensity) == ("dust", 0.45)
+    bands = _bands()
+    assert torch.equal(swept.apply(bands["pixels"], bands["depth"]),
+                       Weather("dust", 0.45, view_distance=15.0).apply(bands["pixels"], bands["depth"]))
     tenv.close()
     plain.close()
 
@@ -202,10 +208,10 @@ def test_none_is_the_identity(env):
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda: weather_from_name("rain"),
-     "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, none; got 'rain'"),
-    (lambda: weather_from_name("fog45"),
-     "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, none; got 'fog45'"),
+    (lambda: weather_from_name("rain"), "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, "
+                                        "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45); got 'rain'"),
+    (lambda: weather_from_name("fog101"), "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, "
+                                          "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45); got 'fog101'"),
     (lambda: Weather("rain", 0.15), "weather kind must be one of snow, dust, fog, none; got 'rain'"),
     (lambda: Weather("fog", 1.5), "weather intensity must be a number in [0, 1]; got 1.5"),
     (lambda: Weather("snow", -0.1), "weather intensity must be a number in [0, 1]; got -0.1"),
