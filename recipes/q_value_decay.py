@@ -40,9 +40,15 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a check
 
 from modules import LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network  # noqa: E402
 from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
-from pipeline.training.agent import learner_config, load_agent  # noqa: E402
-from pipeline.training.config_check import check_config, check_value, unknown_keys  # noqa: E402
-from pipeline.training.loggers import RunLogger, check_logger  # noqa: E402
+from pipeline.training.agent import load_agent  # noqa: E402
+from pipeline.training.config_check import (  # noqa: E402
+    build,  # noqa: E402
+    check_config,
+    check_value,
+    unknown_keys,
+)
+from pipeline.training.loggers import RunLogger  # noqa: E402
+from pipeline.training.run_config import LoggerSettings, learner_config  # noqa: E402
 from pipeline.training.run_dir import RunDirectory  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
@@ -139,14 +145,14 @@ def check(cfg: DictConfig) -> LearnerConfig:
         raise ValueError(f"next_state must be one of {', '.join(NEXT_STATES)}; got {cfg.next_state!r}")
     for algo in cfg.algos:
         check_algo(str(algo))
-    check_logger(OmegaConf.to_container(cfg.logger))
+    build(LoggerSettings, OmegaConf.to_container(cfg.logger), "logger")
     run = OmegaConf.to_container(cfg.run)
     unknown_keys("run", run, ("root", "dir"))
     check_value("run.root", run.get("root"), str)
     check_value("run.dir", run.get("dir"), str | None)
     if cfg.get("runs") is not None and not Path(cfg.runs).is_dir():
         raise ValueError(f"runs={cfg.runs!r} is not a directory (a protocol root of recipes/paper_tables.py)")
-    return learner_config(cfg)
+    return learner_config(OmegaConf.to_container(cfg.learner, resolve=True))
 
 
 @hydra.main(config_path="config", config_name="q_value_decay", version_base="1.3")
@@ -163,14 +169,9 @@ def main(cfg: DictConfig) -> None:
     # Data and model: the same samples and the same initial network for every algorithm.
     samples = synthetic_samples(cfg.samples, cfg.reward, cfg.next_state, generator)
     initial_network = make_q_network("ddqn", network=NetworkConfig.paper())  # the paper's table, as its figure
-    logger = RunLogger(
-        cfg.logger.backend,
-        run.path,
-        "q_value_decay",
-        config=OmegaConf.to_container(cfg),
-        project=cfg.logger.get("project", "canopy"),
-        mode=cfg.logger.get("mode", "offline"),
-    )
+    log = LoggerSettings(**OmegaConf.to_container(cfg.logger))  # checked in `check`
+    logger = RunLogger(log.backend, run.path, "q_value_decay", config=OmegaConf.to_container(cfg),
+                       project=log.project, mode=log.mode)
 
     # Loop: every round updates each sample once, then reads the Q-values assigned to the samples.
     histories: dict[str, torch.Tensor] = {}

@@ -55,12 +55,9 @@ def env():
 @pytest.fixture(scope="session")
 def trained_run(tmp_path_factory) -> Path:
     """A run directory of the main recipe after a tiny training (config.yaml, checkpoint/, metrics)."""
-    from hydra import compose, initialize_config_dir
-
+    from pipeline.evaluation.jobs import main_config
     from pipeline.training.train import train
 
     run_dir = tmp_path_factory.mktemp("trained") / "run"
-    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
-        cfg = compose("eddqn_forest", overrides=[*TINY_TRAINING, f"run.dir={run_dir}"])
-    train(cfg).close()  # the run directory's lock: other processes may use it now
+    train(main_config([*TINY_TRAINING, f"run.dir={run_dir}"])).close()  # the lock: other processes may use it now
     return run_dir

@@ -7,15 +7,23 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from hydra import compose, initialize_config_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG_DIR = ROOT / "recipes" / "config"
 
 
 def compose_config(name: str, *overrides: str):
-    with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
-        return compose(name, overrides=list(overrides))
+    """What a recipe's command line gives: hydra's composition, its refusals as one line (the main job's
+    overrides checked against its typed schema first)."""
+    from pipeline.cli.command_line import compose
+
+    return compose(CONFIG_DIR, name, overrides)
+
+
+def main_config(*overrides: str):
+    from pipeline.training.run_config import main_config
+
+    return main_config(compose_config("eddqn_forest", *overrides))
 
 
 @pytest.mark.parametrize("override, message", [
@@ -89,7 +97,7 @@ def compose_config(name: str, *overrides: str):
     ("+algo.layers=3", "unknown algo option(s) layers; allowed:"),
     ("+algo.recurrent=true", "algo.recurrent=true contradicts algo.name=ddqn, which is not recurrent"),
     ("algo=drqn100 +algo.recurrent=false", "algo.recurrent=false contradicts algo.name=drqn100, which is recurrent"),
-    ("+algo.recurrent=maybe", "algo.recurrent must be true or false; got 'maybe'"),
+    ("+algo.recurrent=maybe", "algo.recurrent must be true or false (or null); got 'maybe'"),
     ("seed=abc", "seed must be an int; got 'abc'"),
     ("device=tpu", "device must be auto, cpu, cuda or cuda:N; got 'tpu'"),
     ("device=3", "device must be a string; got 3"),
@@ -99,7 +107,7 @@ def test_a_bad_value_of_any_type_is_one_line_naming_the_key(override, message):
     from pipeline.training.train import validate
 
     with pytest.raises(ValueError) as err:
-        validate(compose_config("eddqn_forest", *override.split()))
+        validate(main_config(*override.split()))
     text = str(err.value)
     assert text.startswith(message) and "\n" not in text, text
 
@@ -107,10 +115,10 @@ def test_a_bad_value_of_any_type_is_one_line_naming_the_key(override, message):
 def test_the_algorithm_implies_recurrent():
     from pipeline.training.agent import agent_config
 
-    assert agent_config(compose_config("eddqn_forest", "algo=drqn1000")).recurrent
-    assert not agent_config(compose_config("eddqn_forest", "algo=eddqn")).recurrent
+    assert agent_config(main_config("algo=drqn1000")).recurrent
+    assert not agent_config(main_config("algo=eddqn")).recurrent
     # a run saved by an earlier canopy still names it; when it agrees it is accepted
-    assert agent_config(compose_config("eddqn_forest", "algo=drqn100", "+algo.recurrent=true")).recurrent
+    assert agent_config(main_config("algo=drqn100", "+algo.recurrent=true")).recurrent
 
 
 def test_the_training_recipe_makes_no_run_directory_for_a_bad_value(tmp_path, capsys):
@@ -118,10 +126,9 @@ def test_the_training_recipe_makes_no_run_directory_for_a_bad_value(tmp_path, ca
     from pipeline.cli.recipe import start_training
 
     for i, override in enumerate(["env.weather=rain", "collector.workers=0", "learner.gamma=abc"]):
-        cfg = compose_config("eddqn_forest", override, "logger=none", f"run.root={tmp_path / f'root{i}'}",
-                             "run.progress=false")
         with pytest.raises(ValueError) as err:
-            start_training(cfg)
+            start_training(compose_config("eddqn_forest", override, "logger=none",
+                                          f"run.root={tmp_path / f'root{i}'}", "run.progress=false"))
         assert exit_status(err.value) == 2  # what recipes/eddqn_forest.py exits with
         [line] = [x for x in capsys.readouterr().err.splitlines() if x]
         assert line.startswith("error: ") and override.split("=")[0] in line
@@ -141,8 +148,10 @@ def test_a_run_that_stopped_exits_3_with_one_line(capsys):
 
 
 @pytest.mark.parametrize("overrides, message", [
-    (["train.max_frame=5"], "train.max_frame is not a key of the config; a new key is added with "
-                            "+train.max_frame=5"),
+    (["train.max_frame=5"], "train.max_frame is not a key of the config; train's keys: checkpoint_every, "),
+    (["trian.max_frames=5"], "unknown option(s) trian; allowed: algo, collector, device, env, evaluation,"),
+    (["foo=1"], "unknown option(s) foo; allowed: algo,"),
+    (["env.render=yes"], "env.render must be true or false; got 'yes'"),  # hydra alone would read a bool
     (["algo=rainbow"], "algo=rainbow is not an option of algo; allowed: ddqn, dqn, drqn100, drqn1000, eddqn"),
     (["learner.gamma=[1"], "no viable alternative at input '[1'"),
 ])
@@ -158,6 +167,11 @@ def test_good_overrides_and_hydra_flags_pass_the_command_line_check():
     from pipeline.cli.command_line import check_command_line
 
     check_command_line(CONFIG_DIR, "eddqn_forest", ["algo=eddqn", "train.max_frames=64", "+env.start=[3,3]"])
+    # `+` on a key the schema has sets it (docs/results.md's +env.rewards.visited=-0.04)
+    from pipeline.cli.command_line import typed_overrides
+
+    assert typed_overrides("eddqn_forest", ["+env.rewards.visited=-0.04", "+collector.prefetch=2"]) == [
+        "env.rewards.visited=-0.04", "+collector.prefetch=2"]
     check_command_line(CONFIG_DIR, "eddqn_forest", ["--cfg", "job"])  # hydra's own flags are left to hydra
 
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
+from pipeline.training.run_config import main_config
 from pipeline.training.train import train
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
@@ -30,7 +31,7 @@ def test_grid_only_ddqn_reaches_the_criterion_and_generalises(tmp_path):
     with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
         cfg = compose("eddqn_forest", overrides=[*GRID_ONLY, "seed=0", f"train.max_frames={FRAME_CAP}",
                                                  f"run.dir={tmp_path / 'run'}"])
-    t = train(cfg)
+    t = train(main_config(cfg))
     summary = t.run.read_summary()
     assert summary["algo"] == "ddqn"
     assert summary["reached_criterion"], f"best streak {summary['best_streak']} in {summary['env_steps']} frames"

@@ -128,10 +128,10 @@ def test_resume_refuses_a_foreign_checkpoint_and_changes_nothing(tmp_path):
 
 
 def compose_config(*overrides: str):
-    from hydra import compose, initialize_config_dir
+    """The main job's config with `overrides`, typed (pipeline.training.run_config.MainConfig)."""
+    from pipeline.evaluation.jobs import main_config
 
-    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
-        return compose("eddqn_forest", overrides=list(overrides))
+    return main_config(list(overrides))
 
 
 @pytest.mark.parametrize("override, message", [
@@ -204,53 +204,64 @@ def test_a_run_capped_before_any_episode_ends_still_writes_its_summary(tmp_path)
     assert "steps avg -, reward avg -" in proc.stdout
 
 
-def test_settings_paper_is_learner_config_paper():
-    # The paper's learner values are written twice (hydra's settings/paper.yaml and LearnerConfig.paper());
-    # this keeps the two the same.
-    from hydra import compose, initialize_config_dir
+def test_settings_paper_is_the_paper_constructors():
+    # The paper's values are written twice (hydra's settings/paper.yaml, the delta a user reads and overrides,
+    # and the .paper() constructors of the Python API); this keeps the two the same.
+    from envs import EnvConfig
+    from modules import LearnerConfig, NetworkConfig
 
-    from modules import LearnerConfig
-    from pipeline.training.agent import learner_config
-
-    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
-        cfg = compose("eddqn_forest", overrides=["settings=paper"])
-    assert learner_config(cfg) == LearnerConfig.paper()
-    assert cfg.setting == "paper" and cfg.algo.map_branch == "dense" and cfg.env.reachable_target is False
-    assert cfg.env.route_memory == "mission"  # m̂ draws the whole way flown (the earlier literal reading)
-    from modules import NetworkConfig
-    from pipeline.training.agent import network_config
-
-    assert network_config(cfg) == NetworkConfig.paper()  # the table, nothing added
+    config = compose_config("settings=paper")
+    assert config.learner == LearnerConfig.paper()
+    assert config.algo.network() == NetworkConfig.paper()  # the table, nothing added
+    assert config.setting == "paper" and config.env.reachable_target is False
+    assert config.env.route_memory == "mission"  # m̂ draws the whole way flown (the earlier literal reading)
+    assert config.env.env() == EnvConfig(reachable_target=False, sense_neighbours=False, route_memory="mission")
 
 
-def test_the_main_recipes_yaml_defaults_are_the_dataclasses_defaults():
-    # Each default is written in the YAML tree (what a user reads and overrides) and in its dataclass (what Python
-    # callers get); this keeps the two the same, field for field.
-    from hydra import compose, initialize_config_dir
-    from omegaconf import OmegaConf
+def _yaml_values(node, prefix=""):
+    """Every leaf `key: value` of a YAML tree, dotted."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            yield from _yaml_values(value, f"{prefix}{key}.")
+    else:
+        yield prefix[:-1], node
+
+
+def test_each_default_is_written_once_in_its_dataclass():
+    # The main job's defaults live in the dataclasses (MainConfig and its nodes); the YAML tree holds the config
+    # groups, their choices and the settings=paper delta, and repeats no default.
+    import yaml
 
     from envs import EnvConfig
     from modules import LearnerConfig, NetworkConfig
-    from pipeline.training.agent import agent_config
-    from pipeline.training.train import EvaluationSettings, RunSettings, TrainSettings
+    from pipeline.training.run_config import MainConfig, hint
 
-    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
-        cfg = compose("eddqn_forest")
-    agent = agent_config(cfg)
-    assert agent.env == EnvConfig() and agent.learner == LearnerConfig()
-    assert agent.network == NetworkConfig()  # the visit plane and the readout too: the Python API's default
-    for node, cls in (("train", TrainSettings), ("evaluation", EvaluationSettings), ("run", RunSettings)):
-        assert cls(**cfg[node]) == cls(), node
-    from pipeline.collection.collectors import OPTIONS
+    config = compose_config()
+    agent = config.algo, config.env, config.learner
+    assert agent[0].network() == NetworkConfig() and agent[1].env() == EnvConfig() and agent[2] == LearnerConfig()
+    defaults = MainConfig(algo=config.algo, logger=config.logger)  # the two group choices (algo=ddqn, logger=wandb)
+    assert config == defaults
+    from omegaconf import OmegaConf
 
-    for kind, defaults in OPTIONS.items():  # each collector file against the options' defaults
-        with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
-            node = OmegaConf.to_container(compose("eddqn_forest", overrides=[f"collector={kind}"]).collector)
-        options = {k: v for k, v in node.items() if k not in ("kind", "workers", "frames_per_batch")}
-        assert set(options) == set(defaults), kind
-        # slurm: submitit's parameters in the file, none by default
-        assert {k: v for k, v in options.items() if k != "slurm"} == {k: v for k, v in defaults.items()
-                                                                       if k != "slurm"}, kind
+    flat = dict(_yaml_values(OmegaConf.to_container(OmegaConf.structured(MainConfig()))))
+    config_dir = ROOT / "recipes" / "config"
+    groups = {"algo", "env", "collector", "logger"}
+    repeated = []
+    for path in [config_dir / "eddqn_forest.yaml", *config_dir.glob("*/*.yaml")]:
+        if path.parent.name == "preset":
+            continue  # recipes/paper_tables.py's presets
+        tree = yaml.safe_load(path.read_text()) or {}
+        if path.parent.name in groups:
+            tree = {path.parent.name: tree}
+        for key, value in _yaml_values(tree):
+            if key in flat and flat[key] == value and hint(key) is not None and key != "algo.name":
+                repeated.append(f"{path.relative_to(config_dir)}: {key}")
+        if path.parent.name == "collector":  # the kinds' options: their defaults are collectors.OPTIONS
+            from pipeline.collection.collectors import OPTIONS
+
+            options = OPTIONS[tree["collector"].get("kind", "single")]
+            repeated += [f"{path.name}: {k}" for k, v in tree["collector"].items() if k in options and options[k] == v]
+    assert not repeated, repeated
 
 
 def test_the_python_api_builds_the_main_jobs_network_and_policy():

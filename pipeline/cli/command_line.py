@@ -52,17 +52,25 @@ def end_process(status: int) -> NoReturn:
 
 
 def hydra_error_line(err: BaseException) -> str:
-    """One line for an error hydra raises while composing a config."""
+    """One line for an error hydra raises while composing a config (the one place hydra's wording is replaced)."""
+    from omegaconf.errors import OmegaConfBaseException
+
+    from pipeline.training.run_config import reworded
+
     text = str(err)
-    override = re.match(r"Could not override '([^']+)'", text)
+    cause = err.__cause__
+    override = re.match(r"Could not (?:override|append to config)[^']*'([^']+)'", text)
+    if isinstance(cause, OmegaConfBaseException) and getattr(cause, "full_key", None):
+        return reworded(cause)
     if override:
-        cause = str(err.__cause__ or "")
         key = override.group(1)
-        if "not in struct" in cause:
+        if "already at" in text:
+            return f"{key} is a key of the config already: give {key}=... without the +"
+        if "not in struct" in str(cause or ""):
             add = re.search(r"use (\+\S+)", text)
             hint = f"; a new key is added with {add.group(1)}" if add else ""
             return f"{key} is not a key of the config{hint}"
-        return f"cannot override {key}: {cause.splitlines()[0] if cause else text.splitlines()[0]}"
+        return f"cannot override {key}: {str(cause).splitlines()[0] if cause else text.splitlines()[0]}"
     missing = re.search(r"Could not find '([^'/]+)/([^']+)'", text)
     if missing:
         group, option = missing.groups()
@@ -73,20 +81,50 @@ def hydra_error_line(err: BaseException) -> str:
     return "; ".join(lines[:2]) if lines else type(err).__name__
 
 
-def check_command_line(config_dir: str | Path, config_name: str, argv: Sequence[str] | None = None) -> None:
-    """Compose `config_name` from `config_dir` with the command line's overrides (`argv`, default `sys.argv[1:]`);
-    hydra's refusal is a ValueError of one line."""
-    args = list(sys.argv[1:] if argv is None else argv)
-    if any(a.startswith("-") or a.lstrip("+~").startswith("hydra") for a in args):
-        return
-    from hydra import compose, initialize_config_dir
+def typed_overrides(config_name: str, args: Sequence[str]) -> list[str]:
+    """`args` checked against the typed schema of `config_name` where it has one (the main job's `MainConfig`),
+    `+` dropped from the keys it has; other recipes' overrides as they are."""
+    from hydra.errors import HydraException
+
+    if config_name != "eddqn_forest":
+        return list(args)
+    from pipeline.training.run_config import check_overrides
+
+    try:
+        return check_overrides(args)
+    except HydraException as err:  # an override hydra cannot parse
+        raise ValueError(hydra_error_line(err)) from None
+
+
+def compose(config_dir: str | Path, config_name: str, overrides: Sequence[str] = ()):
+    """`config_name` from `config_dir` with `overrides`, composed by hydra (inside a running hydra app on the
+    same tree too); every refusal a ValueError of one line naming the key."""
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
 
-    if GlobalHydra.instance().is_initialized():
-        return
+    args = typed_overrides(config_name, overrides)
     try:
+        if GlobalHydra.instance().is_initialized():
+            return hydra_compose(config_name, overrides=args)
         with initialize_config_dir(str(Path(config_dir).resolve()), version_base="1.3"):
-            compose(config_name, overrides=args)
+            return hydra_compose(config_name, overrides=args)
     except HydraException as err:
         raise ValueError(hydra_error_line(err)) from None
+
+
+def check_command_line(config_dir: str | Path, config_name: str, argv: Sequence[str] | None = None) -> None:
+    """Compose `config_name` from `config_dir` with the command line's overrides (`argv`, default `sys.argv[1:]`,
+    which then loses the `+` of keys the schema has, see `typed_overrides`); hydra's refusal is a ValueError of one
+    line."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if any(a.startswith("-") or a.lstrip("+~").startswith("hydra") for a in args):
+        return
+    from hydra.core.global_hydra import GlobalHydra
+
+    if GlobalHydra.instance().is_initialized():
+        return
+    compose(config_dir, config_name, args)
+    if argv is None:
+        sys.argv[1:] = typed_overrides(config_name, args)

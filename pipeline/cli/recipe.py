@@ -5,9 +5,10 @@ from __future__ import annotations
 from omegaconf import DictConfig
 
 from modules import make_policy
-from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED, run_mission
+from pipeline.evaluation.mission import run_mission
 from pipeline.evaluation.plots import route_map, training_curves, write_gif
 from pipeline.evaluation.protocol import write_mission_json
+from pipeline.training.run_config import MainConfig, main_config
 from pipeline.training.train import Training, train, update_step
 
 
@@ -27,9 +28,9 @@ def _fmt(value, spec: str) -> str:
     return "-" if value is None else format(value, spec)
 
 
-def first_line(cfg: DictConfig) -> str:
+def first_line(config: MainConfig) -> str:
     """What this run trains, with which settings, and why the default algorithm is what it is."""
-    name, setting = str(cfg.algo.name), str(cfg.get("setting", "tuned"))
+    name, setting = config.algo.name, config.setting
     why = f"; {WHY_DEFAULT}" if name == "ddqn" else ""
     return f"canopy: training {name} with the {setting} settings{why}"
 
@@ -38,9 +39,10 @@ def start_training(cfg: DictConfig) -> Training:
     """Say what this run trains, then train (pipeline/training/train.py); raises what `command_line.RUN_ERRORS`
     names for a bad config, a collector worker that failed or training that diverged. The run directory stays
     locked until `Training.close`, after `report_training`."""
-    if not cfg.get("resume"):
-        print(first_line(cfg), flush=True)
-    return train(cfg, command_line_overrides())
+    config = main_config(cfg)  # the composed config, typed once
+    if not config.resume:
+        print(first_line(config), flush=True)
+    return train(config, command_line_overrides())
 
 
 def report_training(t: Training) -> None:
@@ -48,22 +50,21 @@ def report_training(t: Training) -> None:
     run, summary = t.run, t.run.read_summary()
     training_curves(t.run.read_metrics(), run.path / "training_curves.png")
 
-    ev = t.cfg.evaluation
+    ev = t.config.evaluation
     # The same network acting as in the paper's missions: ε = 0.05 and the action-control correction. A network
     # trained with a masked greedy never fitted its invalid moves' Q-values, so it also acts masked here (and the
     # correction then never fires); the paper's unmasked argmax comes with settings=paper.
-    policy = make_policy(t.acting_net, epsilon=t.learner_cfg.epsilon_mission, correction=bool(ev.correction),
+    policy = make_policy(t.acting_net, epsilon=t.learner_cfg.epsilon_mission, correction=ev.correction,
                          greedy_masked=t.learner_cfg.greedy_masked, action_spec=t.action_spec)
     frames: list | None = [] if ev.video else None
     update = update_step(t) if ev.learn else None
     if update is not None and t.acting_net is not t.q_net:
         update.acting_net = t.acting_net  # the policy acts with a CPU copy of a learner that lives elsewhere
-    report = run_mission(t.env_factory, policy, distance=float(ev.mission_distance),
-                         max_decision_maps=int(ev.max_decision_maps), seed=int(t.cfg.seed), update=update,
-                         frames_before=int(t.state.frames), frames=frames, progress=bool(t.cfg.run.progress),
-                         label=f"evaluation mission F{float(ev.mission_distance):.0f}",
-                         loop_limit=ev.get("loop_limit", LOOP_LIMIT),  # a run from before these keys
-                         retarget_failed=bool(ev.get("retarget_failed", RETARGET_FAILED)))
+    report = run_mission(t.env_factory, policy, distance=ev.mission_distance,
+                         max_decision_maps=ev.max_decision_maps, seed=t.config.seed, update=update,
+                         frames_before=int(t.state.frames), frames=frames, progress=t.config.run.progress,
+                         label=f"evaluation mission F{ev.mission_distance:.0f}", loop_limit=ev.loop_limit,
+                         retarget_failed=ev.retarget_failed)
     route_map(report, report.truth, run.path / "mission_route.png")
     write_mission_json(run.path / "mission.json", report, f"F{report.distance:.0f}", t.algo)
     if frames:

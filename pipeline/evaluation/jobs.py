@@ -148,14 +148,11 @@ def mark_failed(job: ProtocolJob, why: str) -> None:
 
 # --- running ---------------------------------------------------------------------------------------------------
 def main_config(overrides: list[str]):
-    """The main job's config (recipes/config/eddqn_forest.yaml) with `overrides`, composed by hydra."""
-    from hydra import compose, initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
+    """The main job's config (recipes/config/eddqn_forest.yaml) with `overrides`, composed by hydra, typed."""
+    from pipeline.cli.command_line import compose
+    from pipeline.training.run_config import main_config as typed
 
-    if GlobalHydra.instance().is_initialized():  # inside a hydra app on the same config tree
-        return compose("eddqn_forest", overrides=overrides)
-    with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
-        return compose("eddqn_forest", overrides=overrides)
+    return typed(compose(CONFIG_DIR, "eddqn_forest", overrides))
 
 
 def _train(job: ProtocolJob) -> None:

@@ -14,7 +14,6 @@ import json
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
 
 from modules import make_policy
 from pipeline.evaluation.mission import (
@@ -27,6 +26,7 @@ from pipeline.evaluation.mission import (
 from pipeline.evaluation.plots import route_map, write_gif
 from pipeline.training.agent import Agent
 from pipeline.training.checkpoint import TrainCheckpoint
+from pipeline.training.run_config import to_yaml
 from pipeline.training.run_dir import atomic_write
 from pipeline.training.update_step import UpdateStep, learner_device
 
@@ -90,5 +90,5 @@ def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Pa
     route_map(report, report.truth, out / "mission_route.png", title=f"{spec.name} ({agent.algo})")
     if frames:
         write_gif(frames[:900], out / "mission.gif")
-    (out / "config.yaml").write_text(OmegaConf.to_yaml(agent.cfg, resolve=True))
+    (out / "config.yaml").write_text(to_yaml(agent.config))
     write_mission_json(out / "mission.json", report, spec.name, agent.algo, agent.frames)

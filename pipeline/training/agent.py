@@ -5,7 +5,7 @@ stopped ("second phase", section "Learning Setting")."""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 import torch
@@ -15,29 +15,11 @@ from envs import EnvConfig
 from envs.factory import EnvFactory
 from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network, recurrent_algo
 from pipeline.training.checkpoint import ReplayState, TrainCheckpoint
-from pipeline.training.config_check import build, check_fields, check_value, prefixed
 from pipeline.training.replay import NOT_REPLAYED, bf16_stored_keys, make_replay_buffer
+from pipeline.training.run_config import MainConfig, main_config, merged
 from pipeline.training.run_dir import RunDirectory
 
 AGENT_COMPONENTS = ("loss", "optimizer", "replay")
-
-
-def learner_config(cfg: DictConfig) -> LearnerConfig:
-    """The `learner:` node as a LearnerConfig; unknown keys and wrong types fail with the key named."""
-    values = OmegaConf.to_container(cfg.learner, resolve=True) if "learner" in cfg else {}
-    check_fields(LearnerConfig, values, "learner")
-    if "betas" in values:
-        values["betas"] = tuple(values["betas"])
-    return build(LearnerConfig, values, "learner")
-
-
-NETWORK_KEYS = tuple(f.name for f in fields(NetworkConfig))  # algo.map_branch, algo.image_branch, …
-
-
-def network_config(cfg: DictConfig) -> NetworkConfig:
-    """The network fields of the `algo:` node (map_branch, image_branch, visit_plane, …) as a NetworkConfig."""
-    algo = OmegaConf.to_container(cfg.algo, resolve=True) if "algo" in cfg else {}
-    return build(NetworkConfig, {k: algo[k] for k in NETWORK_KEYS if k in algo}, "algo")
 
 
 def not_replayed(q_net: torch.nn.Module) -> tuple:
@@ -47,17 +29,6 @@ def not_replayed(q_net: torch.nn.Module) -> tuple:
     if "image" not in q_net.in_keys:
         keys += ["image", ("next", "image")]
     return tuple(keys)
-
-
-def env_config(cfg: DictConfig) -> EnvConfig:
-    """The `env:` node as an EnvConfig (its `weather` key belongs to the transforms, see `env_factory`)."""
-    values = OmegaConf.to_container(cfg.env, resolve=True) if "env" in cfg else {}
-    values.pop("weather", None)
-    check_fields(EnvConfig, values, "env")
-    try:
-        return EnvConfig.from_dict(values)
-    except ValueError as err:
-        raise ValueError(prefixed(str(err), "env", [f.name for f in fields(EnvConfig)])) from None
 
 
 @dataclass(frozen=True)
@@ -74,35 +45,28 @@ class AgentConfig:
     seed: int
 
 
-def agent_config(cfg: DictConfig) -> AgentConfig:
-    """The `algo:`, `learner:` and `env:` nodes of `cfg`, each value checked (one line naming the key otherwise).
+def agent_config(config: MainConfig) -> AgentConfig:
+    """What the `algo:`, `learner:` and `env:` nodes of `config` say together (one line naming the key otherwise).
 
     `algo.recurrent` follows from `algo.name`; a config that still gives it (runs saved by an earlier canopy) is
     accepted when it agrees."""
-    check_value("algo.name", cfg.algo.get("name"), str)
-    algo = check_algo(str(cfg.algo.name))
+    algo = check_algo(config.algo.name)
     recurrent = recurrent_algo(algo)
-    given = cfg.algo.get("recurrent")
-    if given is not None:
-        check_value("algo.recurrent", given, bool)
-        if given != recurrent:
-            raise ValueError(f"algo.recurrent={str(given).lower()} contradicts algo.name={algo}, which is "
-                             f"{'' if recurrent else 'not '}recurrent; leave algo.recurrent out, the algorithm "
-                             "implies it")
-    network = network_config(cfg)
-    env = env_config(cfg)
-    weather = cfg.env.get("weather", "none") if "env" in cfg else "none"
-    check_value("env.weather", weather, str)
-    seed = int(cfg.get("seed", 0))
+    given = config.algo.recurrent
+    if given is not None and given != recurrent:
+        raise ValueError(f"algo.recurrent={str(given).lower()} contradicts algo.name={algo}, which is "
+                         f"{'' if recurrent else 'not '}recurrent; leave algo.recurrent out, the algorithm "
+                         "implies it")
+    env, weather = config.env.env(), config.env.weather
     try:
-        EnvFactory(env, (), weather, seed)  # the weather's name, and whether there are frames for it
+        EnvFactory(env, (), weather, config.seed)  # the weather's name, and whether there are frames for it
     except ValueError as err:
         raise ValueError(f"env.{err}") from None
-    learner = learner_config(cfg)
+    learner = config.learner
     if learner.prioritized and recurrent:
         raise ValueError(f"learner.prioritized=true needs a feed-forward algorithm (dqn, ddqn, eddqn); "
                          f"algo.name={algo} learns on DRQN*'s slices")
-    return AgentConfig(algo, recurrent, network, learner, env, weather, seed)
+    return AgentConfig(algo, recurrent, config.algo.network(), learner, env, weather, config.seed)
 
 
 def env_factory(config: AgentConfig, extra_transforms: tuple = ()) -> EnvFactory:
@@ -111,7 +75,7 @@ def env_factory(config: AgentConfig, extra_transforms: tuple = ()) -> EnvFactory
 
 @dataclass
 class Agent:
-    cfg: DictConfig
+    config: MainConfig  # the whole config (a mission directory keeps it as its config.yaml)
     algo: str
     q_net: torch.nn.Module
     learner: Learner
@@ -128,10 +92,9 @@ class Agent:
                                replay=ReplayState(self.replay), **extra)
 
 
-def build_agent(cfg: DictConfig, device: torch.device | str = "cpu", config: AgentConfig | None = None) -> Agent:
-    """A fresh agent for `cfg` (algo, env, learner nodes; `config` when they have been parsed already, see
-    `agent_config`); the learner lives on `device`."""
-    config = agent_config(cfg) if config is None else config
+def build_agent(main: MainConfig, device: torch.device | str = "cpu") -> Agent:
+    """A fresh agent for `main` (its algo, env and learner; see `agent_config`); the learner lives on `device`."""
+    config = agent_config(main)
     algo, lcfg, recurrent = config.algo, config.learner, config.recurrent
     q_net = make_q_network(algo, network=config.network)
     factory = env_factory(config, (q_net.make_tensordict_primer(),) if recurrent else ())
@@ -145,7 +108,7 @@ def build_agent(cfg: DictConfig, device: torch.device | str = "cpu", config: Age
                                 n_steps=lcfg.n_steps, gamma=lcfg.gamma,
                                 priority=(lcfg.priority_alpha, lcfg.priority_beta) if lcfg.prioritized else None,
                                 seed=config.seed)
-    return Agent(cfg, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
+    return Agent(main, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
 
 
 SAVED_BEFORE = {("algo", "image_activation"): "relu", ("learner", "image_lr_scale"): 1.0,
@@ -154,13 +117,19 @@ SAVED_BEFORE = {("algo", "image_activation"): "relu", ("learner", "image_lr_scal
 defaults then): a saved run reads back as the agent it was, not as today's defaults."""
 
 
-def saved_config(run: RunDirectory) -> DictConfig:
-    """`run`'s config.yaml, with `SAVED_BEFORE`'s values for the keys it predates."""
+def saved_config(run: RunDirectory, typed: bool = True) -> MainConfig | DictConfig:
+    """`run`'s config.yaml, with `SAVED_BEFORE`'s values for the keys it predates, as a `MainConfig` (`typed`) or
+    as the node read (to merge overrides into, see `pipeline.training.train.resumed_config`)."""
     cfg = OmegaConf.load(run.path / "config.yaml")
     for (node, key), value in SAVED_BEFORE.items():
         if node in cfg and key not in cfg[node]:
             cfg[node][key] = value
-    return cfg
+    if not typed:
+        return cfg
+    try:
+        return main_config(merged(cfg))
+    except ValueError as err:
+        raise ValueError(f"{run.path / 'config.yaml'}: {err}") from None
 
 
 def load_agent(run_dir: str | Path) -> tuple[RunDirectory, Agent]:

@@ -16,102 +16,39 @@ import time
 import uuid
 import warnings
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass
 
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import OmegaConf
 from tensordict import TensorDict
 from torchrl.checkpoint import GlobalRNGState
 from tqdm import tqdm
 
-from envs.checks import check_int, check_number
 from envs.factory import EnvFactory
 from envs.navigation import Outcome
 from modules import LearnerConfig, make_policy
 from pipeline.collection.collectors import check_collector, make_collector
 from pipeline.evaluation.greedy import evaluate_greedy
 from pipeline.evaluation.image_effect import REPLACEMENTS, image_effect
-from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED
-from pipeline.training.agent import (
-    NETWORK_KEYS,
-    AgentConfig,
-    agent_config,
-    build_agent,
-    network_config,
-    not_replayed,
-    saved_config,
-)
+from pipeline.training.agent import AgentConfig, agent_config, build_agent, not_replayed, saved_config
 from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
-from pipeline.training.config_check import build as build_settings
-from pipeline.training.config_check import check_value, node_values, unknown_keys
 from pipeline.training.env_replay import CollectorState
 from pipeline.training.episodes import EpisodeTracker, finished_episodes
-from pipeline.training.loggers import RunLogger, check_logger
+from pipeline.training.loggers import RunLogger
 from pipeline.training.loop_state import LoopState
 from pipeline.training.replay import as_sequences
+from pipeline.training.run_config import (
+    EvaluationSettings,
+    MainConfig,
+    RunSettings,
+    TrainSettings,
+    main_config,
+    merged,
+    to_yaml,
+)
 from pipeline.training.run_dir import RunDirectory
 from pipeline.training.update_step import UpdateStep
 from pipeline.training.weight_average import finish_with_average, make_weight_average
-
-
-@dataclass(frozen=True)
-class TrainSettings:
-    """The `train:` node of the config; see recipes/config/eddqn_forest.yaml for a line on each field."""
-
-    success_streak: int = 50
-    max_episodes: int = 1500
-    max_frames: int | None = None
-    min_frames: int = 30000
-    max_minutes: float | None = None
-    updates_per_batch: int = 4
-    warmup_frames: int = 64
-    checkpoint_every: int = 250
-    log_images_every: int = 50
-    image_probe_every: int = 10
-
-    def __post_init__(self) -> None:
-        for f in fields(self):
-            if f.name == "max_minutes":
-                check_number("train.max_minutes", self.max_minutes, positive=True, nullable=True)
-                continue
-            minimum = 0 if f.name in ("warmup_frames", "updates_per_batch", "min_frames", "image_probe_every") else 1
-            check_int(f"train.{f.name}", getattr(self, f.name), minimum, nullable=f.name == "max_frames")
-
-
-@dataclass(frozen=True)
-class EvaluationSettings:
-    """The `evaluation:` node: the greedy evaluation after training and the evaluation mission."""
-
-    episodes: int = 200
-    world_seed: int | None = None
-    mission_distance: float = 100.0
-    max_decision_maps: int = 60
-    correction: bool = True
-    learn: bool = False
-    video: bool = True
-    loop_limit: int | None = LOOP_LIMIT
-    retarget_failed: bool = RETARGET_FAILED
-
-    def __post_init__(self) -> None:
-        check_int("episodes", self.episodes, 0)
-        if self.mission_distance < 2:
-            raise ValueError(f"mission_distance must be a number of metres >= 2; got {self.mission_distance!r}")
-        check_int("max_decision_maps", self.max_decision_maps, 1)
-        check_int("loop_limit", self.loop_limit, 1, nullable=True)
-
-
-@dataclass(frozen=True)
-class RunSettings:
-    """The `run:` node: where run directories go, and whether progress bars are drawn."""
-
-    root: str = "runs"
-    dir: str | None = None
-    progress: bool = True
-
-
-TOP_LEVEL_KEYS = ("algo", "collector", "device", "env", "evaluation", "learner", "logger", "resume", "run", "seed",
-                  "setting", "train")
-ALGO_KEYS = ("name", "recurrent", *NETWORK_KEYS)
 
 
 def resolve_device(name: str) -> torch.device:
@@ -131,7 +68,7 @@ def resolve_device(name: str) -> torch.device:
 class Training:
     """Everything the loop touches, built from one config (see `build`)."""
 
-    cfg: DictConfig
+    config: MainConfig
     run: RunDirectory
     algo: str
     settings: TrainSettings
@@ -159,78 +96,66 @@ class Training:
         self.run.release()
 
 
-def validate(cfg: DictConfig) -> tuple[AgentConfig, TrainSettings]:
-    """Check every value the run depends on before anything is built or written: each error is one line naming
-    the key, the value and what is allowed (types as much as ranges, unknown keys, missing values)."""
-    missing = sorted(k for k in cfg if OmegaConf.is_missing(cfg, k))
-    if missing:
-        raise ValueError(f"{missing[0]} has no value: give it on the command line ({missing[0]}=...)")
-    unknown_keys("", cfg, TOP_LEVEL_KEYS)
-    for key, hint in (("seed", int), ("device", str), ("setting", str), ("resume", str | None)):
-        if key in cfg:
-            check_value(key, cfg[key], hint)
-    resolve_device(str(cfg.device))
-    unknown_keys("algo", node_values(cfg, "algo"), ALGO_KEYS)
-    agent = agent_config(cfg)  # algo, learner and env nodes, parsed once
-    settings = build_settings(TrainSettings, node_values(cfg, "train"), "train")
-    build_settings(EvaluationSettings, node_values(cfg, "evaluation"), "evaluation")
-    build_settings(RunSettings, node_values(cfg, "run"), "run")
-    col = node_values(cfg, "collector")
-    check_collector(col.get("kind", "single"), col.get("workers", 1), col.get("frames_per_batch", 32), col)
+def validate(config: MainConfig) -> AgentConfig:
+    """Check what no single node can before anything is built or written (each node checked its fields when
+    `main_config` built it): the device, the agent's nodes together, the collector, n-step replay against both."""
+    resolve_device(config.device)
+    agent = agent_config(config)
+    col = config.collector
+    if "kind" not in col:
+        raise ValueError("collector.kind has no value: pick a collector (collector=single)")
+    check_collector(col["kind"], col.get("workers"), col.get("frames_per_batch"), col)
     _check_n_steps(agent, col)
-    check_logger(node_values(cfg, "logger"))
-    return agent, settings
+    return agent
 
 
-def _check_n_steps(agent: AgentConfig, col: DictConfig) -> None:
+def _check_n_steps(agent: AgentConfig, col: dict) -> None:
     """n-step transitions are summed over consecutive steps of one env: each replayed batch must be one."""
     n = agent.learner.n_steps
     if n == 1:
         return
     if agent.recurrent:
         raise ValueError(f"learner.n_steps={n} needs a feed-forward algo; {agent.algo} replays sequences (use 1)")
-    if col.get("kind", "single") != "single":
+    if col["kind"] != "single":
         raise ValueError(f"learner.n_steps={n} needs collector=single (one env's consecutive steps per batch); "
-                         f"got collector.kind={col.get('kind')}")
-    if n >= int(col.get("frames_per_batch", 32)):
-        raise ValueError(f"learner.n_steps={n} must be below collector.frames_per_batch "
-                         f"({col.get('frames_per_batch', 32)})")
+                         f"got collector.kind={col['kind']}")
+    if n >= col["frames_per_batch"]:
+        raise ValueError(f"learner.n_steps={n} must be below collector.frames_per_batch ({col['frames_per_batch']})")
 
 
 RESUMABLE_GROUPS = ("algo", "env", "collector", "logger")
 
 
-def resumed_config(run: RunDirectory, overrides: Sequence[str] = ()) -> DictConfig:
+def resumed_config(run: RunDirectory, overrides: Sequence[str] = ()) -> MainConfig:
     """The saved config of `run`, with dotted command-line overrides (e.g. `train.max_frames=500`) on top."""
-    cfg = saved_config(run)
-    dotted = [o for o in overrides if not o.split("=", 1)[0].lstrip("+~").startswith("resume")]
+    dotted = [o.lstrip("+") for o in overrides if not o.split("=", 1)[0].lstrip("+~").startswith("resume")]
     for item in dotted:
-        key = item.split("=", 1)[0].lstrip("+~")
+        key = item.split("=", 1)[0].lstrip("~")
         if key in RESUMABLE_GROUPS:
             raise ValueError(f"resume continues the saved config; {item!r} would switch a config group "
                              f"(only dotted overrides such as train.max_frames=500 may change on resume)")
-    return OmegaConf.merge(cfg, OmegaConf.from_dotlist(dotted), {"resume": str(run.path)})
+    return main_config(merged(saved_config(run, typed=False), OmegaConf.from_dotlist(dotted),
+                              {"resume": str(run.path)}))
 
 
-def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
+def build(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
     """Everything from one config; with `resume`, the run's saved config plus the dotted `overrides`.
 
     Nothing is written before the whole config has been checked; a new run directory, or the resumed one, is
     then locked by this process (pipeline/training/run_dir.py) until `Training.close` or the process ends."""
-    resume = cfg.get("resume") if "resume" in cfg and not OmegaConf.is_missing(cfg, "resume") else None
+    resume = config.resume
     if resume:
-        check_value("resume", resume, str)
-        cfg = resumed_config(RunDirectory.existing(resume), overrides)
-    agent_cfg, settings = validate(cfg)
-    device = resolve_device(str(cfg.device))
+        config = resumed_config(RunDirectory.existing(resume), overrides)
+    agent_cfg = validate(config)
+    device = resolve_device(config.device)
     if resume:
         run = RunDirectory.existing(resume, lock=True)
     else:
-        run = RunDirectory.create(cfg.run.root, agent_cfg.algo, int(cfg.seed), cfg.run.get("dir"))
+        run = RunDirectory.create(config.run.root, agent_cfg.algo, config.seed, config.run.dir)
     try:
         if not resume:
-            run.write_config(OmegaConf.to_yaml(cfg, resolve=True))
-        return _build(cfg, run, agent_cfg, settings, device, bool(resume))
+            run.write_config(to_yaml(config))
+        return _build(config, run, agent_cfg, device, bool(resume))
     except BaseException:
         run.release()
         if not resume:
@@ -238,27 +163,26 @@ def build(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
         raise
 
 
-def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings: TrainSettings,
-           device: torch.device, resume: bool) -> Training:
-    algo, learner_cfg = agent_cfg.algo, agent_cfg.learner
-    torch.manual_seed(int(cfg.seed))
-    agent = build_agent(cfg, device, agent_cfg)
+def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, device: torch.device,
+           resume: bool) -> Training:
+    algo, learner_cfg, settings, col = agent_cfg.algo, agent_cfg.learner, config.train, config.collector
+    torch.manual_seed(config.seed)
+    agent = build_agent(config, device)
     q_net, learner, replay, env_factory = agent.q_net, agent.learner, agent.replay, agent.env_factory
     sequence_length, action_spec = agent.sequence_length, agent.action_spec
     # Collection stays on the CPU; on a GPU box the policy is a CPU copy that receives the learner's weights.
     acting_net = q_net if device.type == "cpu" else copy.deepcopy(q_net).cpu()
-    workers = int(cfg.collector.workers)
+    workers = col["workers"]
     # ε anneals in each worker over its share of the frames (modules/exploration.py).
     policy = make_policy(acting_net, epsilon=learner_cfg.epsilon_train, correction=False, action_spec=action_spec,
                          greedy_masked=learner_cfg.greedy_masked, epsilon_start=learner_cfg.epsilon_start,
                          anneal_frames=-(-learner_cfg.epsilon_anneal_frames // max(workers, 1)),
                          epsilon_revisit=learner_cfg.epsilon_revisit, revisit_code=int(Outcome.REVISIT))
-    col = cfg.collector
-    collector = make_collector(str(col.kind), env_factory, policy, frames_per_batch=int(col.frames_per_batch),
-                               workers=workers, seed=int(cfg.seed), options=node_values(cfg, "collector"))
+    collector = make_collector(col["kind"], env_factory, policy, frames_per_batch=col["frames_per_batch"],
+                               workers=workers, seed=config.seed, options=col)
     tracker = EpisodeTracker(settings.success_streak)
     state = LoopState(tracker=tracker.state_dict(), logger_run_id=uuid.uuid4().hex[:16])
-    single = str(col.kind) == "single"
+    single = col["kind"] == "single"
     extra = dict(trainer_state=state.to_dict(), rng=GlobalRNGState())  # the checkpoint's JSON carrier
     average = make_weight_average(q_net, learner_cfg)
     if average is not None:
@@ -281,12 +205,11 @@ def _build(cfg: DictConfig, run: RunDirectory, agent_cfg: AgentConfig, settings:
         if state.batches > 0:
             policy.eval()  # as the loop leaves it after every batch
         run.truncate_metrics(tracker.episodes)
-    logger_cfg = node_values(cfg, "logger")
-    logger = RunLogger(logger_cfg.get("backend", "none"), run.path, exp_name=run.path.name,
-                       config=OmegaConf.to_container(cfg, resolve=True), project=logger_cfg.get("project", "canopy"),
-                       mode=logger_cfg.get("mode", "offline"), run_id=state.logger_run_id,
-                       resume_step=int(state.frames) if resume else None)
-    training = Training(cfg, run, algo, settings, learner_cfg, env_factory, q_net, acting_net, action_spec, policy,
+    log = config.logger
+    logger = RunLogger(log.backend, run.path, exp_name=run.path.name,
+                       config=OmegaConf.to_container(OmegaConf.structured(config)), project=log.project,
+                       mode=log.mode, run_id=state.logger_run_id, resume_step=int(state.frames) if resume else None)
+    training = Training(config, run, algo, settings, learner_cfg, env_factory, q_net, acting_net, action_spec, policy,
                         learner, collector, replay, logger, checkpoint, state, tracker, device, sequence_length,
                         not_replayed(q_net), weight_average=average)
     if resume:
@@ -309,7 +232,7 @@ def update_step(t: Training) -> UpdateStep:
 
 
 def _sync_weights(t: Training) -> None:
-    if t.device.type == "cpu" and str(t.cfg.collector.kind) == "single":
+    if t.device.type == "cpu" and t.config.collector["kind"] == "single":
         return  # the policy shares the learner's network
     t.collector.update_policy_weights_(TensorDict.from_module(t.q_net).to("cpu"))
 
@@ -323,13 +246,13 @@ def _save(t: Training) -> None:
     t.checkpoint.save()
 
 
-def train(cfg: DictConfig, overrides: Sequence[str] = ()) -> Training:
+def train(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
     """Run the loop until the success streak, the episode cap or the frame cap; then the greedy evaluation and
     summary.json.
 
     The run directory stays locked by this process until `Training.close` (or the process's end): the recipe
     still writes its plots and mission into it. On an error the collector is shut down and the lock released."""
-    t = build(cfg, overrides)
+    t = build(config, overrides)
     try:
         _loop(t)
         _evaluate_and_summarize(t)
@@ -353,11 +276,11 @@ def _finished(t: Training) -> bool:
 def _loop(t: Training) -> None:
     """Collect a batch, extend the replay, learn, record the finished episodes, checkpoint; until `_finished`."""
     s, state = t.settings, t.state
-    if t.cfg.run.progress:
+    if t.config.run.progress:
         print(f"learner: {t.algo} updates in {t.learner.precision} on {t.device.type} "
-              f"(learner.precision={t.learner_cfg.precision}); network {network_config(t.cfg)}", flush=True)
+              f"(learner.precision={t.learner_cfg.precision}); network {t.config.algo.network()}", flush=True)
     progress = tqdm(total=s.max_episodes, initial=t.tracker.episodes, desc=f"train {t.algo}", unit="ep",
-                    disable=not t.cfg.run.progress, dynamic_ncols=True)
+                    disable=not t.config.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state.wall_time
     update = update_step(t)
     tick = time.perf_counter()
@@ -443,13 +366,12 @@ def _evaluate_and_summarize(t: Training) -> None:
         _save(t)
     summary = summarize(t)
     summary["image_effect"] = final_image_effect(t)
-    ev = t.cfg.get("evaluation", {})
-    if int(ev.get("episodes", 0)) > 0:
-        world = ev.get("world_seed")
-        world = int(t.env_factory.env.seed) + 1000 if world is None else int(world)
-        t.evaluation = evaluate_greedy(t.env_factory, t.acting_net, world_seed=world, episodes=int(ev.episodes),
-                                       seed=int(t.cfg.seed), greedy_masked=t.learner_cfg.greedy_masked,
-                                       progress=bool(t.cfg.run.progress))
+    ev = t.config.evaluation
+    if ev.episodes > 0:
+        world = int(t.env_factory.env.seed) + 1000 if ev.world_seed is None else ev.world_seed
+        t.evaluation = evaluate_greedy(t.env_factory, t.acting_net, world_seed=world, episodes=ev.episodes,
+                                       seed=t.config.seed, greedy_masked=t.learner_cfg.greedy_masked,
+                                       progress=t.config.run.progress)
         summary["evaluation"] = t.evaluation.to_dict()
     t.run.write_summary(summary)
 
@@ -506,9 +428,9 @@ def summarize(t: Training) -> dict:
     state = t.state
     return {
         "algo": t.algo,
-        "setting": str(t.cfg.get("setting", "tuned")),
+        "setting": t.config.setting,
         "precision": t.learner.precision,
-        "seed": int(t.cfg.seed),
+        "seed": t.config.seed,
         "episodes": len(rows),
         "steps_avg": sum(steps) / len(steps) if steps else None,
         "completed": sum(int(r["success"]) for r in rows),

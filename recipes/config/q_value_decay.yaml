@@ -13,13 +13,8 @@ rounds: 40                # update rounds; each round updates every sample once 
 next_state: shuffled      # s' of sample i: "shuffled" (another sample's state) or "same" (s' = s, a revisit)
 algos: [ddqn, eddqn]
 runs: null                # a protocol root (recipes/paper_tables.py): start from its trained <algo>-<seed> models
-learner:                  # modules.LearnerConfig; the paper's Table hyper-parameters
-  gamma: 0.95
-  lr: 0.001
-  betas: [0.9, 0.999]
-  batch_size: 32
-  target_update_interval: 10
-  mask_next_action: true
+learner:                  # modules.LearnerConfig's fields (its defaults: γ 0.95, Adam 1e-3, batches of 32, ...)
+  target_update_interval: 10  # C: the paper's Table hyper-parameters
 
 run:
   root: runs/q_value_decay  # run directories go to <root>/<date>-q_value_decay-<seed>/

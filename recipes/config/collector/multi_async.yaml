@@ -1,6 +1,5 @@
-# N worker processes, each batch from whichever worker is ready (torchrl.collectors.MultiAsyncCollector).
+# N worker processes, each batch from whichever worker is ready (torchrl.collectors.MultiAsyncCollector); each
+# worker runs one env seeded from the run's seed. Options and their defaults: pipeline.collection.collectors.OPTIONS
+# (sync_every: weights to the workers every N batches; timeout_s: a batch or weight sync taking longer ends the run).
 kind: multi_async
-workers: 2                   # worker processes on this machine, one env each, seeded from the run's seed
-frames_per_batch: 32         # env steps per collected batch (all from one worker)
-sync_every: 1                # send the learner's weights to the workers every N batches
-timeout_s: 300               # a batch or weight sync taking longer than this ends the run with an error
+workers: 2

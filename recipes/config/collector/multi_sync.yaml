@@ -1,6 +1,6 @@
-# N worker processes, batches gathered in lock-step (torchrl.collectors.MultiSyncCollector).
+# N worker processes, batches gathered in lock-step (torchrl.collectors.MultiSyncCollector); each worker runs one
+# env seeded from the run's seed, collector.frames_per_batch is split evenly across them. Options and their
+# defaults: pipeline.collection.collectors.OPTIONS (sync_every: weights to the workers every N batches; timeout_s:
+# a batch or weight sync taking longer ends the run with an error).
 kind: multi_sync
-workers: 2                   # worker processes on this machine, one env each, seeded from the run's seed
-frames_per_batch: 32         # env steps per collected batch (split evenly across the workers)
-sync_every: 1                # send the learner's weights to the workers every N batches
-timeout_s: 300               # a batch or weight sync taking longer than this ends the run with an error
+workers: 2

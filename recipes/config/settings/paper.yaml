@@ -6,7 +6,6 @@
 setting: paper
 algo:
   map_branch: dense
-  image_branch: true
   image_activation: relu
   visit_plane: false
   uav_readout: false

@@ -1,4 +1,3 @@
 # @package _global_
-# The settings that learn (the defaults written in eddqn_forest.yaml and env/forest.yaml); measured in
-# docs/results.md. Nothing to change here: this file exists so that `settings=paper` has a counterpart.
-setting: tuned
+# The settings that learn: the dataclasses' defaults (measured in docs/results.md). Nothing to change here: this
+# file exists so that `settings=paper` has a counterpart (MainConfig.setting is tuned).
