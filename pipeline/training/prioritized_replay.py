@@ -77,9 +77,6 @@ class FlatPrioritizedSampler(PrioritizedSampler):
         self._min_tree = FlatTree(self._max_capacity, "min")
         self._max_priority = None
 
-    def _tree_device_from_storage(self, storage) -> None:
-        return None  # the priorities stay on the CPU beside the storage, whatever device the learner uses
-
     def state_dict(self) -> dict[str, Any]:
         """Tensors and numbers only (checkpoints load with ``weights_only=True``)."""
         max_priority, max_index = self._max_priority
