@@ -9,7 +9,7 @@ import signal
 import socket
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import torch
 from tensordict import TensorDict
@@ -70,7 +70,8 @@ def _here() -> tuple[str, int]:
 
 @dataclass(frozen=True)
 class FailingFactory:
-    """`factory`'s env, which fails after `steps` steps in worker `worker` (of a run seeded with `seed`).
+    """`factory`'s env, which fails after `steps` steps in worker `worker` (of a run seeded with `seed`); with
+    `on_build` (and `kill`), the worker is SIGKILLed while it builds its env instead.
 
     The worker is recognised by torch's seed, which `WorkerEnvFactory` sets to `worker_seed(seed, worker)` before it
     calls the factory; envs built in this process (TorchRL's probes) never fail.
@@ -83,10 +84,14 @@ class FailingFactory:
     worker: int = 1
     seed: int = 0
     home: tuple[str, int] = field(default_factory=_here)
+    on_build: bool = False
 
     def __call__(self):
+        target = _here() != tuple(self.home) and torch.initial_seed() == worker_seed(self.seed, self.worker)
+        if target and self.on_build and self.kill:
+            os.kill(os.getpid(), signal.SIGKILL)
         env = self.factory()
-        if _here() != tuple(self.home) and torch.initial_seed() == worker_seed(self.seed, self.worker):
+        if target:
             env.append_transform(FailAfter(self.steps, self.kill, self.hang))
         return env
 
@@ -96,8 +101,7 @@ class FailingFactory:
         return self.factory.env
 
     def with_env(self, **changes):
-        return FailingFactory(self.factory.with_env(**changes), self.steps, self.kill, self.hang, self.worker,
-                              self.seed, self.home)
+        return replace(self, factory=self.factory.with_env(**changes))
 
 
 # --- backends without processes, for the guard's own tests ---------------------------------------------------

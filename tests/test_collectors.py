@@ -9,8 +9,10 @@ import re
 import subprocess
 import sys
 import textwrap
+import threading
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import pytest
 import torch
@@ -84,6 +86,7 @@ def test_multi_process_workers_see_new_weights_only_when_they_are_sent():
     # with weights changed in place before any send; the guard asks for atomic=True (collector_guard.py), so that
     # a worker's weights change only at `update_policy_weights_`, every `collector.sync_every` batches.
     net, policy = q_policy(seed=0)
+    before = set(threading.enumerate())
     collector = make_collector("multi_sync", small_factory(), policy, frames_per_batch=FRAMES, workers=WORKERS, seed=0,
                                options=dict(timeout_s=240))
     try:
@@ -99,6 +102,30 @@ def test_multi_process_workers_see_new_weights_only_when_they_are_sent():
         values = batch["action_value"]
         assert not torch.isclose(values, marked.expand_as(values)).all(-1).any(), "a worker saw unsent weights"
     assert torch.allclose(sent[-1]["action_value"], marked.expand_as(sent[-1]["action_value"]))
+    assert not queue_threads_left(before), "shutdown left the weight-sync scheme's queues open"
+
+
+def queue_threads_left(before: set) -> list[str]:
+    """multiprocessing queue feeder threads started since `before` and still running. torchrl 0.15's
+    `MultiCollector.shutdown` never shuts its weight-sync schemes down, so each scheme's queues (and a feeder thread
+    apiece) stay open until the collector is garbage-collected; `collector_guard.shutdown_schemes` closes them."""
+    return [t.name for t in threading.enumerate() if t not in before and t.name == "QueueFeederThread"]
+
+
+def test_a_worker_that_dies_while_the_workers_start_is_named_and_leaves_no_queue_open():
+    # torchrl 0.15's collector constructors wait for their workers (MultiSyncCollector: for each worker's
+    # "instantiated"); `collector_guard.construct` builds the object apart from its __init__, so the guard sees the
+    # worker processes while that wait goes on and names the one that died (without it: "starting the workers
+    # failed: RuntimeError: Worker 1 failed to initialize ..."; for DistributedCollector, whose rendezvous waits
+    # unbounded, only the deadline).
+    _, policy = q_policy()
+    factory = FailingFactory(small_factory(), steps=0, kill=True, on_build=True, worker=1, seed=0)
+    before = set(threading.enumerate())
+    with pytest.raises(CollectorError) as info:
+        make_collector("multi_sync", factory, policy, frames_per_batch=FRAMES, workers=WORKERS, seed=0,
+                       options=dict(timeout_s=120))
+    assert str(info.value) == "collector=multi_sync: worker 1 died: killed by signal SIGKILL"
+    assert not queue_threads_left(before), "the torn-down collector left the weight-sync scheme's queues open"
 
 
 REFERENCE: dict[str, list] = {}  # per-worker first slices of the first sync run, shared by the kinds that follow
@@ -434,3 +461,50 @@ def test_the_async_distributed_loop_waits_politely_on_a_rank_that_is_not_done(mo
     assert store.get("NODE_2_status") == b"done" and store.get("weights") == b"w" and pauses == [0.0005]
     store.set("NODE_1_status", b"done")  # everything else reaches the store itself
     assert store.get("NODE_1_status") == b"done" and pauses == [0.0005]
+
+
+def test_killing_an_async_distributed_collector_ends_its_wait_for_ranks_that_never_report():
+    # torchrl 0.15's async DistributedCollector._next_async asks each rank's "_status" until one says "done"; a rank
+    # that was killed never will, so the collector's loop thread would poll forever after the guard gave up on it.
+    # DistributedBackend.kill marks every rank done (`_release_waiters`), which lets torchrl's own loop return.
+    from torchrl.collectors.distributed import DistributedCollector
+
+    from pipeline.collection.distributed import DistributedBackend, PoliteStore
+
+    class Store:  # a TCPStore as the killed ranks left it: every status "busy"
+        def __init__(self):
+            self.values, self.closed = {}, False
+
+        def get(self, key):
+            if self.closed:
+                raise RuntimeError("store closed")
+            return self.values.get(key, b"busy")
+
+        def set(self, key, value):
+            self.values[key] = value
+
+    class KilledRank:
+        exitcode = -9
+
+        def join(self, timeout=None):
+            pass
+
+    store = Store()
+    collector = SimpleNamespace(num_workers=2, _store=PoliteStore(store), jobs=[KilledRank(), KilledRank()],
+                                _tensordict_out=[TensorDict({"x": torch.zeros(4)}, [4]) for _ in range(2)],
+                                update_after_each_batch=False, _batches_since_weight_update=[0, 0])
+    loop = threading.Thread(target=DistributedCollector._next_async, args=(collector, 0, [[], []]), daemon=True)
+    loop.start()
+    try:
+        loop.join(0.5)
+        assert loop.is_alive(), "the loop should be waiting for a rank"
+        _, policy = q_policy()
+        backend = DistributedBackend(small_factory(), policy, frames_per_batch=8, workers=2, seed=0, sync=False,
+                                     launcher="mp", backend="gloo", tcp_port=None, slurm={})
+        backend.collector = collector
+        backend.kill()
+        loop.join(5.0)
+        assert not loop.is_alive(), "the async loop still polls ranks that were killed"
+    finally:
+        store.closed = True  # ends the loop either way
+        loop.join(5.0)
