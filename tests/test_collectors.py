@@ -312,6 +312,36 @@ def test_ray_worker_whose_env_raises_is_named_with_its_cause(local_ray):
     assert str(info.value) == "collector=ray: worker 1 failed: RuntimeError: simulated env failure after 40 steps"
 
 
+RAY_OWN_SCRIPT = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {tests!r})
+    from collector_helpers import q_policy, small_factory
+    from pipeline.collection.collectors import make_collector
+    net, policy = q_policy()
+    collector = make_collector("ray", small_factory(), policy, frames_per_batch=32, workers=2, seed=0,
+                               options={{"timeout_s": 120}})
+    try:
+        for i, batch in enumerate(collector):
+            collector.update_policy_weights_(net)
+            if i == 1:
+                break
+    finally:
+        collector.shutdown()
+    print("batches:", i + 1)
+""")
+
+
+@needs_ray
+def test_ray_collector_starts_its_own_local_ray_and_collects():
+    """collector=ray with no Ray running, as a recipe starts it: RayBackend.prepare starts Ray from the main thread.
+    (torchrl 0.15's RayCollector would call ray.init in the guard's helper thread, and a local Ray's daemons die with
+    the thread that started them: the first batch then fails with "worker 1 died: ActorUnavailableError".)"""
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=os.pathsep.join([str(ROOT), str(TESTS)]))
+    proc = subprocess.run([sys.executable, "-c", RAY_OWN_SCRIPT.format(tests=str(TESTS))], capture_output=True,
+                          text=True, timeout=240, cwd=ROOT, env=env)
+    assert proc.returncode == 0 and "batches: 2" in proc.stdout, proc.stderr[-2000:]
+
+
 # --- the guard itself, on a backend without processes (collector_helpers.FakeBackend) --------------------------
 def test_guard_sends_weights_every_sync_every_batches_as_policy_weights():
     net, policy = q_policy()

@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from tensordict import TensorDict, TensorDictBase
+from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from torchrl.collectors import Collector
 
@@ -273,9 +273,7 @@ class RayBackend(Backend):
             RayCollector, self.factories, self.policy, frames_per_batch=self.frames_per_batch, total_frames=ENDLESS,
             sync=self.sync, ray_init_config=self.ray_init, remote_configs={"num_cpus": self.cpus_per_worker},
             collector_class=RayWorkerCollector, collector_kwargs=dict(device="cpu", storing_device="cpu"))
-        init()
-        # RayCollector connects its weight-sync scheme on the first update; do it now, with the learner's weights.
-        self.collector.update_policy_weights_(TensorDict.from_module(self.policy).data)
+        init()  # its weight-sync scheme connects on the first update (the loop's first sync), as TorchRL sets it up
 
     def batches(self) -> Iterator[TensorDictBase]:
         actors = self.collector.remote_collectors
