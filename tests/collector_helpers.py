@@ -71,7 +71,7 @@ def _here() -> tuple[str, int]:
 @dataclass(frozen=True)
 class FailingFactory:
     """`factory`'s env, which fails after `steps` steps in worker `worker` (of a run seeded with `seed`); with
-    `on_build` (and `kill`), the worker is SIGKILLed while it builds its env instead.
+    `on_build` (and `kill` or `hang`), the worker is SIGKILLed, or hangs, while it builds its env instead.
 
     The worker is recognised by torch's seed, which `WorkerEnvFactory` sets to `worker_seed(seed, worker)` before it
     calls the factory; envs built in this process (TorchRL's probes) never fail.
@@ -90,6 +90,8 @@ class FailingFactory:
         target = _here() != tuple(self.home) and torch.initial_seed() == worker_seed(self.seed, self.worker)
         if target and self.on_build and self.kill:
             os.kill(os.getpid(), signal.SIGKILL)
+        if target and self.on_build and self.hang:
+            time.sleep(3600)
         env = self.factory()
         if target:
             env.append_transform(FailAfter(self.steps, self.kill, self.hang))

@@ -419,6 +419,33 @@ def test_a_recipe_with_a_stranded_start_up_ends_with_its_status_and_its_line():
     assert line.startswith("error: collector=fake: starting the workers took longer than collector.timeout_s=0.5 s")
 
 
+DISTRIBUTED_START_SCRIPT = textwrap.dedent("""
+    import sys
+    sys.path.insert(0, {tests!r})
+    from collector_helpers import q_policy, small_factory
+    from pipeline.cli.command_line import end_process, exit_status
+    from pipeline.collection.collectors import CollectorError, make_collector
+    try:  # 1 s: the ranks are still importing torch, rank 0 waits in torch.distributed's rendezvous
+        make_collector("distributed", small_factory(), q_policy()[1], frames_per_batch=32, workers=2, seed=0,
+                       options={{"timeout_s": 1}})
+    except CollectorError as err:
+        end_process(exit_status(err))  # exit_status prints the one line
+""")
+
+
+def test_a_distributed_start_up_that_outlasts_the_timeout_ends_with_its_status():
+    """A real torch.distributed rendezvous given up on at collector.timeout_s: the one line, then exit status 3.
+    The helper thread is still inside torch's C++ rendezvous; a plain sys.exit there ends in SIGABRT
+    ("terminate called without an active exception", status -6), which end_process's os._exit avoids."""
+    env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=os.pathsep.join([str(ROOT), str(TESTS)]))
+    proc = subprocess.run([sys.executable, "-c", DISTRIBUTED_START_SCRIPT.format(tests=str(TESTS))],
+                          capture_output=True, text=True, timeout=120, cwd=ROOT, env=env)
+    assert proc.returncode == 3, proc.stderr[-2000:]
+    [line] = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    assert line.startswith("error: collector=distributed: starting the workers took longer than "
+                           "collector.timeout_s=1 s (a worker may be stuck)"), line
+
+
 # --- seeds, options, reports ------------------------------------------------------------------------------------
 def test_worker_seeds_are_distinct_stable_and_independent_of_the_worker_count():
     seeds = [worker_seed(7, i) for i in range(8)]
