@@ -141,3 +141,31 @@ def test_a_short_payload_of_an_earlier_canopy_is_refused_without_growing_the_fil
     except CheckpointError:
         pass  # refused is right; what matters is the file on disk
     assert files(path) == before  # read from a copy: TensorDict's memory-mapped loader grows a short file
+
+
+def test_a_checkpoint_holds_the_replay_stored_so_far_not_its_capacity(tmp_path):
+    # torchrl 0.15's ReplayBuffer.state_dict saves its LazyTensorStorage whole: every slot of learner.buffer_size,
+    # filled or not (20 000 frames with their images, from the first checkpoint on). ReplayState saves the filled
+    # part and the write cursor, and puts them back into an empty buffer of the same capacity.
+    from tensordict import TensorDict
+
+    from pipeline.training.checkpoint import ReplayState
+    from pipeline.training.replay import make_replay_buffer
+
+    def transitions(start: int, count: int) -> TensorDict:
+        obs = torch.arange(start, start + count, dtype=torch.float32)[:, None].expand(count, 256)
+        return TensorDict({"obs": obs, "next": {"obs": obs + 1, "reward": torch.ones(count, 1)}}, [count])
+
+    saved = make_replay_buffer(size=2000)
+    saved.extend(transitions(0, 20))
+    TrainCheckpoint(tmp_path / "checkpoint", "ddqn", replay=ReplayState(saved)).save()
+    on_disk = sum(p.stat().st_size for p in (tmp_path / "checkpoint").rglob("*") if p.is_file())
+    stored = 20 * (2 * 256 + 1) * 4  # bytes of the 20 transitions
+    assert on_disk < 2 * stored + 20_000, f"{on_disk} bytes on disk for {stored} bytes of transitions"
+
+    restored = make_replay_buffer(size=2000)
+    TrainCheckpoint(tmp_path / "checkpoint", "ddqn", replay=ReplayState(restored)).load()
+    assert len(restored) == 20
+    assert torch.equal(restored.storage[:20]["obs"], saved.storage[:20]["obs"])
+    restored.extend(transitions(20, 5))  # the run goes on writing after what it had stored
+    assert len(restored) == 25 and restored.storage[24]["obs"][0] == 24

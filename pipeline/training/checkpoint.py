@@ -21,7 +21,8 @@ expects), refuses non-finite weights, and only then restores the components. Any
 `CheckpointError` line naming the checkpoint, the file and what is wrong.
 
 The replay memory is stored as plain tensors (`ReplayState`) rather than through the buffer's own `dumps`,
-whose `loads` unpickles a file: a checkpoint from elsewhere must not be able to run code here.
+whose `loads` unpickles a file (a checkpoint from elsewhere must not be able to run code here), or its
+`state_dict`, which in torchrl 0.15 is tensors too but holds every slot of the storage, filled or not.
 """
 
 from __future__ import annotations
@@ -63,7 +64,10 @@ class TrainingDiverged(RuntimeError):
 
 
 class ReplayState:
-    """The replay memory's content and write cursor as a state dict of tensors."""
+    """The replay memory's content and write cursor as a state dict of tensors: the transitions stored so far,
+    where `TensorDictReplayBuffer.state_dict` (torchrl 0.15) saves the whole `LazyTensorStorage`, every slot of
+    `learner.buffer_size` from the first checkpoint on (tests/test_checkpoint.py,
+    test_a_checkpoint_holds_the_replay_stored_so_far_not_its_capacity)."""
 
     def __init__(self, buffer: TensorDictReplayBuffer) -> None:
         self.buffer = buffer
