@@ -169,3 +169,34 @@ def test_a_checkpoint_holds_the_replay_stored_so_far_not_its_capacity(tmp_path):
     assert torch.equal(restored.storage[:20]["obs"], saved.storage[:20]["obs"])
     restored.extend(transitions(20, 5))  # the run goes on writing after what it had stored
     assert len(restored) == 25 and restored.storage[24]["obs"][0] == 24
+
+
+def test_a_resumed_run_keeps_the_target_network_update_schedule(tmp_path):
+    # The learner's HardUpdate counts updates since its last target copy; it is no part of any network's state
+    # dict, so canopy keeps it in the loop's state (LoopState.target_counter) and puts it back on resume. Without
+    # it a resumed run would copy the target network `counter` updates later than the uninterrupted run.
+    from hydra import compose, initialize_config_dir
+
+    from pipeline.cli.recipe import start_training
+    from pipeline.training.run_config import main_config
+    from pipeline.training.train import build
+
+    root = Path(__file__).resolve().parents[1]
+    run_dir = tmp_path / "run"
+    with initialize_config_dir(str(root / "recipes" / "config"), version_base="1.3"):
+        cfg = compose("eddqn_forest", overrides=[
+            "env.render=false", "algo.image_branch=false", "env.mission_distance=30", "env.view_distance=10",
+            "env.max_steps=10", "collector.frames_per_batch=12", "train.updates_per_batch=1",
+            "train.warmup_frames=24", "train.max_frames=60", "learner.target_update_interval=7", "logger=none",
+            "evaluation.episodes=0", "evaluation.max_decision_maps=1", "evaluation.video=false",
+            "run.progress=false", f"run.dir={run_dir}"])
+        first = start_training(cfg)
+        counter = int(first.learner.target_updater.counter)
+        first.close()
+        resumed = build(main_config(compose("eddqn_forest", overrides=[f"resume={run_dir}"])))
+    try:
+        assert 0 < counter < 7, "the run should end between two target copies"
+        assert int(resumed.learner.target_updater.counter) == counter
+    finally:
+        resumed.collector.shutdown()
+        resumed.close()
