@@ -10,8 +10,8 @@ TorchRL behaviours worked around for collection, checked against torchrl 0.15.0 
   torch.distributed `update_policy_weights_` whose weights do not match waits for an acknowledgement forever, the
   async distributed loop polls a dead rank's status forever. `collector_guard` runs each such call in a helper
   thread with a deadline (`construct` splits `__new__` from `__init__` so that even the constructor is bounded).
-- A weight-sync scheme's `__del__` at interpreter exit can block on a multiprocessing queue's feeder thread:
-  `collector_guard.shutdown_schemes` shuts the schemes (the collector's private `_weight_sync_schemes`) down first.
+- `MultiCollector.shutdown` leaves its weight-sync schemes' multiprocessing queues (a feeder thread each) open:
+  `collector_guard.shutdown_schemes` shuts the schemes (the collector's private `_weight_sync_schemes`) down.
 - The async `DistributedCollector` asks each rank "done yet?" back to back: `distributed.PoliteStore` wraps the
   collector's private `_store` to sleep half a millisecond on a "not yet", and at shutdown marks dead ranks done.
 - The distributed and Ray collectors stop when `frames < total_frames`, so -1 ("endless" elsewhere) yields

@@ -3,9 +3,10 @@ that dies ends the run with one line naming the worker and the cause, and the wo
 
 TorchRL's collectors wait on their workers without bounds in several places (in 0.15: a torch.distributed
 `update_policy_weights_` whose weights do not match the workers' buffer waits for an acknowledgement forever; the
-async distributed loop polls a dead worker's status forever; a multiprocess collector that lost a worker hangs the
-interpreter at exit in a weight-sync scheme's `__del__`). The guard runs each such call in a helper thread and
-watches the workers from the main thread meanwhile, so none of these can stall the learner's process.
+async distributed loop polls a dead worker's status forever). The guard runs each such call in a helper thread and
+watches the workers from the main thread meanwhile, so none of these can stall the learner's process; at shutdown it
+also closes what torchrl leaves open (a multiprocess collector's weight-sync queues, the async loop's wait on dead
+ranks).
 
 `GuardedCollector` also owns the weight-sync interval: the training loop may offer weights after every batch; they
 are sent every `sync_every` batches, as the learner's policy weights (a network's weights, as the loop passes them,
@@ -295,8 +296,9 @@ class GuardedCollector:
 
 
 def shutdown_schemes(collector: Any) -> None:
-    """Shut a collector's weight-sync schemes down now, while the interpreter is alive (their `__del__` at exit can
-    block on a multiprocessing queue's feeder thread)."""
+    """Shut a collector's weight-sync schemes down now: torchrl 0.15's `MultiCollector.shutdown` leaves them (and
+    their multiprocessing queues, a feeder thread each) open until the collector is garbage-collected
+    (tests/test_collectors.py, `queue_threads_left`)."""
     for scheme in list((getattr(collector, "_weight_sync_schemes", None) or {}).values()):
         try:
             scheme.shutdown()
