@@ -24,6 +24,7 @@ from hydra import compose, initialize_config_dir
 from modules import make_policy
 from pipeline.evaluation.mission import MissionReport, mission_spec, run_mission
 from pipeline.training.agent import Agent, load_agent
+from pipeline.training.run_config import main_config
 from pipeline.training.train import train
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
@@ -57,9 +58,10 @@ def main() -> None:
                         "logger=none", "run.progress=false", f"seed={seed}", f"run.dir={run}",
                         "train.success_streak=1000000", "train.max_episodes=1000000", f"train.max_frames={frames}",
                         *args.overrides])
-                    t = train(cfg)
+                    t = train(main_config(cfg))
                 else:
-                    t = train(compose("eddqn_forest", overrides=[f"resume={run}"]), [f"train.max_frames={frames}"])
+                    t = train(main_config(compose("eddqn_forest", overrides=[f"resume={run}"])),
+                              [f"train.max_frames={frames}"])
             s, rows = t.run.read_summary(), t.run.read_metrics()
             t.close()  # the run directory's lock: the next stage resumes it
             first = next((int(r["frames"]) for r in rows if int(r["streak"]) >= 50), None)

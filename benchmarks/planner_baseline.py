@@ -36,6 +36,7 @@ from modules.q_network import NUM_ACTIONS
 from pipeline.evaluation.greedy import evaluate_greedy
 from pipeline.evaluation.mission import mission_spec, run_mission
 from pipeline.training.agent import agent_config, env_factory
+from pipeline.training.run_config import main_config
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
@@ -60,7 +61,7 @@ def main() -> None:
     args = parser.parse_args()
     with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
         cfg = compose("eddqn_forest", overrides=["env.render=false", *args.overrides])
-    factory = env_factory(agent_config(cfg))
+    factory = env_factory(agent_config(main_config(cfg)))
     planner = FreeSpacePlanner()
 
     if args.episodes:

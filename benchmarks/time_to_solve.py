@@ -19,6 +19,7 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
+from pipeline.training.run_config import main_config
 from pipeline.training.train import train
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
@@ -29,7 +30,7 @@ def run_once(seed: int, minutes: float, overrides: list[str]) -> dict:
     with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
         cfg = compose("eddqn_forest", overrides=["logger=none", f"train.max_minutes={minutes}", f"seed={seed}",
                                                  f"run.dir={run_dir}", *overrides])
-    t = train(cfg)
+    t = train(main_config(cfg))
     s = json.loads(t.run.summary_json.read_text())
     with open(t.run.metrics_csv) as f:
         rows = list(csv.DictReader(f))

@@ -19,7 +19,7 @@ from omegaconf import DictConfig
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
-from pipeline.cli.mission_recipe import fly_mission, prepare_mission  # noqa: E402
+from pipeline.cli.mission_recipe import check_mission_config, fly_mission, prepare_mission  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 
@@ -27,10 +27,11 @@ CONFIG_DIR = Path(__file__).resolve().parent / "config"
 @hydra.main(config_path="config", config_name="mission", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
-        job = prepare_mission(cfg)  # the config checked, the agent loaded, the mission directory locked
+        settings = check_mission_config(cfg)  # every value typed and checked
+        job = prepare_mission(settings)  # the agent loaded, the mission directory locked
     except ValueError as err:  # a bad value, a damaged checkpoint, a directory in use: one line, exit 2
         end_process(exit_status(err))
-    fly_mission(cfg, job)
+    fly_mission(settings, job)
 
 
 if __name__ == "__main__":

@@ -25,7 +25,13 @@ from omegaconf import DictConfig
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
-from pipeline.cli.tables_recipe import plan_protocol, print_status, print_tables, run_protocol  # noqa: E402
+from pipeline.cli.tables_recipe import (  # noqa: E402
+    plan_protocol,
+    print_status,
+    print_tables,
+    run_protocol,
+    tables_settings,
+)
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 
@@ -34,7 +40,7 @@ CONFIG_DIR = Path(__file__).resolve().parent / "config"
 def main(cfg: DictConfig) -> None:
     started = time.perf_counter()
     try:
-        protocol = plan_protocol(cfg)  # presets, algorithms, tests, launcher and root checked; nothing written
+        protocol = plan_protocol(tables_settings(cfg))  # every value typed and checked; nothing written
     except ValueError as err:
         end_process(exit_status(err))
     if not protocol.tables_only:

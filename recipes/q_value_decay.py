@@ -38,21 +38,15 @@ from tqdm import tqdm  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from modules import LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network  # noqa: E402
+from modules import NetworkConfig, make_learner, make_q_network  # noqa: E402
 from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
+from pipeline.cli.schemas import NEXT_STATES, QValueDecaySettings  # noqa: E402
 from pipeline.training.agent import load_agent  # noqa: E402
-from pipeline.training.config_check import (  # noqa: E402
-    build,  # noqa: E402
-    check_config,
-    check_value,
-    unknown_keys,
-)
+from pipeline.training.config_schema import typed  # noqa: E402
 from pipeline.training.loggers import RunLogger  # noqa: E402
-from pipeline.training.run_config import LoggerSettings, learner_config  # noqa: E402
 from pipeline.training.run_dir import RunDirectory  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
-NEXT_STATES = ("shuffled", "same")
 
 
 def synthetic_samples(n: int, reward: float, next_state: str, generator: torch.Generator) -> TensorDict:
@@ -109,10 +103,6 @@ def box_plot(history: torch.Tensor, algo: str, fixed_point: float, ylim: tuple[f
     return image
 
 
-KEYS = {"seed": int, "samples": int, "reward": float, "rounds": int, "next_state": str, "algos": list[str],
-        "learner": dict, "logger": dict, "run": dict, "runs": str | None}  # recipes/config/q_value_decay.yaml
-
-
 def trained_start(runs: Path, algo: str, seed: int, n: int, reward: float):
     """(network, learner, its settings, samples) of the trained `<runs>/<algo>-<seed>`: n replayed states, each
     rewarded `reward`, none ending an episode."""
@@ -135,61 +125,52 @@ def trained_start(runs: Path, algo: str, seed: int, n: int, reward: float):
     return agent.q_net, agent.learner, agent.learner_cfg, samples
 
 
-def check(cfg: DictConfig) -> LearnerConfig:
-    """Every value of the config, before the run directory is made; returns the learner's settings."""
-    check_config(cfg, KEYS)
-    for key in ("samples", "rounds"):
-        if cfg[key] < 1:
-            raise ValueError(f"{key} must be an int >= 1; got {cfg[key]!r}")
-    if cfg.next_state not in NEXT_STATES:
-        raise ValueError(f"next_state must be one of {', '.join(NEXT_STATES)}; got {cfg.next_state!r}")
-    for algo in cfg.algos:
-        check_algo(str(algo))
-    build(LoggerSettings, OmegaConf.to_container(cfg.logger), "logger")
-    run = OmegaConf.to_container(cfg.run)
-    unknown_keys("run", run, ("root", "dir"))
-    check_value("run.root", run.get("root"), str)
-    check_value("run.dir", run.get("dir"), str | None)
-    if cfg.get("runs") is not None and not Path(cfg.runs).is_dir():
-        raise ValueError(f"runs={cfg.runs!r} is not a directory (a protocol root of recipes/paper_tables.py)")
-    return learner_config(OmegaConf.to_container(cfg.learner, resolve=True))
+def check(cfg: DictConfig) -> QValueDecaySettings:
+    """Every value of the config, typed, before the run directory is made."""
+    settings = typed(QValueDecaySettings, cfg)
+    if settings.runs is not None and not Path(settings.runs).is_dir():
+        raise ValueError(f"runs={settings.runs!r} is not a directory (a protocol root of recipes/paper_tables.py)")
+    return settings
 
 
 @hydra.main(config_path="config", config_name="q_value_decay", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
-        config = check(cfg)
-        run = RunDirectory.create(cfg.run.root, "q_value_decay", cfg.seed, cfg.run.dir)
+        settings = check(cfg)
+        config = settings.learner
+        run = RunDirectory.create(settings.run.root, "q_value_decay", settings.seed, settings.run.dir)
     except ValueError as err:
         end_process(exit_status(err))
-    run.write_config(OmegaConf.to_yaml(cfg))
-    torch.manual_seed(cfg.seed)  # network initialisation and dropout
-    generator = torch.Generator().manual_seed(cfg.seed)  # samples and mini-batch order
+    run.write_config(OmegaConf.to_yaml(OmegaConf.structured(settings)))
+    torch.manual_seed(settings.seed)  # network initialisation and dropout
+    generator = torch.Generator().manual_seed(settings.seed)  # samples and mini-batch order
 
     # Data and model: the same samples and the same initial network for every algorithm.
-    samples = synthetic_samples(cfg.samples, cfg.reward, cfg.next_state, generator)
+    samples = synthetic_samples(settings.samples, settings.reward, settings.next_state, generator)
     initial_network = make_q_network("ddqn", network=NetworkConfig.paper())  # the paper's table, as its figure
-    log = LoggerSettings(**OmegaConf.to_container(cfg.logger))  # checked in `check`
-    logger = RunLogger(log.backend, run.path, "q_value_decay", config=OmegaConf.to_container(cfg),
-                       project=log.project, mode=log.mode)
+    log = settings.logger
+    logger = RunLogger(log.backend, run.path, "q_value_decay",
+                       config=OmegaConf.to_container(OmegaConf.structured(settings)), project=log.project,
+                       mode=log.mode)
 
     # Loop: every round updates each sample once, then reads the Q-values assigned to the samples.
     histories: dict[str, torch.Tensor] = {}
     fixed_points: dict[str, float] = {}
-    for algo in cfg.algos:
+    for algo in settings.algos:
         lcfg = config
-        if cfg.get("runs") is None:
+        if settings.runs is None:
             q_network = copy.deepcopy(initial_network)
             learner = make_learner(algo, q_network, config=config)
         else:
             try:
-                q_network, learner, lcfg, samples = trained_start(Path(cfg.runs), algo, cfg.seed, cfg.samples,
-                                                                  cfg.reward)
+                q_network, learner, lcfg, samples = trained_start(Path(settings.runs), algo, settings.seed,
+                                                                  settings.samples, settings.reward)
             except ValueError as err:
                 end_process(exit_status(err))
         history = [assigned_q_values(q_network, samples)]
-        for round_ in tqdm(range(1, cfg.rounds + 1), desc=f"{algo} update rounds", unit="round", dynamic_ncols=True):
-            order = torch.randperm(cfg.samples, generator=generator)
+        for round_ in tqdm(range(1, settings.rounds + 1), desc=f"{algo} update rounds", unit="round",
+                           dynamic_ncols=True):
+            order = torch.randperm(settings.samples, generator=generator)
             for batch_index in order.split(lcfg.batch_size):
                 learner.update(samples[batch_index].clone())
             history.append(assigned_q_values(q_network, samples))
@@ -197,11 +178,12 @@ def main(cfg: DictConfig) -> None:
             logger.log_scalars({f"{algo}/q_q1": q1, f"{algo}/q_median": median, f"{algo}/q_q3": q3}, step=round_)
         histories[algo] = torch.stack(history)
         # A sample whose successor is itself settles where q = r + sign * gamma * q.
-        fixed_points[algo] = cfg.reward / (1 - learner.loss.bootstrap_sign * lcfg.gamma)
+        fixed_points[algo] = settings.reward / (1 - learner.loss.bootstrap_sign * lcfg.gamma)
         medians = histories[algo].median(dim=1).values
         print(
-            f"{algo}: median Q  round 0 {medians[0]:+.4f}  round {cfg.rounds // 2} {medians[cfg.rounds // 2]:+.4f}"
-            f"  round {cfg.rounds} {medians[-1]:+.4f}  (self-loop fixed point {fixed_points[algo]:+.4f})"
+            f"{algo}: median Q  round 0 {medians[0]:+.4f}  "
+            f"round {settings.rounds // 2} {medians[settings.rounds // 2]:+.4f}"
+            f"  round {settings.rounds} {medians[-1]:+.4f}  (self-loop fixed point {fixed_points[algo]:+.4f})"
         )
 
     # Report: raw values, a summary, one box plot per algorithm on a shared scale.
@@ -227,7 +209,7 @@ def main(cfg: DictConfig) -> None:
     for algo, history in histories.items():
         path = run.path / f"q_value_decay_{algo}.png"
         image = box_plot(history, algo, fixed_points[algo], (low - pad, high + pad), path)
-        logger.log_image(f"{algo}/q_value_decay", image, step=cfg.rounds)
+        logger.log_image(f"{algo}/q_value_decay", image, step=settings.rounds)
     logger.finish()
     run.release()
     print(f"run directory: {run.path}")

@@ -19,28 +19,27 @@ from omegaconf import DictConfig
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
+from pipeline.cli.schemas import TraceSettings  # noqa: E402
 from pipeline.evaluation.policy_trace import format_trace, trace_episodes, write_trace_csv  # noqa: E402
 from pipeline.training.agent import load_agent  # noqa: E402
-from pipeline.training.config_check import check_config  # noqa: E402
+from pipeline.training.config_schema import typed  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
-KEYS = {"checkpoint": str, "episodes": int, "epsilon": float | None, "correction": bool, "seed": int,
-        "max_steps": int | None, "csv": str | None}  # recipes/config/trace_policy.yaml
 
 
 @hydra.main(config_path="config", config_name="trace_policy", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
-        check_config(cfg, KEYS, required={"checkpoint": "runs/<run>"})
-        _, agent = load_agent(cfg.checkpoint)
-        traces = trace_episodes(agent, episodes=int(cfg.episodes), epsilon=cfg.epsilon,
-                                correction=bool(cfg.correction), seed=int(cfg.seed), max_steps=cfg.max_steps)
+        settings = typed(TraceSettings, cfg, required={"checkpoint": "runs/<run>"})
+        _, agent = load_agent(settings.checkpoint)
+        traces = trace_episodes(agent, episodes=settings.episodes, epsilon=settings.epsilon,
+                                correction=settings.correction, seed=settings.seed, max_steps=settings.max_steps)
     except ValueError as err:
         end_process(exit_status(err))
     print(format_trace(traces))
-    if cfg.csv:
-        write_trace_csv(traces, Path(cfg.csv))
-        print(f"trace written to {cfg.csv}")
+    if settings.csv:
+        write_trace_csv(traces, Path(settings.csv))
+        print(f"trace written to {settings.csv}")
 
 
 if __name__ == "__main__":

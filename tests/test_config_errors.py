@@ -168,7 +168,7 @@ def test_good_overrides_and_hydra_flags_pass_the_command_line_check():
 
     check_command_line(CONFIG_DIR, "eddqn_forest", ["algo=eddqn", "train.max_frames=64", "+env.start=[3,3]"])
     # `+` on a key the schema has sets it (docs/results.md's +env.rewards.visited=-0.04)
-    from pipeline.cli.command_line import typed_overrides
+    from pipeline.training.config_schema import typed_overrides
 
     assert typed_overrides("eddqn_forest", ["+env.rewards.visited=-0.04", "+collector.prefetch=2"]) == [
         "env.rewards.visited=-0.04", "+collector.prefetch=2"]
@@ -194,4 +194,27 @@ def test_a_bad_mission_value_is_one_line_naming_the_key(overrides, message):
 
     with pytest.raises(ValueError) as err:
         check_mission_config(compose_config("mission", *overrides))
+    assert str(err.value).startswith(message) and "\n" not in str(err.value), str(err.value)
+
+
+@pytest.mark.parametrize("name, overrides, message", [
+    ("q_value_decay", ["learner.lr=fast"], "learner.lr must be a finite number; got 'fast'"),
+    ("q_value_decay", ["learner.gamma=2"], "learner.gamma must be in [0, 1]; got 2"),
+    ("q_value_decay", ["rounds=0"], "rounds must be an int >= 1; got 0"),
+    ("q_value_decay", ["next_state=other"], "next_state must be one of shuffled, same; got 'other'"),
+    ("q_value_decay", ["+run.name=x"], "unknown run option(s) name; allowed: dir, root"),
+    ("trace_policy", ["checkpoint=r", "episodes=abc"], "episodes must be an int; got 'abc'"),
+    ("trace_policy", [], "checkpoint is required: add checkpoint=runs/<run> on the command line"),
+    ("paper_tables", ["preset.mission.max_decision_maps=abc"],
+     "preset.mission.max_decision_maps must be an int; got 'abc'"),
+    ("paper_tables", ["preset.weather_draws=-1"], "preset.weather_draws must be an int >= 0; got -1"),
+    ("paper_tables", ["launcher.mem_gb=lots"], "launcher.mem_gb must be an int; got 'lots'"),
+])
+def test_every_recipes_bad_value_is_one_line_naming_the_key(name, overrides, message):
+    from pipeline.cli.schemas import QValueDecaySettings, TablesSettings, TraceSettings
+    from pipeline.training.config_schema import typed
+
+    root = {"q_value_decay": QValueDecaySettings, "trace_policy": TraceSettings, "paper_tables": TablesSettings}[name]
+    with pytest.raises(ValueError) as err:
+        typed(root, compose_config(name, *overrides), required={"checkpoint": "runs/<run>"})
     assert str(err.value).startswith(message) and "\n" not in str(err.value), str(err.value)

@@ -228,40 +228,43 @@ def _yaml_values(node, prefix=""):
 
 
 def test_each_default_is_written_once_in_its_dataclass():
-    # The main job's defaults live in the dataclasses (MainConfig and its nodes); the YAML tree holds the config
-    # groups, their choices and the settings=paper delta, and repeats no default.
+    # Every recipe's defaults live in its dataclasses (the schemas registered in hydra's ConfigStore); the YAML
+    # tree holds the config groups, their choices and the settings=paper delta, and repeats no default.
     import yaml
-
-    from envs import EnvConfig
-    from modules import LearnerConfig, NetworkConfig
-    from pipeline.training.run_config import MainConfig, hint
-
-    config = compose_config()
-    agent = config.algo, config.env, config.learner
-    assert agent[0].network() == NetworkConfig() and agent[1].env() == EnvConfig() and agent[2] == LearnerConfig()
-    defaults = MainConfig(algo=config.algo, logger=config.logger)  # the two group choices (algo=ddqn, logger=wandb)
-    assert config == defaults
     from omegaconf import OmegaConf
 
-    flat = dict(_yaml_values(OmegaConf.to_container(OmegaConf.structured(MainConfig()))))
-    config_dir = ROOT / "recipes" / "config"
-    groups = {"algo", "env", "collector", "logger"}
-    repeated = []
-    for path in [config_dir / "eddqn_forest.yaml", *config_dir.glob("*/*.yaml")]:
-        if path.parent.name == "preset":
-            continue  # recipes/paper_tables.py's presets
-        tree = yaml.safe_load(path.read_text()) or {}
-        if path.parent.name in groups:
-            tree = {path.parent.name: tree}
-        for key, value in _yaml_values(tree):
-            if key in flat and flat[key] == value and hint(key) is not None and key != "algo.name":
-                repeated.append(f"{path.relative_to(config_dir)}: {key}")
-        if path.parent.name == "collector":  # the kinds' options: their defaults are collectors.OPTIONS
-            from pipeline.collection.collectors import OPTIONS
+    import pipeline.cli.schemas  # noqa: F401  (registers the other recipes' schemas)
+    from envs import EnvConfig
+    from modules import LearnerConfig, NetworkConfig
+    from pipeline.collection.collectors import OPTIONS
+    from pipeline.training.config_schema import SCHEMAS
+    from pipeline.training.run_config import MainConfig
 
+    config = compose_config()
+    assert config.algo.network() == NetworkConfig() and config.env.env() == EnvConfig()
+    assert config.learner == LearnerConfig()
+    assert config == MainConfig(algo=config.algo, logger=config.logger)  # the group choices: algo=ddqn, logger=wandb
+
+    config_dir = ROOT / "recipes" / "config"
+    repeated = []
+    for path in sorted(config_dir.rglob("*.yaml")):
+        group = path.parent.name if path.parent != config_dir else None
+        root = SCHEMAS["paper_tables" if group == "preset" else path.stem if group is None else "eddqn_forest"]
+        defaults = dict(_yaml_values(OmegaConf.to_container(OmegaConf.structured(root))))
+        tree = yaml.safe_load(path.read_text()) or {}
+        tree.pop("defaults", None), tree.pop("hydra", None)
+        if group not in (None, "settings"):  # settings/ is `@package _global_`
+            tree = {group: tree}
+        for key, value in _yaml_values(tree):
+            if defaults.get(key, MISSING_MARK) == value:
+                repeated.append(f"{path.relative_to(config_dir)}: {key}")
+        if group == "collector":  # the kinds' options: their defaults are collectors.OPTIONS
             options = OPTIONS[tree["collector"].get("kind", "single")]
             repeated += [f"{path.name}: {k}" for k, v in tree["collector"].items() if k in options and options[k] == v]
     assert not repeated, repeated
+
+
+MISSING_MARK = object()
 
 
 def test_the_python_api_builds_the_main_jobs_network_and_policy():

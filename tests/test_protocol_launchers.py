@@ -68,14 +68,12 @@ def test_an_unknown_preset_is_one_line_and_writes_nothing(tmp_path):
     ("launcher.workers=0", "launcher.workers must be a positive int or null; got 0"),
 ])
 def test_bad_protocol_values_are_one_line_before_anything_is_written(tmp_path, override, line):
-    from hydra import compose, initialize_config_dir
+    from pipeline.cli.command_line import compose
+    from pipeline.cli.tables_recipe import plan_protocol, tables_settings
 
-    from pipeline.cli.tables_recipe import plan_protocol
-
-    with initialize_config_dir(str(REPO / "recipes" / "config"), version_base="1.3"):
-        cfg = compose("paper_tables", overrides=[override, f"root={tmp_path / 'root'}"])
     with pytest.raises(ValueError) as err:
-        plan_protocol(cfg)
+        plan_protocol(tables_settings(compose(REPO / "recipes" / "config", "paper_tables",
+                                              [override, f"root={tmp_path / 'root'}"])))
     assert str(err.value) == line
     assert not (tmp_path / "root").exists()
 

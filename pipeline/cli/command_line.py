@@ -13,7 +13,6 @@ overrides the command line goes to hydra untouched.
 from __future__ import annotations
 
 import os
-import re
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -51,73 +50,20 @@ def end_process(status: int) -> NoReturn:
     sys.exit(status)
 
 
-def hydra_error_line(err: BaseException) -> str:
-    """One line for an error hydra raises while composing a config (the one place hydra's wording is replaced)."""
-    from omegaconf.errors import OmegaConfBaseException
-
-    from pipeline.training.run_config import reworded
-
-    text = str(err)
-    cause = err.__cause__
-    override = re.match(r"Could not (?:override|append to config)[^']*'([^']+)'", text)
-    if isinstance(cause, OmegaConfBaseException) and getattr(cause, "full_key", None):
-        return reworded(cause)
-    if override:
-        key = override.group(1)
-        if "already at" in text:
-            return f"{key} is a key of the config already: give {key}=... without the +"
-        if "not in struct" in str(cause or ""):
-            add = re.search(r"use (\+\S+)", text)
-            hint = f"; a new key is added with {add.group(1)}" if add else ""
-            return f"{key} is not a key of the config{hint}"
-        return f"cannot override {key}: {str(cause).splitlines()[0] if cause else text.splitlines()[0]}"
-    missing = re.search(r"Could not find '([^'/]+)/([^']+)'", text)
-    if missing:
-        group, option = missing.groups()
-        options = re.findall(r"^\t(\S+)$", text.split("Config search path")[0], flags=re.MULTILINE)
-        allowed = f"; allowed: {', '.join(options)}" if options else ""
-        return f"{group}={option} is not an option of {group}{allowed}"
-    lines = [line.strip() for line in text.splitlines() if line.strip() and "HYDRA_FULL_ERROR" not in line]
-    return "; ".join(lines[:2]) if lines else type(err).__name__
-
-
-def typed_overrides(config_name: str, args: Sequence[str]) -> list[str]:
-    """`args` checked against the typed schema of `config_name` where it has one (the main job's `MainConfig`),
-    `+` dropped from the keys it has; other recipes' overrides as they are."""
-    from hydra.errors import HydraException
-
-    if config_name != "eddqn_forest":
-        return list(args)
-    from pipeline.training.run_config import check_overrides
-
-    try:
-        return check_overrides(args)
-    except HydraException as err:  # an override hydra cannot parse
-        raise ValueError(hydra_error_line(err)) from None
-
-
 def compose(config_dir: str | Path, config_name: str, overrides: Sequence[str] = ()):
-    """`config_name` from `config_dir` with `overrides`, composed by hydra (inside a running hydra app on the
-    same tree too); every refusal a ValueError of one line naming the key."""
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
-    from hydra.core.global_hydra import GlobalHydra
-    from hydra.errors import HydraException
+    """`config_name` composed with `overrides`, every refusal one line (`pipeline.training.config_schema`), with
+    the recipes' schemas registered."""
+    import pipeline.cli.schemas  # noqa: F401  (registers the recipes' schemas)
+    import pipeline.training.run_config  # noqa: F401  (registers the main job's)
+    from pipeline.training.config_schema import compose as compose_config
 
-    args = typed_overrides(config_name, overrides)
-    try:
-        if GlobalHydra.instance().is_initialized():
-            return hydra_compose(config_name, overrides=args)
-        with initialize_config_dir(str(Path(config_dir).resolve()), version_base="1.3"):
-            return hydra_compose(config_name, overrides=args)
-    except HydraException as err:
-        raise ValueError(hydra_error_line(err)) from None
+    return compose_config(config_dir, config_name, overrides)
 
 
 def check_command_line(config_dir: str | Path, config_name: str, argv: Sequence[str] | None = None) -> None:
     """Compose `config_name` from `config_dir` with the command line's overrides (`argv`, default `sys.argv[1:]`,
-    which then loses the `+` of keys the schema has, see `typed_overrides`); hydra's refusal is a ValueError of one
-    line."""
+    which then loses the `+` of keys the schema has, see `config_schema.typed_overrides`); hydra's refusal is a
+    ValueError of one line."""
     args = list(sys.argv[1:] if argv is None else argv)
     if any(a.startswith("-") or a.lstrip("+~").startswith("hydra") for a in args):
         return
@@ -127,4 +73,6 @@ def check_command_line(config_dir: str | Path, config_name: str, argv: Sequence[
         return
     compose(config_dir, config_name, args)
     if argv is None:
+        from pipeline.training.config_schema import typed_overrides
+
         sys.argv[1:] = typed_overrides(config_name, args)

@@ -8,32 +8,17 @@ from pathlib import Path
 
 from omegaconf import DictConfig
 
-from envs.checks import check_int
-from envs.config import MODES
-from envs.navigation import ROUTE_MEMORIES
+from pipeline.cli.schemas import MissionSettings
 from pipeline.evaluation.mission import MissionReport, MissionSpec, mission_spec
 from pipeline.evaluation.protocol import fly, write_report
 from pipeline.training.agent import Agent, load_agent
-from pipeline.training.config_check import check_config
+from pipeline.training.config_schema import typed
 from pipeline.training.run_dir import RunDirectory
 
-MISSION_KEYS = {"checkpoint": str, "mission": str, "mode": str, "seed": int, "learn": bool, "correction": bool,
-                "max_decision_maps": int, "max_steps": int | None, "loop_limit": int | None,
-                "retarget_failed": bool, "route_memory": str | None, "video": bool, "out": str | None,
-                "progress": bool}  # recipes/config/mission.yaml
 
-
-def check_mission_config(cfg: DictConfig) -> None:
-    """Every value of recipes/config/mission.yaml, before the checkpoint is read."""
-    check_config(cfg, MISSION_KEYS, required={"checkpoint": "runs/<run>"})
-    if cfg.mode not in MODES:
-        raise ValueError(f"mode must be one of {', '.join(MODES)}; got {cfg.mode!r}")
-    check_int("max_decision_maps", cfg.max_decision_maps, 1)
-    check_int("max_steps", cfg.max_steps, 1, nullable=True)
-    check_int("loop_limit", cfg.loop_limit, 1, nullable=True)
-    if cfg.route_memory is not None and cfg.route_memory not in ROUTE_MEMORIES:
-        raise ValueError(f"route_memory must be null or one of {', '.join(ROUTE_MEMORIES)}; got {cfg.route_memory!r}")
-    mission_spec(str(cfg.mission))
+def check_mission_config(cfg: DictConfig) -> MissionSettings:
+    """recipes/config/mission.yaml, composed, as its typed record, before the checkpoint is read."""
+    return typed(MissionSettings, cfg, required={"checkpoint": "runs/<run>"})
 
 
 @dataclass
@@ -46,10 +31,9 @@ class MissionJob:
     directory: RunDirectory
 
 
-def prepare_mission(cfg: DictConfig) -> MissionJob:
-    """Check the config, load the agent and lock the mission directory; a ValueError of one line otherwise."""
-    check_mission_config(cfg)
-    spec = mission_spec(str(cfg.mission))
+def prepare_mission(cfg: MissionSettings) -> MissionJob:
+    """Load the agent and lock the mission directory; a ValueError of one line otherwise."""
+    spec = mission_spec(cfg.mission)
     run, agent = load_agent(cfg.checkpoint)
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(cfg.out) if cfg.out else run.path / "missions" / f"{spec.name}-{stamp}"
@@ -57,16 +41,15 @@ def prepare_mission(cfg: DictConfig) -> MissionJob:
     return MissionJob(spec, agent, out, mission_dir)
 
 
-def fly_mission(cfg: DictConfig, job: MissionJob) -> MissionReport:
+def fly_mission(cfg: MissionSettings, job: MissionJob) -> MissionReport:
     """Fly the mission (learning in flight when `cfg.learn`), write its directory and print the table row."""
     spec, agent, out = job.spec, job.agent, job.out
     try:
         frames: list | None = [] if cfg.video else None
-        report = fly(agent, spec, mode=str(cfg.mode), seed=int(cfg.seed), learn=bool(cfg.learn),
-                     correction=bool(cfg.correction), max_decision_maps=int(cfg.max_decision_maps),
-                     max_steps=cfg.max_steps, loop_limit=cfg.loop_limit,
-                     retarget_failed=bool(cfg.retarget_failed), route_memory=cfg.route_memory, frames=frames,
-                     progress=bool(cfg.progress))
+        report = fly(agent, spec, mode=cfg.mode, seed=cfg.seed, learn=cfg.learn, correction=cfg.correction,
+                     max_decision_maps=cfg.max_decision_maps, max_steps=cfg.max_steps, loop_limit=cfg.loop_limit,
+                     retarget_failed=cfg.retarget_failed, route_memory=cfg.route_memory, frames=frames,
+                     progress=cfg.progress)
         write_report(report, spec, agent, out, frames)
     except BaseException:
         job.directory.release()

@@ -13,13 +13,13 @@ from pathlib import Path
 from omegaconf import DictConfig
 
 from modules import check_algo
+from pipeline.cli.schemas import TablesSettings
 from pipeline.evaluation.jobs import MissionRules, ProtocolJob, job_status
 from pipeline.evaluation.launchers import LauncherConfig, launch
 from pipeline.evaluation.mission import mission_spec
 from pipeline.evaluation.reports import build_tables
-from pipeline.training.config_check import node_values
+from pipeline.training.config_schema import typed
 
-PRESETS = ("quick", "standard", "paper", "full")
 PROTOCOL_FILE = "protocol.json"
 
 
@@ -52,39 +52,30 @@ class Protocol:
 
 
 
-def plan_protocol(cfg: DictConfig) -> Protocol:
-    """`cfg` checked (each bad value a ValueError of one line, before anything is written)."""
-    preset = cfg.preset
-    if str(preset.name) not in PRESETS:
-        raise ValueError(f"preset must be one of {', '.join(PRESETS)}; got {preset.name!r}")
-    algos = tuple(check_algo(str(a)) for a in cfg.algos)
-    tests = tuple(mission_spec(str(t)).name for t in cfg.tests)
-    seeds = tuple(int(s) for s in (cfg.seeds if cfg.get("seeds") is not None else preset.seeds))
+def tables_settings(cfg: DictConfig) -> TablesSettings:
+    """recipes/config/paper_tables.yaml, composed, as its typed record (each bad value one line naming the key)."""
+    return typed(TablesSettings, cfg)
+
+
+def plan_protocol(config: TablesSettings) -> Protocol:
+    """`config` checked (each bad value a ValueError of one line, before anything is written)."""
+    preset = config.preset
+    algos = tuple(check_algo(a) for a in config.algos)
+    tests = tuple(mission_spec(t).name for t in config.tests)
+    seeds = tuple(config.seeds if config.seeds is not None else preset.seeds)
     if not algos or not seeds or not tests:
         raise ValueError("algos, seeds and tests must each name at least one")
-    try:
-        rules = MissionRules(**node_values(preset, "mission"))
-        launcher = LauncherConfig(**node_values(cfg, "launcher"))
-    except TypeError as err:  # an unknown key
-        raise ValueError(str(err).replace("__init__()", "preset.mission / launcher")) from None
-    if rules.mode not in ("multirotor", "computer_vision"):
-        raise ValueError(f"preset.mission.mode must be multirotor or computer_vision; got {rules.mode!r}")
-    draws, pair_mode = preset.get("weather_draws", 0), str(preset.get("weather_mode", "computer_vision"))
-    if not isinstance(draws, int) or draws < 0:
-        raise ValueError(f"preset.weather_draws must be an int >= 0; got {draws!r}")
-    if pair_mode not in ("multirotor", "computer_vision"):
-        raise ValueError(f"preset.weather_mode must be multirotor or computer_vision; got {pair_mode!r}")
-    root = Path(cfg.root) if cfg.root else Path("runs") / f"paper_tables-{preset.name}"
-    protocol = Protocol(root.resolve(), str(preset.name), algos, seeds, tests,
-                        tuple(str(o) for o in preset.train_overrides), rules, launcher, bool(cfg.tables_only),
-                        draws, pair_mode)
+    rules, launcher, draws, pair_mode = preset.mission, config.launcher, preset.weather_draws, preset.weather_mode
+    root = Path(config.root) if config.root else Path("runs") / f"paper_tables-{preset.name}"
+    protocol = Protocol(root.resolve(), preset.name, algos, seeds, tests, tuple(preset.train_overrides), rules,
+                        launcher, config.tables_only, draws, pair_mode)
     saved = protocol.root / PROTOCOL_FILE
     if saved.is_file() and not protocol.tables_only:
         theirs = json.loads(saved.read_text())
         if theirs != protocol.identity():
             diff = sorted(k for k in theirs.keys() | protocol.identity().keys()
                           if theirs.get(k) != protocol.identity().get(k))
-            raise ValueError(f"root={str(cfg.root or root)!r} holds another protocol's runs (its {', '.join(diff)} "
+            raise ValueError(f"root={str(config.root or root)!r} holds another protocol's runs (its {', '.join(diff)} "
                              f"differ: see {saved}); choose another root (nothing was written)")
     return protocol
 

@@ -149,10 +149,9 @@ def mark_failed(job: ProtocolJob, why: str) -> None:
 # --- running ---------------------------------------------------------------------------------------------------
 def main_config(overrides: list[str]):
     """The main job's config (recipes/config/eddqn_forest.yaml) with `overrides`, composed by hydra, typed."""
-    from pipeline.cli.command_line import compose
-    from pipeline.training.run_config import main_config as typed
+    from pipeline.training.run_config import compose
 
-    return typed(compose(CONFIG_DIR, "eddqn_forest", overrides))
+    return compose(CONFIG_DIR, overrides)
 
 
 def _train(job: ProtocolJob) -> None:

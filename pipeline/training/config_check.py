@@ -96,7 +96,7 @@ def check_fields(cls: type, values: Mapping, node: str) -> None:
     unknown_keys(node.rsplit(".", 1)[-1], values, names)
     for name in names:
         if name in values:
-            check_value(f"{node}.{name}", values[name], hints[name])
+            check_value(f"{node}.{name}" if node else name, values[name], hints[name])
 
 
 def build(cls: type[T], values: Mapping, node: str, **extra: Any) -> T:
@@ -111,7 +111,7 @@ def build(cls: type[T], values: Mapping, node: str, **extra: Any) -> T:
 def prefixed(message: str, node: str, names: Sequence[str]) -> str:
     """`message` with `node.` in front when it starts with one of the field `names` (and is not prefixed yet)."""
     first = message.split(" ", 1)[0]
-    return f"{node}.{message}" if first in names else message
+    return f"{node}.{message}" if node and first in names else message
 
 
 def check_config(cfg: Any, spec: Mapping[str, Any], required: Mapping[str, str] | None = None) -> None:

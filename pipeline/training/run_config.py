@@ -1,20 +1,21 @@
 """The main job's config as one typed record, `MainConfig`: hydra's schema for recipes/config/eddqn_forest.yaml
-(registered in hydra's ConfigStore as `eddqn_forest_schema`, the first entry of its defaults list) and what
-library code takes once `main_config` has turned a composed config into it.
+(registered in hydra's ConfigStore as `eddqn_forest_schema`, the first entry of its defaults list, by
+`pipeline.training.config_schema`) and what library code takes once `main_config` has turned a composed config
+into it.
 
 Each default is written once, in its dataclass (`NetworkConfig`, `LearnerConfig`, `EnvConfig` and the settings
 below); the YAML files hold the config groups, the comments and the `settings=paper` delta. Each range check lives
 with its field (`__post_init__`); the types are checked by `pipeline.training.config_check` against these
-annotations, and hydra's refusals are reworded in `pipeline.cli.command_line`, so a bad value is one line naming
-its key.
+annotations, and hydra's refusals are reworded in `pipeline.training.config_schema`, so a bad value is one line
+naming its key.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import typing
 from collections.abc import Sequence
 from dataclasses import dataclass, field, fields
+from pathlib import Path
 from typing import Any
 
 from omegaconf import MISSING, DictConfig, OmegaConf
@@ -23,10 +24,12 @@ from envs import EnvConfig
 from envs.checks import check_int, check_number
 from modules import LearnerConfig, NetworkConfig
 from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED
-from pipeline.training.config_check import build, check_value, prefixed, unknown_keys
+from pipeline.training.config_schema import compose as compose_config
+from pipeline.training.config_schema import construct, register
+from pipeline.training.config_schema import merged as merged_onto
 
-SCHEMA = "eddqn_forest_schema"
-"""The ConfigStore name of `MainConfig`, the first entry of eddqn_forest.yaml's defaults list."""
+CONFIG_NAME = "eddqn_forest"
+"""recipes/config/eddqn_forest.yaml, whose defaults list starts with `MainConfig` (`eddqn_forest_schema`)."""
 
 
 @dataclass(frozen=True)
@@ -173,120 +176,26 @@ class MainConfig:
     """tuned (the defaults) | paper (settings=paper)."""
 
 
-NODES = tuple(f.name for f in fields(MainConfig))
-_HINTS = typing.get_type_hints(MainConfig)
+register(CONFIG_NAME, MainConfig)
 
 
-def schema() -> DictConfig:
-    """`MainConfig` as an OmegaConf node hydra can merge the YAML and the overrides into (frozen dataclasses make
-    read-only nodes; the record is frozen once `main_config` builds it)."""
-    node = OmegaConf.structured(MainConfig)
-    _writable(node)
-    return node
-
-
-def _writable(node: Any) -> None:
-    if OmegaConf.is_config(node):
-        node._set_flag("readonly", None)
-        for key in node.keys() if OmegaConf.is_dict(node) else range(len(node)):
-            child = node._get_node(key)
-            _writable(child)
-
-
-def register() -> None:
-    """`MainConfig` in hydra's ConfigStore as `eddqn_forest_schema` (idempotent)."""
-    from hydra.core.config_store import ConfigStore
-
-    ConfigStore.instance().store(name=SCHEMA, node=schema())
-
-
-register()
-
-
-def hint(key: str) -> Any:
-    """The annotation of the dotted config `key` in `MainConfig` (`learner.gamma` -> float); `None` for a key the
-    schema does not type (inside `collector`, or not a key), `dict` for the untyped collector node itself."""
-    owner, hints = MainConfig, _HINTS
-    parts = key.split(".")
-    for i, part in enumerate(parts):
-        if part not in hints:
-            return None
-        annotation = hints[part]
-        if i == len(parts) - 1:
-            return annotation
-        if not (dataclasses.is_dataclass(annotation) and isinstance(annotation, type)):
-            return None
-        owner, hints = annotation, typing.get_type_hints(annotation)
-    return owner
-
-
-def node_fields(key: str) -> list[str] | None:
-    """The fields of the dataclass node at dotted `key` ('' for the root), or None when it is no typed node."""
-    annotation = MainConfig if key == "" else hint(key)
-    if dataclasses.is_dataclass(annotation) and isinstance(annotation, type):
-        return [f.name for f in fields(annotation)]
-    return None
-
-
-def _values(cfg: Any, key: str) -> dict:
-    node = cfg[key] if key in cfg else None
-    return OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else dict(node or {})
+CHOICES = {"algo.name": "algo=ddqn", "logger.backend": "logger=csv"}
+"""Values a config group's file gives (no default in the dataclass): what to pick when one is missing."""
 
 
 def main_config(cfg: DictConfig | MainConfig) -> MainConfig:
     """The one place a composed config becomes typed: every value checked against its field (one line naming the
     key otherwise), each node built as its dataclass. A `MainConfig` is checked the same way."""
-    if isinstance(cfg, MainConfig):
-        cfg = OmegaConf.structured(cfg)
-    missing = sorted(k for k in cfg if OmegaConf.is_missing(cfg, k))
+    node = OmegaConf.structured(cfg) if isinstance(cfg, MainConfig) else cfg
+    values = OmegaConf.to_container(node, resolve=True)
+    for key, pick in CHOICES.items():
+        parent, _, leaf = key.partition(".")
+        if values.get(parent, {}).get(leaf, MISSING) == MISSING:
+            raise ValueError(f"{key} has no value: pick one on the command line ({pick})")
+    missing = sorted(k for k, v in values.items() if v == MISSING)
     if missing:
         raise ValueError(f"{missing[0]} has no value: give it on the command line ({missing[0]}=...)")
-    unknown_keys("", list(cfg.keys()), list(NODES))
-    for key in ("seed", "device", "setting", "resume"):
-        if key in cfg:
-            check_value(key, cfg[key], _HINTS[key])
-    algo = _values(cfg, "algo")
-    check_value("algo.name", algo.get("name", MISSING), str)
-    if algo.get("name") in (None, MISSING):
-        raise ValueError("algo.name has no value: give it on the command line (algo=ddqn)")
-    for key in ("map_convs",):
-        if key in algo:
-            check_value(f"algo.{key}", algo[key], tuple[int, ...])
-    env = _values(cfg, "env")
-    for name in ("start", "goal"):
-        if env.get(name) is not None:
-            env[name] = tuple(env[name])
-    try:
-        env_settings = EnvSettings.from_dict(env) if _checked(EnvSettings, env, "env") else None
-    except ValueError as err:
-        raise ValueError(prefixed(str(err), "env", [f.name for f in fields(EnvSettings)])) from None
-    scalars = {k: cfg[k] for k in ("seed", "device", "resume", "setting") if k in cfg}
-    return MainConfig(
-        algo=build(AlgoSettings, algo, "algo"),
-        env=env_settings,
-        collector=_values(cfg, "collector"),
-        logger=build(LoggerSettings, _values(cfg, "logger"), "logger"),
-        train=build(TrainSettings, _values(cfg, "train"), "train"),
-        learner=learner_config(_values(cfg, "learner")),
-        evaluation=build(EvaluationSettings, _values(cfg, "evaluation"), "evaluation"),
-        run=build(RunSettings, _values(cfg, "run"), "run"),
-        **scalars)
-
-
-def learner_config(values: dict) -> LearnerConfig:
-    """A `learner:` node's values as a LearnerConfig (the main job's, recipes/q_value_decay.py's)."""
-    values = dict(values)
-    if "betas" in values:
-        check_value("learner.betas", values["betas"], tuple[float, float])
-        values["betas"] = tuple(values["betas"])
-    return build(LearnerConfig, values, "learner")
-
-
-def _checked(cls: type, values: dict, node: str) -> bool:
-    from pipeline.training.config_check import check_fields
-
-    check_fields(cls, values, node)
-    return True
+    return construct(MainConfig, values)
 
 
 def to_yaml(config: MainConfig) -> str:
@@ -295,74 +204,10 @@ def to_yaml(config: MainConfig) -> str:
 
 
 def merged(*configs: Any) -> DictConfig:
-    """`configs` merged onto the schema, in order (a saved config.yaml, then overrides): a key the schema does not
-    have, or a value its field cannot hold, is one line naming the key."""
-    from omegaconf.errors import OmegaConfBaseException
-
-    try:
-        return OmegaConf.merge(schema(), *configs)
-    except OmegaConfBaseException as err:
-        raise ValueError(reworded(err)) from None
+    """`configs` merged onto `MainConfig`'s schema in order (a saved config.yaml, then overrides)."""
+    return merged_onto(MainConfig, *configs)
 
 
-def reworded(err: BaseException) -> str:
-    """One line for OmegaConf's refusal of a key or value of `MainConfig` (a wrong type, a key no node has)."""
-    text = str(err)
-    key = getattr(err, "full_key", None) or ""
-    first = text.splitlines()[0] if text else type(err).__name__
-    if "not in" in first or "Key '" in first and "not" in first:
-        parent, _, leaf = key.rpartition(".")
-        names = node_fields(parent)
-        if names is not None:
-            where = f"{parent} option(s)" if parent else "option(s)"
-            return f"unknown {where} {leaf}; allowed: {', '.join(sorted(names))}"
-    annotation = hint(key) if key else None
-    value = getattr(err, "value", None)  # hydra sets none; the message quotes it
-    quoted = first.split("'", 2)
-    if annotation is not None and value is None and len(quoted) == 3 and first.startswith("Value '"):
-        value = quoted[1]
-    if annotation is not None and value is not None:
-        try:
-            check_value(key, value, annotation)
-        except ValueError as bad:
-            return str(bad)
-    return f"{key}: {first}" if key else first
-
-
-def check_overrides(overrides: Sequence[str]) -> list[str]:
-    """Command-line overrides of the main job against `MainConfig`'s annotations, before hydra applies them (hydra
-    converts 'yes' or 2 into a bool, 3 into a string): one line naming the key for a value of the wrong type or a
-    key its node does not have. Returns them with `+` dropped where the key is the schema's already (hydra
-    refuses to add a key that exists; `+env.rewards.visited=-0.04` means to set it)."""
-    from hydra.core.override_parser.overrides_parser import OverridesParser
-
-    parsed = OverridesParser.create().parse_overrides(list(overrides))
-    out = []
-    for text, override in zip(overrides, parsed):
-        key = override.key_or_group
-        if override.package is not None or override.is_delete() or override.is_sweep_override():
-            out.append(text)
-            continue
-        parent, _, leaf = key.rpartition(".")
-        names = node_fields(parent) if parent else None
-        if names is not None and leaf not in names:
-            if override.is_add():
-                raise ValueError(f"unknown {parent} option(s) {leaf}; allowed: {', '.join(sorted(names))}")
-            raise ValueError(f"{key} is not a key of the config; {parent}'s keys: {', '.join(sorted(names))}")
-        if not parent and override.is_add() and key not in NODES:
-            raise ValueError(f"unknown option(s) {key}; allowed: {', '.join(sorted(NODES))}")
-        annotation = hint(key)
-        typed_node = dataclasses.is_dataclass(annotation) and isinstance(annotation, type)
-        if annotation is not None and not typed_node and typing.get_origin(annotation) is not dict:
-            check_value(key, _plain(override.value()), annotation)
-        out.append(text[1:] if override.is_add() and annotation is not None else text)
-    return out
-
-
-def _plain(value: Any) -> Any:
-    """An override's parsed value as plain Python (hydra's parser returns its own str subclasses for quoted ones)."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_plain(v) for v in value]
-    return str(value) if isinstance(value, str) else value
+def compose(config_dir: str | Path, overrides: Sequence[str] = ()) -> MainConfig:
+    """The main job's config (`config_dir`/eddqn_forest.yaml) with `overrides`, composed by hydra, typed."""
+    return main_config(compose_config(config_dir, CONFIG_NAME, overrides))

@@ -1,5 +1,6 @@
 # A smoke run of the whole protocol in minutes (CI): one seed, 256 training frames, computer-vision missions
 # capped at a few decision maps. The agents are untrained: the numbers show the pipeline, not the paper.
+# Fields: pipeline.cli.schemas.PresetSettings; mission: pipeline.evaluation.jobs.MissionRules.
 name: quick
 seeds: [0]
 train_overrides: [train.max_frames=256, train.min_frames=0, train.updates_per_batch=4, evaluation.episodes=0,
@@ -8,9 +9,4 @@ mission:
   mode: computer_vision
   max_decision_maps: 8
   max_steps: 40
-  loop_limit: 3
-  retarget_failed: true
-  epsilon: null
-  learn: true
 weather_draws: 1             # paired weather flights (F400 clear and each weather, the same ε-draw, frozen model)
-weather_mode: computer_vision

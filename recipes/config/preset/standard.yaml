@@ -1,16 +1,11 @@
 # The tuned settings (the main job's defaults), 5 algorithms x 3 seeds, every training capped at 40 000 frames so
 # that an algorithm that never meets the criterion costs a known time; multirotor Tests I-X learning online at
-# epsilon 0.05 with the model carried over, the tuned rule for failed decision maps (loop cut, retarget).
+# the run's epsilon_mission (0.05) with the model carried over, the tuned rule for failed decision maps (loop cut,
+# retarget). Fields: pipeline.cli.schemas.PresetSettings; mission: pipeline.evaluation.jobs.MissionRules.
 name: standard
 seeds: [0, 1, 2]
 train_overrides: [train.max_frames=40000, evaluation.episodes=100, logger=csv]
 mission:
-  mode: multirotor
   max_decision_maps: 200   # a test fails beyond this (a trained model flies F400 in ~65)
-  max_steps: null
-  loop_limit: 3
-  retarget_failed: true
-  epsilon: null              # null: the run's learner.epsilon_mission (0.05, the paper's)
-  learn: true
 weather_draws: 3             # the trained model flies F400 clear and under each weather with the same 3 ε-draws,
-weather_mode: computer_vision  # frozen: the weather table's paired comparison (heavy against light, against clear)
+                             # frozen: the weather table's paired comparison (heavy against light, against clear)
