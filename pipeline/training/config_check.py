@@ -1,11 +1,12 @@
 """Config values checked against what they may be, before anything is built: one line naming the key, the value
 and what is allowed, for a wrong type as much as for a value out of range.
 
-The typed dataclasses (`EnvConfig`, `LearnerConfig`, `NetworkConfig`, `TrainSettings`) check their ranges; what
-they cannot do is survive a value of the wrong type (`learner.gamma=abc` compared with 0.0 is a TypeError deep in
-`__post_init__`). `build` checks each value against its field's annotation first, then constructs, and names the
-config node in front of any field the dataclass's own message starts with (`gamma must be …` becomes
-`learner.gamma must be …`).
+The typed dataclasses (`EnvConfig`, `LearnerConfig`, `NetworkConfig`, `TrainSettings`, the recipes' schemas)
+check their ranges; what they cannot do is survive a value of the wrong type (`learner.gamma=abc` compared with 0.0
+is a TypeError deep in `__post_init__`). `build` checks each value against its field's annotation first, then
+constructs, and names the config node in front of any field the dataclass's own message starts with (`gamma must
+be …` becomes `learner.gamma must be …`). `pipeline.training.config_schema` uses the same wording for hydra's
+refusals and the command line's overrides.
 """
 
 from __future__ import annotations
@@ -19,13 +20,6 @@ from typing import Any, TypeVar
 from envs.checks import is_int, is_number
 
 T = TypeVar("T")
-
-
-def node_values(cfg: Any, key: str) -> dict:
-    """The config node `key` of `cfg` as a plain dict, resolved ({} when it is absent or null)."""
-    from omegaconf import OmegaConf
-
-    return OmegaConf.to_container(cfg[key], resolve=True) if key in cfg and cfg[key] is not None else {}
 
 
 def unknown_keys(node: str, given: Mapping, allowed: Sequence[str]) -> None:
@@ -112,21 +106,3 @@ def prefixed(message: str, node: str, names: Sequence[str]) -> str:
     """`message` with `node.` in front when it starts with one of the field `names` (and is not prefixed yet)."""
     first = message.split(" ", 1)[0]
     return f"{node}.{message}" if node and first in names else message
-
-
-def check_config(cfg: Any, spec: Mapping[str, Any], required: Mapping[str, str] | None = None) -> None:
-    """A recipe's flat config node against `spec` (key -> annotation): missing values (hydra's `???`) with what
-    to give (`required`: key -> an example value), unknown keys, wrong types; before anything is read or built."""
-    from omegaconf import OmegaConf
-
-    for key in spec:
-        if key in cfg.keys() and OmegaConf.is_missing(cfg, key):  # `key in cfg` is False for a `???` value
-            example = (required or {}).get(key, "...")
-            raise ValueError(f"{key} is required: add {key}={example} on the command line")
-    unknown_keys("", list(cfg.keys()), list(spec))
-    for key, hint in spec.items():
-        if key in cfg.keys():
-            value = cfg[key]
-            if OmegaConf.is_config(value):
-                value = OmegaConf.to_container(value, resolve=True)
-            check_value(key, value, hint)
