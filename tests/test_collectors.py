@@ -434,9 +434,10 @@ DISTRIBUTED_START_SCRIPT = textwrap.dedent("""
 
 
 def test_a_distributed_start_up_that_outlasts_the_timeout_ends_with_its_status():
-    """A real torch.distributed rendezvous given up on at collector.timeout_s: the one line, then exit status 3.
-    The helper thread is still inside torch's C++ rendezvous; a plain sys.exit there ends in SIGABRT
-    ("terminate called without an active exception", status -6), which end_process's os._exit avoids."""
+    """A real torch.distributed rendezvous given up on at collector.timeout_s: the one line, then exit status 3,
+    with the helper thread still inside torch's rendezvous. (end_process ends such a process with os._exit: a
+    sys.exit was once seen to end in SIGABRT there, under load; this test does not reproduce that, see
+    docs/torchrl_workarounds.md.)"""
     env = dict(os.environ, OMP_NUM_THREADS="1", PYTHONPATH=os.pathsep.join([str(ROOT), str(TESTS)]))
     proc = subprocess.run([sys.executable, "-c", DISTRIBUTED_START_SCRIPT.format(tests=str(TESTS))],
                           capture_output=True, text=True, timeout=120, cwd=ROOT, env=env)
