@@ -72,11 +72,13 @@ class TrainSettings:
     max_minutes: float | None = None
     """An optional cap on wall time (benchmarks/time_to_solve.py)."""
     updates_per_batch: int = 4
-    """Gradient updates after each collected batch (one per 8 frames)."""
+    """Gradient updates after each collected batch: one per 8 frames (8: ~10 % fewer frames to the criterion, twice
+    the learning time)."""
     warmup_frames: int = 64
     """Updates start once the replay holds this many transitions."""
     checkpoint_every: int = 250
-    """Batches between checkpoints (one is also written at the end); each holds the replay."""
+    """Batches between checkpoints (one is also written at the end); each holds the replay: 0.57 GB with images in
+    bf16, ~8 s to write, seal and verify on 2 cores."""
     log_images_every: int = 50
     """Batches between decision-map / camera frames sent to the logger."""
     image_probe_every: int = 10
