@@ -228,10 +228,8 @@ def test_failing_worker_ends_the_process_with_one_line_and_no_hang(kind, options
 
 
 def test_collector_failure_ends_training_with_one_line_and_keeps_the_last_checkpoint(tmp_path, monkeypatch, capsys):
-    from hydra import compose, initialize_config_dir
-
     import pipeline.training.agent
-    from pipeline.cli.command_line import exit_status
+    from pipeline.cli.command_line import compose, exit_status
     from pipeline.cli.recipe import start_training
     from pipeline.training.agent import load_agent
 
@@ -239,12 +237,12 @@ def test_collector_failure_ends_training_with_one_line_and_keeps_the_last_checkp
     monkeypatch.setattr(pipeline.training.agent, "env_factory",
                         lambda cfg, extra=(): FailingFactory(real(cfg, extra), steps=120, worker=1, seed=0))
     run_dir = tmp_path / "run"
-    with initialize_config_dir(str(ROOT / "recipes" / "config"), version_base="1.3"):
-        cfg = compose("eddqn_forest", overrides=[
-            "collector=multi_async", "collector.frames_per_batch=16", "collector.timeout_s=60",
-            "env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "train.updates_per_batch=1",
-            "train.warmup_frames=32", "train.checkpoint_every=1", "train.max_frames=100000", "logger=none",
-            "run.progress=false", f"run.dir={run_dir}"])
+    # the command line's composition: collector.timeout_s is multi_async's option, set though its YAML omits it
+    cfg = compose(ROOT / "recipes" / "config", "eddqn_forest", [
+        "collector=multi_async", "collector.frames_per_batch=16", "collector.timeout_s=60",
+        "env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "train.updates_per_batch=1",
+        "train.warmup_frames=32", "train.checkpoint_every=1", "train.max_frames=100000", "logger=none",
+        "run.progress=false", f"run.dir={run_dir}"])
     with pytest.raises(CollectorError) as err:
         start_training(cfg)
     assert exit_status(err.value) == 3  # what recipes/eddqn_forest.py exits with

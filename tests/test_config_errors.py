@@ -71,6 +71,8 @@ def main_config(*overrides: str):
     ("collector.workers=0", "collector.workers must be an int >= 1; got 0"),
     ("collector.frames_per_batch=abc", "collector.frames_per_batch must be an int >= 1; got 'abc'"),
     ("+collector.prefetch=2", "unknown collector option(s) prefetch for collector=single; allowed: none"),
+    ("collector=multi_async collector.timeout=60",
+     "unknown collector option(s) timeout for collector=multi_async; allowed: sync_every, timeout_s"),
     ("train.max_frames=1.5", "train.max_frames must be an int (or null); got 1.5"),
     ("train.max_minutes=abc", "train.max_minutes must be a finite number (or null); got 'abc'"),
     ("train.max_episodes=-3", "train.max_episodes must be an int >= 1; got -3"),
@@ -172,6 +174,8 @@ def test_good_overrides_and_hydra_flags_pass_the_command_line_check():
 
     assert typed_overrides("eddqn_forest", ["+env.rewards.visited=-0.04", "+collector.prefetch=2"]) == [
         "env.rewards.visited=-0.04", "+collector.prefetch=2"]
+    # a collector option its kind's YAML leaves at its default (collectors.OPTIONS) is set without a +
+    assert main_config("collector=multi_async", "collector.timeout_s=60").collector["timeout_s"] == 60
     check_command_line(CONFIG_DIR, "eddqn_forest", ["--cfg", "job"])  # hydra's own flags are left to hydra
 
 

@@ -5,7 +5,9 @@ keys, their types and their defaults, written once, and the YAML only the groups
 What hydra and OmegaConf would do with a value is looser than what the dataclasses accept (`yes` and `2` become
 true, `3` becomes "3"), and their refusals are paragraphs: `check_overrides` checks each command-line override
 against its field first, and `hydra_error_line` is the one place their wording is replaced by one line naming the
-key (`pipeline.training.config_check.check_value`'s wording).
+key (`pipeline.training.config_check.check_value`'s wording). Keys inside an untyped mapping (the collector's
+options, whose defaults are `pipeline.collection.collectors.OPTIONS`) are set or added (`++`) and checked by the
+mapping's own code.
 """
 
 from __future__ import annotations
@@ -78,7 +80,9 @@ def node_fields(key: str, root: type) -> list[str] | None:
 def check_overrides(overrides: Sequence[str], root: type) -> list[str]:
     """Command-line overrides against `root`'s annotations, before hydra applies them: one line naming the key for
     a value of the wrong type or a key its node does not have. Returns them with `+` dropped where the key is the
-    schema's already (hydra refuses to add a key that exists; `+env.rewards.visited=-0.04` means to set it)."""
+    schema's already (hydra refuses to add a key that exists; `+env.rewards.visited=-0.04` means to set it), and as
+    `++` inside an untyped mapping (`collector.timeout_s=60` sets an option its kind's YAML leaves at its
+    default)."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     parsed = OverridesParser.create().parse_overrides(list(overrides))
@@ -100,8 +104,18 @@ def check_overrides(overrides: Sequence[str], root: type) -> list[str]:
         annotation = hint(key, root)
         if annotation is not None and not is_node(annotation) and typing.get_origin(annotation) is not dict:
             check_value(key, _plain(override.value()), annotation)
-        out.append(text[1:] if override.is_add() and annotation is not None else text)
+        if override.is_add() and annotation is not None:
+            text = text[1:]
+        elif not override.is_add() and not override.is_force_add() and _in_mapping(key, root):
+            text = "++" + text  # set or add: the mapping's own check (collector.* against its kind) names the key
+        out.append(text)
     return out
+
+
+def _in_mapping(key: str, root: type) -> bool:
+    """Whether `key` lies inside an untyped mapping node of `root` (`collector.timeout_s`: the kind's options)."""
+    parts = key.split(".")
+    return any(typing.get_origin(hint(".".join(parts[:i]), root)) is dict for i in range(1, len(parts)))
 
 
 def _plain(value: Any) -> Any:
