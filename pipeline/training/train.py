@@ -17,6 +17,7 @@ import uuid
 import warnings
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
+from functools import partial
 
 import torch
 from omegaconf import OmegaConf
@@ -213,7 +214,7 @@ def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, device
                         learner, collector, replay, logger, checkpoint, state, tracker, device, sequence_length,
                         not_replayed(q_net), weight_average=average)
     if resume:
-        _sync_weights(training)
+        _sync_weights(collector, q_net, _shares_network(device, col["kind"]))
     return training
 
 
@@ -222,8 +223,8 @@ def explorer(policy: torch.nn.Module):
     return policy[1]
 
 
-def epsilon(t: Training) -> float:
-    return round(float(explorer(t.policy).eps), 6)
+def epsilon(policy: torch.nn.Module) -> float:
+    return round(float(explorer(policy).eps), 6)
 
 
 def update_step(t: Training) -> UpdateStep:
@@ -231,19 +232,24 @@ def update_step(t: Training) -> UpdateStep:
     return UpdateStep(t.learner, t.replay, t.learner_cfg, t.sequence_length, t.device, t.q_net, t.weight_average)
 
 
-def _sync_weights(t: Training) -> None:
-    if t.device.type == "cpu" and t.config.collector["kind"] == "single":
+def _shares_network(device: torch.device, collector_kind: str) -> bool:
+    """Whether the collector acts with the learner's own network, so that no weights need sending."""
+    return device.type == "cpu" and collector_kind == "single"
+
+
+def _sync_weights(collector, q_net: torch.nn.Module, shared: bool) -> None:
+    if shared:
         return  # the policy shares the learner's network
-    t.collector.update_policy_weights_(TensorDict.from_module(t.q_net).to("cpu"))
+    collector.update_policy_weights_(TensorDict.from_module(q_net).to("cpu"))
 
 
-def _save(t: Training) -> None:
-    t.state.tracker = t.tracker.state_dict()
-    t.state.target_counter = int(t.learner.target_updater.counter)
-    carrier = t.checkpoint.components["trainer_state"]  # the dict the checkpoint writes as JSON
+def _save(checkpoint: TrainCheckpoint, state: LoopState, tracker: EpisodeTracker, learner) -> None:
+    state.tracker = tracker.state_dict()
+    state.target_counter = int(learner.target_updater.counter)
+    carrier = checkpoint.components["trainer_state"]  # the dict the checkpoint writes as JSON
     carrier.clear()
-    carrier.update(t.state.to_dict())
-    t.checkpoint.save()
+    carrier.update(state.to_dict())
+    checkpoint.save()
 
 
 def train(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
@@ -265,50 +271,62 @@ def train(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
     return t
 
 
-def _finished(t: Training) -> bool:
+def _finished(settings: TrainSettings, state: LoopState, tracker: EpisodeTracker) -> bool:
     """The paper's criterion (once `train.min_frames` have been collected), or a cap."""
-    s, state, tracker = t.settings, t.state, t.tracker
+    s = settings
     return ((tracker.solved and state.frames >= s.min_frames) or tracker.episodes >= s.max_episodes
             or (s.max_frames is not None and state.frames >= s.max_frames)
             or (s.max_minutes is not None and state.wall_time >= 60 * s.max_minutes))
 
 
 def _loop(t: Training) -> None:
-    """Collect a batch, extend the replay, learn, record the finished episodes, checkpoint; until `_finished`."""
-    s, state = t.settings, t.state
+    """Collect a batch, extend the replay, learn, record the finished episodes, log, checkpoint; until `_finished`.
+
+    The one place that sees the whole `Training`: each step below is handed only the pieces it uses."""
+    s, state, tracker = t.settings, t.state, t.tracker
     if t.config.run.progress:
         print(f"learner: {t.algo} updates in {t.learner.precision} on {t.device.type} "
               f"(learner.precision={t.learner_cfg.precision}); network {t.config.algo.network()}", flush=True)
-    progress = tqdm(total=s.max_episodes, initial=t.tracker.episodes, desc=f"train {t.algo}", unit="ep",
+    progress = tqdm(total=s.max_episodes, initial=tracker.episodes, desc=f"train {t.algo}", unit="ep",
                     disable=not t.config.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state.wall_time
     update = update_step(t)
+    shared = _shares_network(t.device, t.config.collector["kind"])
+    sync = partial(_sync_weights, t.collector, t.q_net, shared)
+    # Branch I's probe needs the replayed frames; without them there is nothing to probe.
+    probe = None if "image" in t.not_replayed else partial(_probe_image, t.q_net)
     tick = time.perf_counter()
-    iterator = iter(t.collector) if not _finished(t) else iter(())  # a resume of a finished run collects nothing
+    # A resume of a finished run collects nothing.
+    iterator = iter(t.collector) if not _finished(s, state, tracker) else iter(())
     for batch in iterator:
+        # collect
         state.collect_time += time.perf_counter() - tick
         frames_before = state.frames
         state.frames += batch.numel()
         state.batches += 1
+        # extend
         t.replay.extend(batch.exclude(*t.not_replayed).reshape(-1))
-
+        # update
         tick = time.perf_counter()
-        learned = _learn(t, update)
+        learned = _learn(update, s, state, t.policy, sync=sync, probe=probe, checkpoint_path=t.checkpoint.path)
         state.learn_time += time.perf_counter() - tick
         state.q_mean = float(batch["chosen_action_value"].float().mean())
-
-        rows = _record_episodes(t, batch, frames_before, learned, started)
+        # log (one ε for the rows, the bar and the logger: it anneals only as the collector acts)
+        eps = epsilon(t.policy)
+        rows = _record_episodes(batch, frames_before, learned, started, state, tracker, eps)
+        t.run.append_metrics(rows)
         progress.update(len(rows))
-        progress.set_postfix(streak=t.tracker.streak, eps=f"{epsilon(t):.2f}",
+        progress.set_postfix(streak=tracker.streak, eps=f"{eps:.2f}",
                              loss=f"{state.loss:.4f}" if state.loss is not None else "-")
-        _log_batch(t, batch, rows)
+        _log_batch(t.logger, batch, rows, state, tracker, eps=eps, lr=t.learner_cfg.lr_at(state.frames),
+                   log_images_every=s.log_images_every)
         state.wall_time = time.perf_counter() - started
-
-        finished = _finished(t)
+        # checkpoint
+        finished = _finished(s, state, tracker)
         if finished and t.weight_average is not None and finish_with_average(t.weight_average, t.q_net, t.learner):
-            _sync_weights(t)  # the evaluation acts with the average too
+            sync()  # the evaluation acts with the average too
         if finished or state.batches % s.checkpoint_every == 0:
-            _save(t)
+            _save(t.checkpoint, state, tracker, t.learner)
         if finished:
             break
         tick = time.perf_counter()
@@ -317,30 +335,32 @@ def _loop(t: Training) -> None:
     state.wall_time = time.perf_counter() - started
 
 
-def _learn(t: Training, update: UpdateStep) -> int:
-    """`train.updates_per_batch` updates once the replay is warm, the collector's weights, branch I's probe (the
-    first batch that learns, then every `image_probe_every`); the loss checked finite. Returns the updates made."""
-    s, state = t.settings, t.state
+def _learn(update: UpdateStep, settings: TrainSettings, state: LoopState, policy: torch.nn.Module, *, sync,
+           probe, checkpoint_path) -> int:
+    """`train.updates_per_batch` updates once the replay is warm, the collector's weights (`sync`), branch I's
+    `probe` (the first batch that learns, then every `image_probe_every`; None without branch I); the loss checked
+    finite. Returns the updates made."""
+    s = settings
     losses = []
     if update.ready(s.warmup_frames):
         losses, samples = update(state.frames, s.updates_per_batch)
         state.updates += len(losses)
-        _sync_weights(t)
-        if (s.image_probe_every and "image" not in t.not_replayed
+        sync()
+        if (s.image_probe_every and probe is not None
                 and (state.image_effect is None or state.batches % s.image_probe_every == 0)):
-            _probe_image(t, samples)
-    t.policy.eval()  # act without dropout (the loss switches modes for its own passes)
+            state.image_effect = probe(samples)
+    policy.eval()  # act without dropout (the loss switches modes for its own passes)
     if losses:
         state.loss = sum(losses) / len(losses)
         if not math.isfinite(state.loss):
             raise TrainingDiverged(f"training diverged: the loss became {state.loss} at update "
-                                   f"{state.updates}; the last good checkpoint in {t.checkpoint.path} was kept")
+                                   f"{state.updates}; the last good checkpoint in {checkpoint_path} was kept")
     return len(losses)
 
 
-def _record_episodes(t: Training, batch, frames_before: int, learned: int, started: float) -> list[dict]:
-    """The batch's finished decision-map episodes into the tracker (the 50-streak criterion) and metrics.csv."""
-    state, tracker = t.state, t.tracker
+def _record_episodes(batch, frames_before: int, learned: int, started: float, state: LoopState,
+                     tracker: EpisodeTracker, eps: float) -> list[dict]:
+    """The batch's finished decision-map episodes into the tracker (the 50-streak criterion): metrics.csv's rows."""
     rows = []
     probe = state.image_effect or {}
     width = batch.shape[0] if batch.ndim > 1 else 1
@@ -352,58 +372,69 @@ def _record_episodes(t: Training, batch, frames_before: int, learned: int, start
         rows.append(dict(episode=tracker.episodes, frames=frames_before + (ep.t + 1) * width,
                          updates=state.updates, steps=ep.steps, reward=round(ep.reward, 6),
                          success=int(ep.success), streak=tracker.streak, loss=state.loss,
-                         q_mean=round(state.q_mean, 6), epsilon=epsilon(t),
+                         q_mean=round(state.q_mean, 6), epsilon=eps,
                          image_zero=probe.get("zero_share"), image_dq=probe.get("dq_over_spread"),
                          image_flip=probe.get("action_changed"), wall_time=round(time.perf_counter() - started, 3)))
-    t.run.append_metrics(rows)
     return rows
 
 
 def _evaluate_and_summarize(t: Training) -> None:
-    """The last checkpoint, the summary (Table training_forest's columns, branch I's effect), the greedy
-    evaluation on an unseen forest; summary.json."""
+    """After the loop, as steps of their own: the last checkpoint, the summary (Table training_forest's columns,
+    branch I's effect), the greedy evaluation on an unseen forest; summary.json. The final probe samples the
+    replay before the evaluation runs, as it always has, so that summary.json stays comparable with earlier runs'."""
     if not t.checkpoint.exists():
-        _save(t)
-    summary = summarize(t)
-    summary["image_effect"] = final_image_effect(t)
-    ev = t.config.evaluation
-    if ev.episodes > 0:
-        world = int(t.env_factory.env.seed) + 1000 if ev.world_seed is None else ev.world_seed
-        t.evaluation = evaluate_greedy(t.env_factory, t.acting_net, world_seed=world, episodes=ev.episodes,
-                                       seed=t.config.seed, greedy_masked=t.learner_cfg.greedy_masked,
-                                       progress=t.config.run.progress)
+        _save(t.checkpoint, t.state, t.tracker, t.learner)
+    summary = summarize(t.run.read_metrics(), t.state, t.tracker, t.settings, algo=t.algo,
+                        setting=t.config.setting, precision=t.learner.precision, seed=t.config.seed,
+                        env_config=asdict(t.env_factory.env))
+    summary["image_effect"] = final_image_effect(t.q_net, t.replay, t.not_replayed, t.sequence_length, t.device)
+    t.evaluation = _evaluate(t.env_factory, t.acting_net, t.config.evaluation, seed=t.config.seed,
+                             greedy_masked=t.learner_cfg.greedy_masked, progress=t.config.run.progress)
+    if t.evaluation is not None:
         summary["evaluation"] = t.evaluation.to_dict()
     t.run.write_summary(summary)
 
 
-def _probe_image(t: Training, samples: list) -> None:
+def _evaluate(env_factory: EnvFactory, acting_net: torch.nn.Module, ev: EvaluationSettings, *, seed: int,
+              greedy_masked: bool, progress: bool):
+    """The greedy evaluation on an unseen forest (the training world's seed + 1000 unless set); None if off."""
+    if ev.episodes <= 0:
+        return None
+    world = int(env_factory.env.seed) + 1000 if ev.world_seed is None else ev.world_seed
+    return evaluate_greedy(env_factory, acting_net, world_seed=world, episodes=ev.episodes, seed=seed,
+                           greedy_masked=greedy_masked, progress=progress)
+
+
+def _probe_image(q_net: torch.nn.Module, samples: list) -> dict:
     """Branch I's zeros and effect on the decision over this batch's replayed states (no draw of its own, so the
     run's numbers stay those of a run without the probe): metrics.csv's image_* columns and the logger."""
-    t.state.image_effect = image_effect(t.q_net, torch.cat(samples)).to_dict()
+    return image_effect(q_net, torch.cat(samples)).to_dict()
 
 
 FINAL_PROBE_STATES = 1024
 
 
-def final_image_effect(t: Training) -> dict | None:
+def final_image_effect(q_net: torch.nn.Module, replay, not_replayed: tuple, sequence_length: int | None,
+                       device: torch.device) -> dict | None:
     """summary.json "image_effect": the trained network over `FINAL_PROBE_STATES` replayed states, each frame
     replaced by another state's (``foreign``) and by a blank one; None without branch I."""
-    if "image" in t.not_replayed or len(t.replay) == 0:
+    if "image" in not_replayed or len(replay) == 0:
         return None
     with warnings.catch_warnings():  # the replay's "conflicting batch_sizes" warning: the larger sample is meant
         warnings.simplefilter("ignore", UserWarning)
-        states = as_sequences(t.replay.sample(FINAL_PROBE_STATES), t.sequence_length)
-    effects = {r: image_effect(t.q_net, states.to(t.device), r) for r in REPLACEMENTS}
+        states = as_sequences(replay.sample(FINAL_PROBE_STATES), sequence_length)
+    effects = {r: image_effect(q_net, states.to(device), r) for r in REPLACEMENTS}
     return {r: e.to_dict() for r, e in effects.items() if e is not None} or None
 
 
-def _log_batch(t: Training, batch, rows: list[dict]) -> None:
-    step = t.state.frames
-    scalars = {"train/loss": t.state.loss, "train/q_mean": t.state.q_mean,
-               "train/epsilon": epsilon(t), "train/streak": t.tracker.streak,
-               "train/episodes": t.tracker.episodes, "train/updates": t.state.updates,
-               "train/lr": t.learner_cfg.lr_at(step)}
-    probe = t.state.image_effect
+def _log_batch(logger: RunLogger, batch, rows: list[dict], state: LoopState, tracker: EpisodeTracker, *,
+               eps: float, lr: float, log_images_every: int) -> None:
+    step = state.frames
+    scalars = {"train/loss": state.loss, "train/q_mean": state.q_mean,
+               "train/epsilon": eps, "train/streak": tracker.streak,
+               "train/episodes": tracker.episodes, "train/updates": state.updates,
+               "train/lr": lr}
+    probe = state.image_effect
     if probe:
         scalars.update({"train/image_zero_share": probe["zero_share"], "train/image_dead_units": probe["dead_units"],
                         "train/image_dq_over_spread": probe["dq_over_spread"],
@@ -412,25 +443,25 @@ def _log_batch(t: Training, batch, rows: list[dict]) -> None:
         scalars.update({"train/episode_reward": sum(r["reward"] for r in rows) / len(rows),
                         "train/episode_steps": sum(r["steps"] for r in rows) / len(rows),
                         "train/success_rate": sum(r["success"] for r in rows) / len(rows)})
-    t.logger.log_scalars(scalars, step)
-    if (t.state.batches - 1) % t.settings.log_images_every == 0:  # the first batch, then every N
+    logger.log_scalars(scalars, step)
+    if (state.batches - 1) % log_images_every == 0:  # the first batch, then every N
         last = batch.reshape(-1)[-1]
-        t.logger.log_image("train/decision_map", last["decision_map"].repeat_interleave(8, 0)
-                           .repeat_interleave(8, 1).numpy(), step)
-        t.logger.log_image("train/camera", last["image"][0].numpy(), step)
+        logger.log_image("train/decision_map", last["decision_map"].repeat_interleave(8, 0)
+                         .repeat_interleave(8, 1).numpy(), step)
+        logger.log_image("train/camera", last["image"][0].numpy(), step)
 
 
-def summarize(t: Training) -> dict:
-    """The paper's training-table columns (Table training_forest) and what it took to get there."""
-    rows = t.run.read_metrics()
+def summarize(rows: list[dict], state: LoopState, tracker: EpisodeTracker, settings: TrainSettings, *, algo: str,
+              setting: str, precision: str, seed: int, env_config: dict) -> dict:
+    """The paper's training-table columns (Table training_forest) over metrics.csv's `rows`, and what it took to
+    get there."""
     steps = [int(r["steps"]) for r in rows]
     rewards = [float(r["reward"]) for r in rows]
-    state = t.state
     return {
-        "algo": t.algo,
-        "setting": t.config.setting,
-        "precision": t.learner.precision,
-        "seed": t.config.seed,
+        "algo": algo,
+        "setting": setting,
+        "precision": precision,
+        "seed": seed,
         "episodes": len(rows),
         "steps_avg": sum(steps) / len(steps) if steps else None,
         "completed": sum(int(r["success"]) for r in rows),
@@ -439,13 +470,13 @@ def summarize(t: Training) -> dict:
         "env_steps": state.frames,
         "updates": state.updates,
         "reached_criterion": state.solved_at_frames is not None,  # at any point (train.min_frames goes on)
-        "success_streak_target": t.settings.success_streak,
-        "best_streak": t.tracker.best_streak,
+        "success_streak_target": settings.success_streak,
+        "best_streak": tracker.best_streak,
         "env_steps_to_criterion": state.solved_at_frames,
         "updates_to_criterion": state.solved_at_updates,
         "collect_time_s": round(state.collect_time, 3),
         "learn_time_s": round(state.learn_time, 3),
-        "env_config": asdict(t.env_factory.env),
+        "env_config": env_config,
     }
 
 
