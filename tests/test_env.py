@@ -167,7 +167,9 @@ def test_every_training_decision_map_has_a_path_to_t_cell(domain):
 
 def test_grid_only_mode_never_touches_pybullet():
     e = ForestEnv(mission_distance=30.0, view_distance=15.0, render=False)
-    td = e.rollout(20)
+    e.set_seed(0)
+    torch.manual_seed(0)  # the rollout's random moves; and an episode that ends early restarts, so 20 steps is 20
+    td = e.rollout(20, break_when_any_done=False)
     assert not e.core.sim.connected
     assert int(td["pixels"].max()) == 0 and td["depth"].unique().tolist() == [e.config.view_distance]
     assert td["visits"].shape == (20, 10, 10)
