@@ -288,7 +288,7 @@ def test_grid_only_factory_gives_the_pipelines_blank_image_and_passes_check_env_
     cfg = EnvConfig(mission_distance=30.0, view_distance=15.0, render=False)
     env = EnvFactory(env=cfg)()
     check_env_specs(env, seed=0)
-    td = env.rollout(5)
+    td = env.rollout(5, break_when_any_done=False)  # 5 frames even if a random walk reaches T_cell sooner
     # What the paper's pipeline makes of the env's own blank frame: black -> grey 0 -> 0 * 2 - 1 = -1 everywhere.
     reference = TransformedEnv(ForestEnv(cfg), default_transforms()).reset()["image"]
     assert td["image"].shape == (5, 1, 84, 84) and torch.equal(td["image"][0], reference)
