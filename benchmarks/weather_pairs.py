@@ -16,29 +16,24 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import re
 from collections import defaultdict
 from pathlib import Path
 
 import torch
-from scipy import stats
 
-from pipeline.evaluation.jobs import WEATHER_PAIR_SEED, MissionRules
+from pipeline.evaluation.jobs import WEATHER_PAIR_SEED, MissionRules, flight
 from pipeline.evaluation.mission import MissionSpec
-from pipeline.evaluation.protocol import fly
+from pipeline.evaluation.reports import fmt, mean_ci
 from pipeline.training.agent import load_agent
 
 PAPER_WEATHER = "none,snow15,snow30,dust15,dust30,fog15,fog30"
 
 
-def mean_ci(values: list[float]) -> tuple[float, float]:
-    """Mean and the half-width of its 95 % Student-t interval (nan for one value)."""
-    n, mean = len(values), sum(values) / len(values)
-    if n < 2:
-        return mean, float("nan")
-    sd = math.sqrt(sum((v - mean) ** 2 for v in values) / (n - 1))
-    return mean, float(stats.t.ppf(0.975, n - 1)) * sd / math.sqrt(n)
+def _signed(values: list[float]) -> str:
+    """`+m ± h` (a difference), as `reports.fmt` writes the unsigned cells."""
+    m, half = mean_ci(values)
+    return f"{m:+.1f}" if half is None else f"{m:+.1f} ± {half:.1f}"
 
 
 def fly_pairs(run: Path, draws: range, weathers: list[str], out: Path, rules: MissionRules) -> list[dict]:
@@ -51,9 +46,7 @@ def fly_pairs(run: Path, draws: range, weathers: list[str], out: Path, rules: Mi
     _, agent = load_agent(run)
     for draw, weather in todo:
         spec = MissionSpec(f"F400-{weather}", 400.0, weather=weather)
-        r = fly(agent, spec, mode="computer_vision", seed=WEATHER_PAIR_SEED + draw, learn=False,
-                max_decision_maps=rules.max_decision_maps, max_steps=rules.max_steps, loop_limit=rules.loop_limit,
-                retarget_failed=rules.retarget_failed, epsilon=rules.epsilon)
+        r = flight(agent, spec, rules, mode="computer_vision", seed=WEATHER_PAIR_SEED + draw, learn=False)
         row = {"draw": draw, "weather": weather, "success": r.success, "steps": r.steps, "maps": r.decision_maps,
                "corrections": r.corrections, "spl": r.spl, "route": r.route}
         with out.open("a") as f:
@@ -75,15 +68,13 @@ def tables(rows: list[dict], weathers: list[str]) -> str:
         draws = sorted(d for d in by if w in by[d] and "none" in by[d])
         if not draws:
             continue
-        steps, spl = mean_ci([by[d][w]["steps"] for d in draws]), mean_ci([by[d][w]["spl"] for d in draws])
-        cells = f"{steps[0]:.0f} ± {steps[1]:.0f}", f"{spl[0]:.3f} ± {spl[1]:.3f}"
+        cells = fmt([by[d][w]["steps"] for d in draws], 0), fmt([by[d][w]["spl"] for d in draws], 3)
         if w == "none":
             lines.append(f"| clear | {len(draws)} | {cells[0]} | – | – | – | {cells[1]} |")
             continue
         diff = [by[d][w]["steps"] - by[d]["none"]["steps"] for d in draws]
         more, differs = sum(x > 0 for x in diff), sum(by[d][w]["route"] != by[d]["none"]["route"] for d in draws)
-        m, h = mean_ci(diff)
-        lines.append(f"| {w} | {len(draws)} | {cells[0]} | {m:+.1f} ± {h:.1f} | {more}/{len(draws)} | "
+        lines.append(f"| {w} | {len(draws)} | {cells[0]} | {_signed(diff)} | {more}/{len(draws)} | "
                      f"{differs}/{len(draws)} | {cells[1]} |")
     by_kind = defaultdict(list)  # each kind's intensities, lightest first: the lightest against each heavier one
     for w in weathers:
@@ -98,9 +89,8 @@ def tables(rows: list[dict], weathers: list[str]) -> str:
         if not draws:
             continue
         diff = [by[d][heavy]["steps"] - by[d][light]["steps"] for d in draws]
-        m, h = mean_ci(diff)
         same = sum(by[d][heavy]["route"] == by[d][light]["route"] for d in draws)
-        lines.append(f"| {heavy} − {light} | {len(draws)} | {m:+.1f} ± {h:.1f} | {sum(x > 0 for x in diff)}/"
+        lines.append(f"| {heavy} − {light} | {len(draws)} | {_signed(diff)} | {sum(x > 0 for x in diff)}/"
                      f"{len(draws)} | {same}/{len(draws)} |")
     return "\n".join(lines)
 

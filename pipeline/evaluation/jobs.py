@@ -178,7 +178,7 @@ def _train(job: ProtocolJob) -> None:
         t.close()
 
 
-def _flight(agent, spec, rules: MissionRules, *, mode: str, seed: int, learn: bool):
+def flight(agent, spec, rules: MissionRules, *, mode: str, seed: int, learn: bool):
     """One mission of `spec` under the protocol's caps and failed-map rule (evaluation/protocol.py's `fly`)."""
     return fly(agent, spec, mode=mode, seed=seed, learn=learn, max_decision_maps=rules.max_decision_maps,
                max_steps=rules.max_steps, loop_limit=rules.loop_limit, retarget_failed=rules.retarget_failed,
@@ -201,7 +201,7 @@ def _fly(job: ProtocolJob) -> None:
         out = job.test_dir(index)
         if out.exists():  # a test killed in flight: fly it again from the same model
             shutil.rmtree(out)
-        report = _flight(agent, spec, rules, mode=rules.mode, seed=job.seed + index, learn=rules.learn)
+        report = flight(agent, spec, rules, mode=rules.mode, seed=job.seed + index, learn=rules.learn)
         write_report(report, spec, agent, out, frames=None, save_checkpoint=True, model=True)
         if index:  # the previous test's replay is no longer needed: its weights stay in model/
             shutil.rmtree(job.test_dir(index - 1) / "checkpoint", ignore_errors=True)
@@ -224,7 +224,7 @@ def _fly_weather_pairs(job: ProtocolJob) -> None:
         draw, test = out.name.split("-", 1)
         spec = mission_spec(test)
         shutil.rmtree(out, ignore_errors=True)
-        report = _flight(agent, spec, rules, mode=job.weather_mode, seed=WEATHER_PAIR_SEED + int(draw), learn=False)
+        report = flight(agent, spec, rules, mode=job.weather_mode, seed=WEATHER_PAIR_SEED + int(draw), learn=False)
         write_report(report, spec, agent, out, frames=None, save_checkpoint=False)
         print(f"[{job.name}] pair {draw} {test}: {'success' if report.success else 'failed'}, {report.steps} steps, "
               f"SPL {report.spl:.3f}", flush=True)
