@@ -5,7 +5,10 @@ acts on), then replaces each state's frame and reports how far the Q-values and 
 
 - ``foreign``: another state's frame of the same set; ``blank``: a mid-grey frame; ``noise``: uniform in [-1, 1];
 - each weather of `--weather`: the *same* scene in that weather (the same seed and moves in an env with the
-  weather transform, so only the frame differs).
+  weather transform, so only the frame differs);
+- in a world with moving bodies (the savanna's animals): the same scene drawn without them (the same moves, the
+  animals still blocking cells, only the picture differs), over every state and over the states whose frame shows
+  an animal.
 
     python benchmarks/image_effect.py runs/<run>                 # 200 states of the training forest
     python benchmarks/image_effect.py runs/<run> --world-seed 1000 --weather fog15,fog30,snow30
@@ -16,6 +19,7 @@ acts on), then replaces each state's frame and reports how far the Q-values and 
 from __future__ import annotations
 
 import argparse
+from dataclasses import replace
 
 import torch
 from tensordict import TensorDict
@@ -23,6 +27,9 @@ from tensordict import TensorDict
 from modules import make_policy
 from pipeline.evaluation.image_effect import image_effect
 from pipeline.training.agent import load_agent
+
+
+STATE_KEYS = ("image", "decision_map", "visits", "action_mask", "is_init", "recurrent_state_h", "recurrent_state_c")
 
 
 def greedy_states(factory, q_net, states: int, seed: int) -> tuple[TensorDict, list[int]]:
@@ -34,7 +41,8 @@ def greedy_states(factory, q_net, states: int, seed: int) -> tuple[TensorDict, l
     with torch.no_grad():
         while len(seen) < states:
             td = policy(td)
-            seen.append(td.select("image", "decision_map", "visits", "action_mask").clone())
+            # DRQN*: with the hidden state it acted from, so that each state is read as the policy read it.
+            seen.append(td.select(*[k for k in STATE_KEYS if k in td.keys()]).clone())
             moves.append(int(td["action"]))
             td = env.step(td)
             done = bool(td["next", "done"])
@@ -43,9 +51,13 @@ def greedy_states(factory, q_net, states: int, seed: int) -> tuple[TensorDict, l
     return torch.stack(seen), moves
 
 
-def replayed_images(factory, moves: list[int], seed: int) -> torch.Tensor:
-    """The frames of the same moves from the same seed through `factory` (another weather, the same scenes)."""
+def replayed_images(factory, moves: list[int], seed: int, hide_movers: bool = False) -> torch.Tensor:
+    """The frames of the same moves from the same seed through `factory` (another weather, the same scenes);
+    `hide_movers`: drawn without the moving bodies, which still block cells (only the camera's world loses them)."""
     env = factory()
+    if hide_movers:
+        sim = env.base_env.core.sim
+        sim.world = replace(sim.world, movers=())
     env.set_seed(seed)
     td, frames = env.reset(), []
     for move in moves:
@@ -82,15 +94,30 @@ def main() -> None:
     for name in filter(None, args.weather.split(",")):
         rows[name] = image_effect(q_net, states, images=replayed_images(factory.with_env(weather=name), moves,
                                                                         args.seed))
+    shown, probe = None, factory()
+    has_movers = bool(probe.base_env.core.world.movers)
+    probe.close()
+    if has_movers:
+        unseen = replayed_images(factory, moves, args.seed, hide_movers=True)
+        # The share of each frame's pixels the animals change (by more than ~2 grey levels of 255).
+        covered = ((states["image"].float() - unseen.float()).abs().flatten(1) > 4 / 255).float().mean(1)
+        shown = covered > 0
+        rows["no animals"] = image_effect(q_net, states, images=unseen)
+        for name, subset in (("no animals, in view", shown), ("no animals, >= 5 %", covered >= 0.05)):
+            if subset.any():
+                rows[name] = image_effect(q_net, states[subset], images=unseen[subset])
     first = next(iter(rows.values()))
     if first is None:
         print(f"{args.run}: the network has no image branch")
         return
     print(f"{args.run}: {first.states} greedy states, branch I dead units {first.dead_units} of 10, "
           f"zero outputs {first.zero_share:.1%}, Q spread over valid moves {first.q_spread:.4f}")
-    print(f"{'frame replaced by':<18} {'mean |dQ|':>10} {'dQ / spread':>12} {'greedy move changed':>20}")
+    if shown is not None:
+        print(f"moving bodies in view in {int(shown.sum())} of {len(shown)} frames (median {covered[shown].median():.1%} "
+              f"of the pixels; >= 5 % in {int((covered >= 0.05).sum())})")
+    print(f"{'frame replaced by':<22} {'mean |dQ|':>10} {'dQ / spread':>12} {'greedy move changed':>20}")
     for name, e in rows.items():
-        print(f"{name:<18} {e.mean_abs_dq:>10.4f} {e.dq_over_spread:>12.3f} {e.action_changed:>20.1%}")
+        print(f"{name:<22} {e.mean_abs_dq:>10.4f} {e.dq_over_spread:>12.3f} {e.action_changed:>20.1%}")
 
 
 if __name__ == "__main__":
