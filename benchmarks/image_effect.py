@@ -28,7 +28,6 @@ from modules import make_policy
 from pipeline.evaluation.image_effect import image_effect
 from pipeline.training.agent import load_agent
 
-
 STATE_KEYS = ("image", "decision_map", "visits", "action_mask", "is_init", "recurrent_state_h", "recurrent_state_c")
 
 
@@ -77,7 +76,8 @@ def main() -> None:
     parser.add_argument("--world-seed", type=int, default=None, help="the world (default: the training world)")
     parser.add_argument("--domain", default=None, help="forest | plain | savanna (default: the training domain)")
     parser.add_argument("--weather", default="fog15,fog30",
-                        help="comma-separated weather names, the paper's (fog15) or any percentage (fog50); '' for none")
+                        help="comma-separated weather names, the paper's (fog15) or any percentage (fog50); ''"
+                             " for none")
     args = parser.parse_args()
     torch.set_num_threads(1)
     _, agent = load_agent(args.run)
@@ -113,8 +113,8 @@ def main() -> None:
     print(f"{args.run}: {first.states} greedy states, branch I dead units {first.dead_units} of 10, "
           f"zero outputs {first.zero_share:.1%}, Q spread over valid moves {first.q_spread:.4f}")
     if shown is not None:
-        print(f"moving bodies in view in {int(shown.sum())} of {len(shown)} frames (median {covered[shown].median():.1%} "
-              f"of the pixels; >= 5 % in {int((covered >= 0.05).sum())})")
+        print(f"moving bodies in view in {int(shown.sum())} of {len(shown)} frames (median "
+              f"{covered[shown].median():.1%} of the pixels; >= 5 % in {int((covered >= 0.05).sum())})")
     print(f"{'frame replaced by':<22} {'mean |dQ|':>10} {'dQ / spread':>12} {'greedy move changed':>20}")
     for name, e in rows.items():
         print(f"{name:<22} {e.mean_abs_dq:>10.4f} {e.dq_over_spread:>12.3f} {e.action_changed:>20.1%}")
