@@ -210,8 +210,9 @@ def test_none_is_the_identity(env):
 @pytest.mark.parametrize("call, message", [
     (lambda: weather_from_name("rain"), "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, "
                                         "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45); got 'rain'"),
-    (lambda: weather_from_name("fog101"), "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, "
-                                          "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45); got 'fog101'"),
+    (lambda: weather_from_name("fog101"),
+     "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, "
+     "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45); got 'fog101'"),
     (lambda: Weather("rain", 0.15), "weather kind must be one of snow, dust, fog, none; got 'rain'"),
     (lambda: Weather("fog", 1.5), "weather intensity must be a number in [0, 1]; got 1.5"),
     (lambda: Weather("snow", -0.1), "weather intensity must be a number in [0, 1]; got -0.1"),
