@@ -47,8 +47,8 @@ WEATHER = ("s15", "d15", "f15", "s30", "d30", "f30")
 
 def test_tables_in_the_paper_layout_with_the_papers_numbers_beside(tmp_path):
     for seed, (t100, ok) in enumerate([(300.0, True), (500.0, False)]):
-        flights = {"F100": mission(ok, t100, 8, 200, 100, 20, spl=0.5 if ok else 0.0, steps_per_map=[10, 12],
-                                   optimal_steps_per_map=[8, None])}
+        flights = {"F100": mission(ok, t100, 8, 200, 100, 20, spl=0.5 if ok else 0.0, steps_per_map=[10, 12, 4],
+                                   optimal_steps_per_map=[8, None, 9], reached_per_map=[True, True, False])}
         flights.update({t: mission(True, 1000.0, 10, 900, 400, 50, spl=0.6) for t in WEATHER})
         write_run(tmp_path, "eddqn", seed, dict(steps_avg=10.0 + seed, completed=40 + 10 * seed, reward_avg=-1.0,
                                                 time_s=600.0, reached_criterion=bool(seed), env_steps=40000),
@@ -71,7 +71,9 @@ def test_tables_in_the_paper_layout_with_the_papers_numbers_beside(tmp_path):
     assert row["Time (ours / paper)"] == "300.0 s / 368.2 s"  # the completed flight only
     assert row["Obstacles (ours / paper)"] == "8 / 8"
     assert row["SPL"] == "0.250 ± 3.177"  # every flight, a failure counting 0
-    assert row["steps ÷ optimum"] == "1.25"  # 10 / 8: the map without an optimum left out
+    # 10 / 8: the map without an optimum left out, and the failed one (cut after 4 of its 9 steps) too
+    assert row["steps ÷ optimum"] == "1.25"
+    assert row["maps failed"] == "1"  # of the completed flight
     with open(tmp_path / "tables" / "test_weather.csv") as f:
         rows = {(r["Method"], r["Test"]): r for r in csv.DictReader(f)}
     assert rows[("DRQN*100", "III s15")]["completed"] == "0/1"

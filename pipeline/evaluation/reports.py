@@ -10,8 +10,10 @@ How a cell reads:
 - `x / y` is ours / the paper's (one run per approach in the paper);
 - a mission's time, obstacles, predictions, corrections and random are over the flights that reached ĝ only; a test
   no seed completed reads "fail", as the paper prints it; the column "completed" says k of n seeds;
-- SPL (0 for a failed flight) and steps ÷ optimum (each decision map's steps over its BFS optimum, summed over
-  the completed flights) are ours alone;
+- SPL (0 for a failed flight), steps ÷ optimum (the steps of the decision maps that reached their T_cell over
+  those maps' BFS optima, summed over a completed flight; a failed map's steps stop at a cut, so they would pull
+  the ratio below 1) and maps failed (decision maps per completed flight that did not reach T_cell) are ours
+  alone;
 - missions' time is simulated flight time, in the paper's unit (seconds for F100, minutes elsewhere); training's
   is wall time in minutes on the machine that ran it.
 """
@@ -92,9 +94,11 @@ def _methods(present) -> list[str]:
 
 
 def steps_over_optimum(report: dict) -> float | None:
-    """A flight's steps over the BFS optimum of its decision maps (maps without an optimum left out)."""
-    pairs = [(s, o) for s, o in zip(report.get("steps_per_map", []), report.get("optimal_steps_per_map", []))
-             if o]
+    """A flight's steps over the BFS optimum of its decision maps that reached T_cell (maps without an optimum
+    left out). A failed map ends at the step limit or a loop cut, not at T_cell: its steps measure no route."""
+    steps = report.get("steps_per_map", [])
+    reached = report.get("reached_per_map", [True] * len(steps))
+    pairs = [(s, o) for s, o, ok in zip(steps, report.get("optimal_steps_per_map", []), reached) if o and ok]
     return sum(s for s, _ in pairs) / sum(o for _, o in pairs) if pairs else None
 
 
@@ -107,7 +111,8 @@ def _unit(test: str) -> str:
 
 
 def mission_cells(reports: list[dict], method: str, test: str) -> list[str]:
-    """completed, time, obstacles, predictions, corrections, random (each ours / paper), SPL, steps ÷ optimum."""
+    """completed, time, obstacles, predictions, corrections, random (each ours / paper), SPL, steps ÷ optimum,
+    maps failed."""
     ok = [r for r in reports if r["success"]]
     theirs = paper.MISSIONS.get(test, {}).get(method, "–")
     cells = [f"{len(ok)}/{len(reports)}"]
@@ -121,11 +126,12 @@ def mission_cells(reports: list[dict], method: str, test: str) -> list[str]:
     cells.append(fmt([r["spl"] for r in reports], 3))
     ratios = [x for x in (steps_over_optimum(r) for r in ok) if x is not None]
     cells.append(fmt(ratios, 2))
+    cells.append(fmt([r["reached_per_map"].count(False) for r in ok if "reached_per_map" in r], 0))
     return cells
 
 
 MISSION_HEADER = ["Method", "Test", "completed", "Time (ours / paper)",
-                  *[f"{c} (ours / paper)" for c, _ in MISSION_COLUMNS], "SPL", "steps ÷ optimum"]
+                  *[f"{c} (ours / paper)" for c, _ in MISSION_COLUMNS], "SPL", "steps ÷ optimum", "maps failed"]
 
 
 def _mission_table(out: Path, missions: dict, name: str, tests: Sequence[str], caption: str) -> Path | None:
