@@ -88,9 +88,26 @@ def test_tables_in_the_paper_layout_with_the_papers_numbers_beside(tmp_path):
     assert "(EDDQN; the paper: DRQN*100 and EDDQN)" in (tmp_path / "tables" / "ddrn_ours.md").read_text()
     with open(tmp_path / "tables" / "summary.csv") as f:
         rows = {r["Approach"]: r for r in csv.DictReader(f)}
-    assert rows["EDDQN"]["tests completed per seed (ours / paper, of 10)"] == "6.5 / 10"  # (7 + 6) / 2
+    # (7 + 6) / 2: no seed has flown all ten yet
+    assert rows["EDDQN"]["tests completed per seed (ours / paper, of 10)"] == "6.5 / 10 (so far)"
+    assert rows["EDDQN"]["tests flown per seed"] == "7 / 7"
     assert rows["DRQN*100"]["all weather tests completed"] == "no"
     assert (tmp_path / "tables" / "routes_F100.png").exists()
+
+
+def test_a_seed_still_flying_does_not_count_as_failures(tmp_path):
+    every = ("F100", "F400", *WEATHER, "P400", "S400")
+    for seed, tests in ((0, every), (1, every[:3])):  # seed 1 has flown 3 of 10 so far, one of them failed
+        write_run(tmp_path, "ddqn", seed, dict(steps_avg=10.0, completed=40, reward_avg=-1.0, time_s=600.0,
+                                               reached_criterion=True, env_steps=30000),
+                  {t: mission(ok, 900.0, 0, 800, 0, 40, spl=0.6 if ok else 0.0)
+                   for t in tests for ok in [not (seed == 1 and t == "s15")]})
+    build_tables(tmp_path)
+    with open(tmp_path / "tables" / "summary.csv") as f:
+        [row] = list(csv.DictReader(f))
+    assert row["seeds"] == "2" and row["tests flown per seed"] == "10 / 3"
+    assert row["tests completed per seed (ours / paper, of 10)"] == "10.0 / 7"  # seed 0 alone has flown all ten
+    assert row["SPL (mean of the tests flown)"] == "0.500 ± 1.271"  # seeds 0.6 and 0.4: mean 0.5, t 12.706 * 0.1
 
 
 def paper_tables(*overrides: str) -> subprocess.CompletedProcess:

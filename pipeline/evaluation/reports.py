@@ -185,24 +185,30 @@ def ddrn_ours_table(out: Path, missions: dict) -> Path:
 
 
 def summary_table(out: Path, training: dict, missions: dict) -> Path:
-    """Per approach: seeds, tests completed (ours per seed / the paper's), mean SPL over every flight."""
+    """Per approach: seeds, tests flown per seed, tests completed (ours per seed / the paper's), mean SPL.
+
+    Tests completed per seed is the mean over the seeds that have flown all ten, so that a seed still flying does
+    not read as failures; where no seed has flown all ten, over the seeds flown so far ("so far")."""
     rows = []
     for m in _methods(training):
-        seeds = len(training[m])
-        flown = [r for (mm, _), rs in missions.items() if mm == m for r in rs]
-        tests = [t for t in TEST_ROMAN if missions.get((m, t))]
-        ours = sum(r["success"] for r in flown) / seeds if seeds else 0.0
+        by_seed: dict = {summary.get("seed"): [] for summary in training[m]}
+        for (mm, _), reports in missions.items():
+            for r in reports if mm == m else ():
+                by_seed.setdefault(r.get("seed"), []).append(r)
+        full = [rs for rs in by_seed.values() if len(rs) == len(TEST_ROMAN)]
+        counted = full or [rs for rs in by_seed.values() if rs]
+        ours = float(np.mean([sum(r["success"] for r in rs) for rs in counted])) if counted else 0.0
         theirs = sum(paper.MISSIONS[t][m] is not None for t in TEST_ROMAN)
-        per_seed = defaultdict(list)
-        for r in flown:
-            per_seed[r.get("seed")].append(r["spl"])
-        rows.append([METHOD_NAMES[m], seeds, len(tests), f"{ours:.1f} / {theirs}",
+        flown = " / ".join(str(len(by_seed[seed])) for seed in sorted(by_seed, key=lambda x: (x is None, x)))
+        rows.append([METHOD_NAMES[m], len(by_seed), flown,
+                     f"{ours:.1f} / {theirs}" + ("" if full or not counted else " (so far)"),
                      "yes" if completes_all_weather(missions, m) else
                      "no" if all(missions.get((m, t)) for t in WEATHER_TESTS) else "not all flown yet",
-                     fmt([float(np.mean(v)) for v in per_seed.values()], 3) if flown else "–"])
-    return _write(out, "summary", ["Approach", "seeds", "tests flown", "tests completed per seed (ours / paper, of 10)",
-                                   "all weather tests completed", "SPL (mean of the tests flown)"], rows,
-                  "Canopy against the paper: Tests I–X")
+                     fmt([float(np.mean([r["spl"] for r in rs])) for rs in by_seed.values() if rs], 3)
+                     if counted else "–"])
+    return _write(out, "summary", ["Approach", "seeds", "tests flown per seed",
+                                   "tests completed per seed (ours / paper, of 10)", "all weather tests completed",
+                                   "SPL (mean of the tests flown)"], rows, "Canopy against the paper: Tests I–X")
 
 
 def collect_pairs(root: Path) -> dict:
