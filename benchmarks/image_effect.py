@@ -50,12 +50,16 @@ def greedy_states(factory, q_net, states: int, seed: int) -> tuple[TensorDict, l
     return torch.stack(seen), moves
 
 
-def replayed_images(factory, moves: list[int], seed: int, hide_movers: bool = False) -> torch.Tensor:
+def replayed_images(factory, moves: list[int], seed: int, hide_movers: bool = False) -> torch.Tensor | None:
     """The frames of the same moves from the same seed through `factory` (another weather, the same scenes);
-    `hide_movers`: drawn without the moving bodies, which still block cells (only the camera's world loses them)."""
+    `hide_movers`: drawn without the moving bodies, which still block cells (only the camera's world loses them),
+    or None in a world without any."""
     env = factory()
     if hide_movers:
         sim = env.base_env.core.sim
+        if not sim.world.movers:
+            env.close()
+            return None
         sim.world = replace(sim.world, movers=())
     env.set_seed(seed)
     td, frames = env.reset(), []
@@ -94,11 +98,8 @@ def main() -> None:
     for name in filter(None, args.weather.split(",")):
         rows[name] = image_effect(q_net, states, images=replayed_images(factory.with_env(weather=name), moves,
                                                                         args.seed))
-    shown, probe = None, factory()
-    has_movers = bool(probe.base_env.core.world.movers)
-    probe.close()
-    if has_movers:
-        unseen = replayed_images(factory, moves, args.seed, hide_movers=True)
+    shown, unseen = None, replayed_images(factory, moves, args.seed, hide_movers=True)
+    if unseen is not None:
         # The share of each frame's pixels the animals change (by more than ~2 grey levels of 255).
         covered = ((states["image"].float() - unseen.float()).abs().flatten(1) > 4 / 255).float().mean(1)
         shown = covered > 0
