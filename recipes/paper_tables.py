@@ -8,6 +8,7 @@ I–X in the paper's order learning online; the tables are built from whatever h
     python recipes/paper_tables.py preset=standard launcher.name=ray launcher.address=auto   # a Ray cluster
     python recipes/paper_tables.py preset=standard launcher.name=submitit launcher.slurm_partition=cpu  # Slurm
     python recipes/paper_tables.py preset=standard tables_only=true                          # tables now
+    python recipes/paper_tables.py preset=standard archive=docs/protocol/standard    # results kept in the repo
 
 The same command run again skips finished jobs and tests and continues killed ones. Writes
 runs/paper_tables-<preset>/ (protocol.json, <algo>-<seed>/ with sequence/NN-<test>/, jobs/, tables/).
@@ -46,7 +47,7 @@ def main(cfg: DictConfig) -> None:
     if not protocol.tables_only:
         statuses = run_protocol(protocol)
         print_status(statuses)
-    print_tables(protocol.root, started)
+    print_tables(protocol.root, started, protocol.archive)
 
 
 if __name__ == "__main__":

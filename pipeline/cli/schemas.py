@@ -166,6 +166,10 @@ class TablesSettings:
     """The protocol's directory; None: runs/paper_tables-<preset> (a rerun continues it)."""
     tables_only: bool = False
     """Build the tables from what has finished, run nothing."""
+    archive: str | None = None
+    """A directory to keep the results in without the weights (pipeline/evaluation/archive.py), e.g. one that is
+    committed: finished jobs are restored from it into the root before a run, every job is archived after it,
+    and the tables are built there. None: the root only."""
     progress: bool = True
     """Print each job's state as it ends."""
     launcher: LauncherConfig = field(default_factory=LauncherConfig)

@@ -14,6 +14,7 @@ from omegaconf import DictConfig
 
 from modules import check_algo
 from pipeline.cli.schemas import TablesSettings
+from pipeline.evaluation.archive import archive, restore
 from pipeline.evaluation.jobs import MissionRules, ProtocolJob, job_status
 from pipeline.evaluation.launchers import LauncherConfig, launch
 from pipeline.evaluation.mission import mission_spec
@@ -38,6 +39,7 @@ class Protocol:
     tables_only: bool
     weather_draws: int = 0  # paired F400 flights per weather (jobs.py's weather pairs)
     weather_mode: str = "computer_vision"
+    archive: Path | None = None  # where the results are kept without the weights (evaluation/archive.py)
 
     def jobs(self) -> list[ProtocolJob]:
         return [ProtocolJob(str(self.root), algo, seed, self.train_overrides, self.tests, self.rules,
@@ -67,16 +69,20 @@ def plan_protocol(config: TablesSettings) -> Protocol:
         raise ValueError("algos, seeds and tests must each name at least one")
     rules, launcher, draws, pair_mode = preset.mission, config.launcher, preset.weather_draws, preset.weather_mode
     root = Path(config.root) if config.root else Path("runs") / f"paper_tables-{preset.name}"
+    kept = Path(config.archive).resolve() if config.archive else None
     protocol = Protocol(root.resolve(), preset.name, algos, seeds, tests, tuple(preset.train_overrides), rules,
-                        launcher, config.tables_only, draws, pair_mode)
-    saved = protocol.root / PROTOCOL_FILE
-    if saved.is_file() and not protocol.tables_only:
-        theirs = json.loads(saved.read_text())
+                        launcher, config.tables_only, draws, pair_mode, kept)
+    places = [("root", config.root or str(root), protocol.root)] if not protocol.tables_only else []
+    if kept is not None:
+        places.append(("archive", config.archive, kept))
+    for key, given, where in places:
+        saved = where / PROTOCOL_FILE
+        theirs = json.loads(saved.read_text()) if saved.is_file() else protocol.identity()
         if theirs != protocol.identity():
             diff = sorted(k for k in theirs.keys() | protocol.identity().keys()
                           if theirs.get(k) != protocol.identity().get(k))
-            raise ValueError(f"root={str(config.root or root)!r} holds another protocol's runs (its {', '.join(diff)} "
-                             f"differ: see {saved}); choose another root (nothing was written)")
+            raise ValueError(f"{key}={given!r} holds another protocol's runs (its {', '.join(diff)} differ: see "
+                             f"{saved}); choose another {key} (nothing was written)")
     return protocol
 
 
@@ -85,6 +91,10 @@ def run_protocol(protocol: Protocol) -> dict[str, dict]:
     protocol.root.mkdir(parents=True, exist_ok=True)
     (protocol.root / PROTOCOL_FILE).write_text(json.dumps(protocol.identity(), indent=2) + "\n")
     jobs = protocol.jobs()
+    if protocol.archive is not None:
+        restored = restore(protocol.archive, protocol.root, jobs)
+        if restored:
+            print(f"restored from {protocol.archive} (finished there): {', '.join(restored)}", flush=True)
     todo = [job for job in jobs if job_status(job)["state"] != "done"]
     print(f"protocol {protocol.preset} in {protocol.root}: {len(jobs)} jobs, {len(jobs) - len(todo)} done, "
           f"{len(todo)} to run on launcher {protocol.launcher.name}", flush=True)
@@ -104,7 +114,8 @@ def q_value_decay_figure(root: Path, seed: int = 0, rounds: int = 40) -> Path | 
     out = root / "tables" / f"q_value_decay-{seed}"
     if (out / "summary.json").is_file():
         return out
-    if not all((root / f"{algo}-{seed}" / "summary.json").is_file() for algo in ("ddqn", "eddqn")):
+    if not all((root / f"{algo}-{seed}" / name).exists() for algo in ("ddqn", "eddqn")
+               for name in ("summary.json", "checkpoint")):  # an archive or a restored job has no weights
         return None
     shutil.rmtree(out, ignore_errors=True)  # an earlier attempt that did not finish
     recipe = Path(__file__).resolve().parents[2] / "recipes" / "q_value_decay.py"
@@ -116,12 +127,17 @@ def q_value_decay_figure(root: Path, seed: int = 0, rounds: int = 40) -> Path | 
     return out
 
 
-def print_tables(root: Path, started: float) -> None:
-    """Build every table the finished runs under `root` allow (pipeline/evaluation/reports.py) and print them."""
-    decay = q_value_decay_figure(root)
-    if decay is not None:
-        print(f"q-value decay of the trained DDQN* and EDDQN: {decay}")
-    written = build_tables(root)
-    print(f"tables in {root / 'tables'} ({len(written)} files) after {time.perf_counter() - started:.0f} s:")
+def print_tables(root: Path, started: float, kept: Path | None = None) -> None:
+    """Build every table the finished runs under `root` allow (pipeline/evaluation/reports.py) and print them;
+    with `kept`, archive the root's results there first and build the tables from the archive."""
+    if (root / PROTOCOL_FILE).is_file():
+        decay = q_value_decay_figure(root)
+        if decay is not None:
+            print(f"q-value decay of the trained DDQN* and EDDQN: {decay}")
+        if kept is not None:
+            print(f"archived into {kept}: {', '.join(archive(root, kept)) or 'no jobs'}", flush=True)
+    where = kept if kept is not None else root
+    written = build_tables(where)
+    print(f"tables in {where / 'tables'} ({len(written)} files) after {time.perf_counter() - started:.0f} s:")
     for path in written:
         print(path.read_text())

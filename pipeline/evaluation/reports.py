@@ -25,6 +25,7 @@ import json
 import math
 from collections import defaultdict
 from collections.abc import Sequence
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -270,7 +271,7 @@ def jobs_table(out: Path, root: Path) -> Path | None:
 
     rows = []
     for spec in sorted(Path(root).glob("jobs/*/job.json")):
-        job = ProtocolJob.from_json(spec.read_text())
+        job = replace(ProtocolJob.from_json(spec.read_text()), root=str(root))  # a root moved, or an archive
         status = job_status(job)
         flown = [t for i, t in enumerate(job.tests) if (job.test_dir(i) / "mission.json").is_file()]
         missing = [t for t in job.tests if t not in flown]
