@@ -27,8 +27,11 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
   shows the policy states it never trained on, e.g. the whole way it came drawn as route cells with no visits,
   and the way out of a dead end priced as revisits (docs/results.md, "The route a decision map shows").
 - Sensing: with `sense_neighbours` the probe is asked about the four neighbours of each cell the UAV arrives
-  at, and the blocked ones are recorded in M ("observed obstacles are initially recorded in m̂"; "any object
-  detected within a distance of less than 1 m"); without it only a cell the UAV bumps into is recorded.
+  at, and M records what it answers now ("observed obstacles are initially recorded in m̂"; "any object
+  detected within a distance of less than 1 m"): a known obstacle the probe finds free again is cleared, so a
+  savanna animal that once stood on a neighbour, or on ĝ itself, does not stay an obstacle while the UAV waits
+  beside it (one S400 ended at the cap oscillating next to a ĝ an animal had crossed). Static worlds are
+  unchanged: their probe answers the same. Without it only a cell the UAV bumps into is recorded.
 - Failed decision maps (mission rules, departures from the paper, off by default): with `loop_limit` a decision
   map also ends as a failure once the UAV enters one of its cells more than that many times (it is looping: the
   step limit would only repeat the loop), and with `retarget_failed` the T_cells of failed decision maps are left
@@ -221,11 +224,11 @@ class Navigator:
         self.route[self._index(cell)] = True
         self.visits[self._index(cell)] += 1
         self.closest = min(self.closest, math.hypot(*(int(v) for v in cell - self.goal)))
-        if self.sense_neighbours:
+        if self.sense_neighbours:  # known obstacles too: an animal that blocked a neighbour may have walked on
             for step in HEADING_VECTORS:
                 near = cell + step
-                if self.area.contains(near) and not self.is_known_obstacle(near) and self.probe(near):
-                    self.obstacles[self._index(near)] = True
+                if self.area.contains(near):
+                    self.obstacles[self._index(near)] = self.probe(near)
         if self.sense_ahead and hasattr(self, "forward"):
             self._look_ahead(cell)
 

@@ -363,3 +363,24 @@ def test_a_cell_an_animal_has_left_is_sensed_again_and_entered():
     assert nav.step(F).outcome == Outcome.VALID
     assert nav.position.tolist() == [3, 2] and not nav.is_known_obstacle(np.array([3, 2]))
     assert nav.is_known_obstacle(np.array([2, 3]))  # not tried again: still recorded
+
+
+def test_sensing_on_arrival_clears_a_neighbour_an_animal_has_left():
+    # An animal stands on (3, 3) when the UAV arrives beside it, then walks on: the next arrival beside it senses
+    # the cell free and M forgets the obstacle (a masked policy never tries a known obstacle, so only this sensing
+    # can free it: one S400 ended at the cap beside a ĝ an animal had crossed).
+    walking = {(3, 3)}
+    nav = Navigator((2, 2), (12, 12), probe=lambda cell: tuple(int(v) for v in cell) in walking,
+                    sense_neighbours=True)
+    nav.step(F)  # at (3, 2): (3, 3) is sensed and recorded
+    assert nav.is_known_obstacle(np.array([3, 3]))
+    walking.clear()
+    nav.step(F)  # at (4, 2): (3, 3) is not a neighbour; still recorded
+    assert nav.is_known_obstacle(np.array([3, 3]))
+    nav.step(B)  # back at (3, 2), beside it again: sensed free, cleared
+    assert not nav.is_known_obstacle(np.array([3, 3]))
+    walking.add((4, 3))
+    nav.step(F)  # a static obstacle stays recorded, arrival after arrival
+    nav.step(B)
+    nav.step(F)
+    assert nav.is_known_obstacle(np.array([4, 3]))
