@@ -8,9 +8,10 @@ one skips the jobs that had finished.
     <archive>/<algo>-<seed>/weather_pairs/D-<test>/    the same for each finished paired flight
     <archive>/jobs/<algo>-<seed>/                      job.json, status.json, job.log
 
-What stays behind: checkpoints, the models each test leaves (5–20 MB each), replay, the PNGs of single flights.
-So an archived job that had not finished cannot continue from the archive: restored into a new root, it starts
-over (its archived tests are replaced when it is archived again).
+About 0.5 MB a job (a mission.json is kept compact: the same values without the indentation). What stays
+behind: checkpoints, the models each test leaves (5–20 MB each), replay, the PNGs of single flights. So an
+archived job that had not finished cannot continue from the archive: restored into a new root, it starts over
+(its archived tests are replaced when it is archived again).
 """
 
 from __future__ import annotations
@@ -38,7 +39,10 @@ def _check_same_protocol(source: Path, dest: Path) -> None:
 
 def _copy(src: Path, dst: Path) -> None:
     dst.parent.mkdir(parents=True, exist_ok=True)
-    shutil.copy2(src, dst)
+    if src.name == "mission.json":  # indented routes are 4 lines a cell: compact, the same values, ~4x smaller
+        dst.write_text(json.dumps(json.loads(src.read_text()), separators=(",", ":")) + "\n")
+    else:
+        shutil.copy2(src, dst)
 
 
 def _copy_job(job_name: str, source: Path, dest: Path, *, root_in_spec: Path) -> None:
