@@ -14,14 +14,12 @@ from omegaconf import DictConfig
 
 from modules import check_algo
 from pipeline.cli.schemas import TablesSettings
-from pipeline.evaluation.archive import archive, restore
+from pipeline.evaluation.archive import PROTOCOL_FILE, archive, restore
 from pipeline.evaluation.jobs import MissionRules, ProtocolJob, job_status
 from pipeline.evaluation.launchers import LauncherConfig, launch
 from pipeline.evaluation.mission import mission_spec
 from pipeline.evaluation.reports import build_tables
 from pipeline.training.config_schema import typed
-
-PROTOCOL_FILE = "protocol.json"
 
 
 @dataclass(frozen=True)
