@@ -17,9 +17,10 @@ import torch
 from envs import ForestEnv
 
 # Longest first (learning ~360 s on one worker of `-n 2` on 2 cores; collectors, faults, pipeline 150-280 s each
-# in a serial run); the rest follow in their own order.
+# in a serial run; the protocol's modules and the mission 30-120 s); the rest follow in their own order.
 LONGEST_MODULES = ("test_learning.py", "test_collectors.py", "test_faults.py", "test_pipeline.py",
-                   "test_protocol_jobs.py", "test_protocol_launchers.py", "test_policy_trace.py", "test_mission.py")
+                   "test_protocol_jobs.py", "test_protocol_launchers.py", "test_protocol_archive.py",
+                   "test_policy_trace.py", "test_mission.py")
 
 
 def pytest_configure(config):
