@@ -59,6 +59,17 @@ def test_a_job_is_archived_whole_and_an_unfinished_one_is_not_restored(tmp_path)
     assert job_status(fresh)["state"] == "pending"
 
 
+def test_the_q_value_decay_figures_are_archived_without_their_run_lock(tmp_path):
+    root, kept = tmp_path / "root", tmp_path / "kept"
+    figure = root / "tables" / "q_value_decay-0"
+    figure.mkdir(parents=True)
+    (root / "protocol.json").write_text(json.dumps({"preset": "tiny"}))
+    (figure / "summary.json").write_text("{}")
+    (figure / ".lock").touch()  # the recipe's run directory lock: scaffolding, not a result
+    assert archive(root, kept) == []
+    assert sorted(p.name for p in (kept / "tables" / "q_value_decay-0").iterdir()) == ["summary.json"]
+
+
 def test_an_archive_of_another_protocol_is_refused_and_left_as_it_was(tmp_path):
     root, kept = tmp_path / "root", tmp_path / "kept"
     (root / "jobs").mkdir(parents=True)

@@ -22,6 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 
 from pipeline.evaluation.jobs import ProtocolJob, job_status
+from pipeline.training.run_dir import LOCK_NAME
 
 PROTOCOL_FILE = "protocol.json"
 RUN_FILES = ("summary.json", "config.yaml", "metrics.csv")
@@ -95,7 +96,7 @@ def archive(root: Path, dest: Path) -> list[str]:
         _replace_job(name, root, dest, root_in_spec=dest)
     for figure in sorted((root / "tables").glob("q_value_decay-*")):  # built from the models, which stay behind
         shutil.rmtree(dest / "tables" / figure.name, ignore_errors=True)
-        shutil.copytree(figure, dest / "tables" / figure.name)
+        shutil.copytree(figure, dest / "tables" / figure.name, ignore=shutil.ignore_patterns(LOCK_NAME))
     return names
 
 

@@ -4,8 +4,9 @@ reward: -0.04
 rounds: 40
 next_state: shuffled
 algos:
+- ddqn
 - eddqn
-runs: /work/protocol-runs/standard
+runs: /work/protocol-runs/qdecay-runs
 learner:
   gamma: 0.95
   lr: 0.001
@@ -43,4 +44,4 @@ logger:
   mode: offline
 run:
   root: runs/q_value_decay
-  dir: /work/protocol-runs/qdecay-eddqn-0
+  dir: /work/protocol-runs/qdecay-0
