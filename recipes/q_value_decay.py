@@ -156,7 +156,12 @@ def main(cfg: DictConfig) -> None:
     # Loop: every round updates each sample once, then reads the Q-values assigned to the samples.
     histories: dict[str, torch.Tensor] = {}
     fixed_points: dict[str, float] = {}
+    rng_state, order_state = torch.get_rng_state(), generator.get_state()
     for algo in settings.algos:
+        # Every algorithm draws the same random numbers (replayed states, dropout, mini-batch order), so that its
+        # panel does not depend on which algorithms ran before it.
+        torch.set_rng_state(rng_state)
+        generator.set_state(order_state)
         lcfg = config
         if settings.runs is None:
             q_network = copy.deepcopy(initial_network)

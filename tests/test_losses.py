@@ -338,28 +338,35 @@ def test_drqn_learns_on_slice_sampler_batches_and_rejects_flat_ones():
 # ---------------------------------------------------------------- the Q-value decay recipe, end to end
 
 
-def test_q_value_decay_recipe_writes_box_plots_and_values(tmp_path):
-    root = Path(__file__).resolve().parents[1]
+def run_q_value_decay(out: Path, *overrides: str) -> dict:
     run = subprocess.run(
-        [sys.executable, "recipes/q_value_decay.py", "rounds=2", "samples=8", f"run.dir={tmp_path}"],
-        cwd=root,
+        [sys.executable, "recipes/q_value_decay.py", "rounds=2", "samples=8", f"run.dir={out}", *overrides],
+        cwd=Path(__file__).resolve().parents[1],
         capture_output=True,
         text=True,
         timeout=120,
         env={**os.environ, "MPLBACKEND": "Agg", "WANDB_MODE": "offline"},
     )
     assert run.returncode == 0, run.stderr[-2000:]
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_q_value_decay_recipe_writes_box_plots_and_values(tmp_path):
+    both = run_q_value_decay(tmp_path)
     assert (tmp_path / "q_value_decay_ddqn.png").stat().st_size > 0
     assert (tmp_path / "q_value_decay_eddqn.png").stat().st_size > 0
-    summary = json.loads((tmp_path / "summary.json").read_text())
     for algo in ("ddqn", "eddqn"):
-        assert len(summary[algo]["median_per_round"]) == 3  # the initial values and two rounds
+        assert len(both[algo]["median_per_round"]) == 3  # the initial values and two rounds
     # the same initial network for both: round 0 is identical
-    assert summary["ddqn"]["median_per_round"][0] == summary["eddqn"]["median_per_round"][0]
-    assert summary["ddqn"]["self_loop_fixed_point"] == pytest.approx(-0.04 / 0.05)
-    assert summary["eddqn"]["self_loop_fixed_point"] == pytest.approx(-0.04 / 1.95)
+    assert both["ddqn"]["median_per_round"][0] == both["eddqn"]["median_per_round"][0]
+    assert both["ddqn"]["self_loop_fixed_point"] == pytest.approx(-0.04 / 0.05)
+    assert both["eddqn"]["self_loop_fixed_point"] == pytest.approx(-0.04 / 1.95)
     with open(tmp_path / "q_values.csv") as f:
         assert len(list(csv.reader(f))) == 1 + 2 * 3 * 8
+    # An algorithm's panel is the same whichever algorithms ran before it (the same random draws for each).
+    alone = run_q_value_decay(tmp_path / "eddqn_alone", "algos=[eddqn]")
+    assert alone["eddqn"]["median_per_round"] == both["eddqn"]["median_per_round"]
+    assert both["ddqn"]["median_per_round"][1:] != both["eddqn"]["median_per_round"][1:]  # the rules differ
 
 
 def test_q_value_decay_recipe_refuses_a_bad_value_with_one_line(tmp_path):

@@ -44,4 +44,4 @@ logger:
   mode: offline
 run:
   root: runs/q_value_decay
-  dir: /work/protocol-runs/qdecay-0
+  dir: /work/protocol-runs/qdecay-0b
