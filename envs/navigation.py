@@ -407,8 +407,10 @@ class Navigator:
                 self._choose_target()
         else:
             self.obstacles[self._index(cell)] = False  # a moving obstacle (an animal) that has left the cell
-            outcome = Outcome.REACHED if (cell == self.target).all() else (
-                Outcome.REVISIT if self.is_route(cell) else Outcome.VALID)
+            # ĝ ends the decision map (and the mission) even where it is not T_cell: an animal on ĝ moved T_cell
+            # beside it, then walked on. Else the episode went on past ĝ and the next reset began a new mission.
+            at_target = (cell == self.target).all() or (cell == self.goal).all()
+            outcome = Outcome.REACHED if at_target else (Outcome.REVISIT if self.is_route(cell) else Outcome.VALID)
             self.position = cell
             self._arrive(cell)
         self.steps += 1

@@ -384,3 +384,21 @@ def test_sensing_on_arrival_clears_a_neighbour_an_animal_has_left():
     nav.step(B)
     nav.step(F)
     assert nav.is_known_obstacle(np.array([4, 3]))
+
+
+def test_entering_the_goal_ends_the_mission_where_an_animal_had_moved_t_cell_off_it():
+    # An animal stands on ĝ = (5, 4): the UAV bumps into it and T_cell moves beside ĝ, to (4, 4) (closest to ĝ;
+    # the UAV's own (5, 3) is excluded). The animal walks on and the UAV enters ĝ: that is the goal reached, a
+    # terminated decision map paying 1, not a free move past ĝ (drqn100-1's S400 flew on and began the mission
+    # again from ŝ, twice).
+    walking = {(5, 4)}
+    nav = Navigator((2, 2), (5, 4), probe=lambda cell: tuple(int(v) for v in cell) in walking)
+    for a in (F, F, F, L):  # (2, 2) -> (5, 2) -> (5, 3)
+        assert nav.step(a).outcome == Outcome.VALID
+    assert nav.step(L).outcome == Outcome.BLOCKED
+    assert nav.target.tolist() == [4, 4]
+    walking.clear()
+    entered = nav.step(L)
+    assert nav.position.tolist() == [5, 4]
+    assert (entered.outcome, entered.reward, entered.reached_target, entered.reached_goal, entered.truncated) == (
+        Outcome.REACHED, 1.0, True, True, False)
