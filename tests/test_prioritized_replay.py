@@ -13,6 +13,10 @@ from pipeline.training.replay import make_replay_buffer
 from tests.test_pipeline import TINY, compose_config
 
 
+# Priorities and resume are the replay's and the checkpoint's: no images needed (rendered, this test took 8x as long).
+GRID_ONLY = ("env.render=false", "algo.image_branch=false")
+
+
 def _filled(values: list[float]) -> FlatTree:
     tree = FlatTree(len(values), "sum")
     tree[torch.arange(len(values))] = torch.tensor(values)
@@ -82,7 +86,7 @@ def test_a_prioritized_run_learns_from_its_priorities_and_resumes_into_the_unint
 
     def run(name: str, frames: int, *extra: str, prioritized: bool = True):
         changes = [f"train.max_frames={frames}", f"learner.prioritized={str(prioritized).lower()}"]
-        t = train(compose_config(*TINY, "logger=none", "evaluation.episodes=0", "train.checkpoint_every=2",
+        t = train(compose_config(*TINY, *GRID_ONLY, "logger=none", "evaluation.episodes=0", "train.checkpoint_every=2",
                                  f"run.dir={tmp_path / name}", *changes, *extra), changes)
         t.close()
         return t, [{k: v for k, v in r.items() if k != "wall_time"} for r in t.run.read_metrics()]

@@ -64,7 +64,9 @@ def test_a_run_with_an_average_trains_the_same_and_ends_with_it(tmp_path):
     from pipeline.training.train import train
 
     def run(name: str, *extra: str):
-        t = train(compose_config(*TINY, "logger=none", "train.max_frames=96", "evaluation.episodes=0",
+        # grid-only: the average is over whatever parameters the network has; rendering would only add time
+        t = train(compose_config(*TINY, "env.render=false", "algo.image_branch=false", "logger=none",
+                                 "train.max_frames=96", "evaluation.episodes=0",
                                  f"run.dir={tmp_path / name}", *extra))
         t.close()
         metrics = [{k: v for k, v in r.items() if k != "wall_time"} for r in t.run.read_metrics()]
