@@ -22,6 +22,10 @@ TINY = ["env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "c
         "train.updates_per_batch=1", "train.warmup_frames=32", "evaluation.max_decision_maps=2",
         "evaluation.video=false", "evaluation.episodes=5", "run.progress=false"]
 
+# For tests of the run's bookkeeping (summary, checkpoint format), not of what the agent sees: rendering the frames
+# and the image branch took most of their time.
+GRID_ONLY = ("env.render=false", "algo.image_branch=false")
+
 
 def run_recipe(*overrides: str, timeout: float = 300) -> subprocess.CompletedProcess:
     env = dict(os.environ, WANDB_MODE="offline", WANDB_SILENT="true", MPLBACKEND="Agg", OMP_NUM_THREADS="1")
@@ -112,7 +116,8 @@ def test_killed_run_resumes_from_its_last_checkpoint(tmp_path):
 
 def test_resume_refuses_a_foreign_checkpoint_and_changes_nothing(tmp_path):
     run_dir = tmp_path / "run"
-    assert run_recipe(*TINY, "logger=none", "train.max_frames=32", f"run.dir={run_dir}").returncode == 0
+    assert run_recipe(*TINY, *GRID_ONLY, "logger=none", "train.max_frames=32", "evaluation.episodes=0",
+                      f"run.dir={run_dir}").returncode == 0
     manifest = run_dir / "checkpoint" / "manifest.json"
     manifest.write_text(json.dumps({"format": "torchrl.checkpoint", "metadata": {"format": "someone-else"}}))
     sealed = json.loads((run_dir / "checkpoint" / "checksums.json").read_text())  # a sound file, foreign content
@@ -281,9 +286,9 @@ def test_the_python_api_builds_the_main_jobs_network_and_policy():
 
 
 def test_a_resumed_run_continues_its_wandb_run_and_its_csv_logger(tmp_path):
-    grid = ["env.render=false", "algo.image_branch=false", "evaluation.episodes=0"]
     run_dir = tmp_path / "run"
-    assert run_recipe(*TINY, *grid, "train.max_frames=32", f"run.dir={run_dir}").returncode == 0
+    assert run_recipe(*TINY, *GRID_ONLY, "evaluation.episodes=0", "train.max_frames=32",
+                      f"run.dir={run_dir}").returncode == 0
     resumed = run_recipe(f"resume={run_dir}", "train.max_frames=64")
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     runs = sorted(p.name for p in (run_dir / "wandb").glob("offline-run-*"))

@@ -10,11 +10,7 @@ from modules import LearnerConfig
 from pipeline.training.checkpoint import CheckpointError
 from pipeline.training.prioritized_replay import FlatTree
 from pipeline.training.replay import make_replay_buffer
-from tests.test_pipeline import TINY, compose_config
-
-
-# Priorities and resume are the replay's and the checkpoint's: no images needed (rendered, this test took 8x as long).
-GRID_ONLY = ("env.render=false", "algo.image_branch=false")
+from tests.test_pipeline import GRID_ONLY, TINY, compose_config
 
 
 def _filled(values: list[float]) -> FlatTree:
