@@ -4,7 +4,8 @@ import torch
 
 from modules import LearnerConfig, NetworkConfig, make_learner, make_q_network
 from pipeline.training.weight_average import finish_with_average, make_weight_average
-from tests.test_pipeline import GRID_ONLY, TINY, compose_config
+from tests.test_pipeline import GRID_ONLY as GRID_ONLY_OVERRIDES
+from tests.test_pipeline import TINY, compose_config
 
 GRID_ONLY = NetworkConfig(image_branch=False)
 
@@ -65,8 +66,8 @@ def test_a_run_with_an_average_trains_the_same_and_ends_with_it(tmp_path):
 
     def run(name: str, *extra: str):
         # grid-only: the average is over whatever parameters the network has; rendering would only add time
-        t = train(compose_config(*TINY, *GRID_ONLY, "logger=none", "train.max_frames=96", "evaluation.episodes=0",
-                                 f"run.dir={tmp_path / name}", *extra))
+        t = train(compose_config(*TINY, *GRID_ONLY_OVERRIDES, "logger=none", "train.max_frames=96",
+                                 "evaluation.episodes=0", f"run.dir={tmp_path / name}", *extra))
         t.close()
         metrics = [{k: v for k, v in r.items() if k != "wall_time"} for r in t.run.read_metrics()]
         return t, metrics
