@@ -52,7 +52,10 @@ def trained():
     g = torch.Generator().manual_seed(0)
     net = make_q_network("ddqn", network=NetworkConfig(visit_plane=True, uav_readout=True))
     learner = make_learner("ddqn", net, config=LearnerConfig(precision="fp32"))
-    for _ in range(150):
+    # 60 updates: greedy moves were all right from the 20th on and the probe's dq/spread 0.23 at the 60th (0.11 at
+    # the 20th, 0.25 from the 80th; the bar is 0.1), measured every 10 updates to the 100th on the 2.0 GHz AMD EPYC.
+    # One image update costs ~1 s on one core there, so the 150 of before were 90 s of margin.
+    for _ in range(60):
         learner.update(_bandit_batch(32, g))
     return net.eval(), g
 
