@@ -235,12 +235,13 @@ class Navigator:
     def _look_ahead(self, cell: np.ndarray) -> None:
         """`sense_ahead`: the cells of the camera's view wedge from `cell` (1..sense_ahead ahead, within the 90°
         field of view: |right offset| <= forward offset), probed as if the camera's view were a perfect obstacle
-        detector, occlusion ignored: the most that seeing ahead could tell the map (docs/results.md)."""
+        detector, occlusion ignored: the most that seeing ahead could tell the map (docs/results.md). Like sensing on
+        arrival it records what the probe answers now, so a cell an animal has left is seen free again."""
         for f in range(1, self.sense_ahead + 1):
             for r in range(-f, f + 1):
                 near = cell + f * self.forward + r * self.right
-                if self.area.contains(near) and not self.is_known_obstacle(near) and self.probe(near):
-                    self.obstacles[self._index(near)] = True
+                if self.area.contains(near):
+                    self.obstacles[self._index(near)] = self.probe(near)
 
     def is_known_obstacle(self, cell: np.ndarray) -> bool:
         return bool(self.obstacles[self._index(cell)])

@@ -205,6 +205,18 @@ def test_sense_ahead_records_the_obstacles_of_the_cameras_wedge():
         Navigator((2, 2), (12, 12), probe=probe, sense_ahead=6)
 
 
+def test_sense_ahead_sees_a_cell_an_animal_has_left_free_again():
+    # An animal stands two cells ahead of (2, 2) (heading +x): the wedge records it. It walks on; from (2, 3) the
+    # cell is two ahead and one to the right, inside the wedge again: seen free, M forgets it (only sensing can
+    # free a known obstacle, since a masked policy never tries one).
+    walking = {(4, 2)}
+    nav = Navigator((2, 2), (12, 12), probe=lambda c: tuple(int(v) for v in c) in walking, sense_ahead=2)
+    assert nav.is_known_obstacle(np.array([4, 2]))
+    walking.clear()
+    nav.step(L)
+    assert nav.position.tolist() == [2, 3] and not nav.is_known_obstacle(np.array([4, 2]))
+
+
 def test_visit_counts_in_the_decision_map():
     nav = make_nav()
     for a in (F, B, F, B):  # (2, 2) <-> (3, 2) twice
