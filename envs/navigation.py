@@ -226,9 +226,7 @@ class Navigator:
         self.closest = min(self.closest, math.hypot(*(int(v) for v in cell - self.goal)))
         if self.sense_neighbours:  # known obstacles too: an animal that blocked a neighbour may have walked on
             for step in HEADING_VECTORS:
-                near = cell + step
-                if self.area.contains(near):
-                    self.obstacles[self._index(near)] = self.probe(near)
+                self._sense(cell + step)
         if self.sense_ahead and hasattr(self, "forward"):
             self._look_ahead(cell)
 
@@ -239,9 +237,13 @@ class Navigator:
         arrival it records what the probe answers now, so a cell an animal has left is seen free again."""
         for f in range(1, self.sense_ahead + 1):
             for r in range(-f, f + 1):
-                near = cell + f * self.forward + r * self.right
-                if self.area.contains(near):
-                    self.obstacles[self._index(near)] = self.probe(near)
+                self._sense(cell + f * self.forward + r * self.right)
+
+    def _sense(self, cell: np.ndarray) -> None:
+        """Record in P_o what the probe answers now for `cell` (inside T_sa): blocked, or free again where an animal
+        has walked on."""
+        if self.area.contains(cell):
+            self.obstacles[self._index(cell)] = self.probe(cell)
 
     def is_known_obstacle(self, cell: np.ndarray) -> bool:
         return bool(self.obstacles[self._index(cell)])
