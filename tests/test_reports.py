@@ -22,7 +22,7 @@ def write_run(root: Path, algo: str, seed: int, summary: dict, missions: dict[st
         d = run / "sequence" / f"{index + 1:02d}-{test}"
         d.mkdir(parents=True)
         report = {"algo": algo, "mission": test, "route": [[0, 0], [0, 1], [1, 1]], "blocked": [[1, 0]],
-                  "steps_avg": 5.0, "reward_avg": 0.5, **values}
+                  "steps_avg": 5.0, "reward_avg": 0.5, "wall_time_s": 60.0, **values}
         (d / "mission.json").write_text(json.dumps(report))
 
 
@@ -137,7 +137,8 @@ def write_pair(root: Path, algo: str, seed: int, draw: int, test: str, steps: in
     d = root / f"{algo}-{seed}" / "weather_pairs" / f"{draw}-{test}"
     d.mkdir(parents=True)
     (d / "mission.json").write_text(json.dumps({"algo": algo, "mission": test, "steps": steps, "route": route,
-                                                "success": True, "spl": 100 / steps, "blocked": []}))
+                                                "success": True, "spl": 100 / steps, "blocked": [],
+                                                "wall_time_s": 0.3 * steps}))
 
 
 def test_weather_pairs_against_the_clear_flight_of_the_same_draw(tmp_path):
@@ -160,3 +161,28 @@ def test_weather_pairs_against_the_clear_flight_of_the_same_draw(tmp_path):
     with open(tmp_path / "tables" / "weather_order.csv") as f:
         [snow] = list(csv.DictReader(f))
     assert snow["kind"] == "snow" and snow["heavy costs more"] == "1/2" and snow["same steps"] == "0/2"
+
+
+def test_job_costs_add_training_tests_and_weather_pairs_per_job(tmp_path):
+    # ddqn-0: 30 min of training, tests 60 + 120 s = 3 min, pairs 30 s (F400, 100 steps) + 90 s (s15, 300 steps)
+    # = 2 min: 35 min = 0.58 h. eddqn-0: 60 min, one test of 600 s = 10 min, no pairs yet: 70 min = 1.17 h.
+    write_run(tmp_path, "eddqn", 0, dict(steps_avg=90.0, completed=5, reward_avg=-2.0, time_s=3600.0,
+                                         reached_criterion=False, env_steps=40000),
+              {"F100": mission(False, 900.0, 0, 800, 0, 40, wall_time_s=600.0)})
+    write_run(tmp_path, "ddqn", 0, dict(steps_avg=10.0, completed=40, reward_avg=-1.0, time_s=1800.0,
+                                        reached_criterion=True, env_steps=30000),
+              {"F100": mission(True, 300.0, 0, 200, 0, 20, wall_time_s=60.0),
+               "F400": mission(True, 900.0, 0, 800, 0, 40, wall_time_s=120.0)})
+    write_pair(tmp_path, "ddqn", 0, 0, "F400", 100, [[0, 0]])
+    write_pair(tmp_path, "ddqn", 0, 0, "s15", 300, [[0, 0]])
+    (tmp_path / "ddqn-1").mkdir()  # still training: no summary.json, so no cost yet
+    build_tables(tmp_path)
+    with open(tmp_path / "tables" / "job_costs.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["job"] for r in rows] == ["ddqn-0", "eddqn-0", "all 2 jobs"]  # the paper's order of approaches
+    ddqn, eddqn, total = rows
+    assert (ddqn["training (min)"], ddqn["tests flown"], ddqn["tests (min)"]) == ("30.0", "2", "3.0")
+    assert (ddqn["weather pairs flown"], ddqn["weather pairs (min)"], ddqn["job so far (h)"]) == ("2", "2.0", "0.58")
+    assert (eddqn["training frames"], eddqn["tests (min)"], eddqn["weather pairs (min)"]) == ("40000", "10.0", "0.0")
+    assert eddqn["job so far (h)"] == "1.17"
+    assert (total["training (min)"], total["tests (min)"], total["job so far (h)"]) == ("90.0", "13.0", "1.75")

@@ -3,7 +3,8 @@
 Reads `<root>/<algo>-<seed>/summary.json` (training) and `<root>/<algo>-<seed>/sequence/NN-<test>/mission.json`
 (Tests I–X; only finished tests have one), `<root>/<algo>-<seed>/weather_pairs/` (the paired weather flights) and
 writes, for each table, `<name>.md` and `<name>.csv` under
-`<root>/tables/`, a route-density figure per test and summary.md (tests completed, canopy against the paper).
+`<root>/tables/`, a route-density figure per test, summary.md (tests completed, canopy against the paper), jobs.md
+(what is finished, what is missing) and job_costs.md (each job's wall time).
 
 How a cell reads:
 - ours is the mean ± the half-width of a 95 % Student-t interval over seeds (one seed: the value alone);
@@ -284,6 +285,36 @@ def jobs_table(out: Path, root: Path) -> Path | None:
                   "The protocol's jobs: what the tables hold and what they still miss (rerun the command to continue)")
 
 
+def job_costs_table(out: Path, root: Path) -> Path | None:
+    """What each job has cost so far, in wall time on the machine that ran it (shared with whatever ran beside):
+    training (summary.json's `time_s`, summed over its resumes), Tests I–X and the weather pairs (each finished
+    flight's `wall_time_s`; a flight killed and flown again counts once), and the total: the measured side of
+    docs/distributed.md's cost table. Jobs still training have no summary.json yet and are not listed."""
+    jobs = []
+    for summary_path in Path(root).glob("*/summary.json"):
+        summary = json.loads(summary_path.read_text())
+        if summary.get("algo") not in METHOD_NAMES:
+            continue
+        flights = [[json.loads(p.read_text())["wall_time_s"] / 60 for p in (summary_path.parent / part).glob(
+            "*/mission.json")] for part in ("sequence", "weather_pairs")]
+        jobs.append((METHOD_ORDER.index(summary["algo"]), summary.get("seed"), summary_path.parent.name,
+                     summary["time_s"] / 60, summary["env_steps"], *flights))
+    if not jobs:
+        return None
+    rows, total = [], np.zeros(3)
+    for _, _, name, train_min, frames, tests, pairs in sorted(jobs, key=lambda j: (j[0], j[1] is None, j[1])):
+        minutes = np.array([train_min, sum(tests), sum(pairs)])
+        total += minutes
+        rows.append([name, f"{train_min:.1f}", frames, len(tests), f"{minutes[1]:.1f}", len(pairs),
+                     f"{minutes[2]:.1f}", f"{minutes.sum() / 60:.2f}"])
+    rows.append([f"all {len(jobs)} jobs", f"{total[0]:.1f}", "", "", f"{total[1]:.1f}", "", f"{total[2]:.1f}",
+                 f"{total.sum() / 60:.2f}"])
+    return _write(out, "job_costs", ["job", "training (min)", "training frames", "tests flown", "tests (min)",
+                                     "weather pairs flown", "weather pairs (min)", "job so far (h)"], rows,
+                  "What each job has cost so far: wall time on the machine that ran it, shared with the jobs beside "
+                  "it (one torch thread each)")
+
+
 def build_tables(root: Path) -> list[Path]:
     """Write every table the finished runs under `root` allow; returns the Markdown files."""
     root = Path(root)
@@ -306,9 +337,9 @@ def build_tables(root: Path) -> list[Path]:
     if training:
         written.append(summary_table(out, training, missions))
     written += weather_pair_tables(out, collect_pairs(root))
-    status = jobs_table(out, root)
-    if status is not None:
-        written.append(status)
+    for table in (jobs_table(out, root), job_costs_table(out, root)):
+        if table is not None:
+            written.append(table)
     figures = route_density_figures(missions, out)
     keep = {p.name for p in written} | {p.with_suffix(".csv").name for p in written} | {p.name for p in figures}
     for stale in [*out.glob("*.md"), *out.glob("*.csv"), *out.glob("routes_*.png")]:  # from an earlier build
