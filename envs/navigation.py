@@ -239,11 +239,14 @@ class Navigator:
             for r in range(-f, f + 1):
                 self._sense(cell + f * self.forward + r * self.right)
 
-    def _sense(self, cell: np.ndarray) -> None:
+    def _sense(self, cell: np.ndarray) -> bool:
         """Record in P_o what the probe answers now for `cell` (inside T_sa): blocked, or free again where an animal
-        has walked on."""
-        if self.area.contains(cell):
-            self.obstacles[self._index(cell)] = self.probe(cell)
+        has walked on. Returns whether it is blocked (False outside T_sa, where nothing is recorded)."""
+        if not self.area.contains(cell):
+            return False
+        blocked = bool(self.probe(cell))
+        self.obstacles[self._index(cell)] = blocked
+        return blocked
 
     def is_known_obstacle(self, cell: np.ndarray) -> bool:
         return bool(self.obstacles[self._index(cell)])
@@ -403,13 +406,11 @@ class Navigator:
         cell = self.position + self.move_vector(action)
         if not (self.in_window(cell) and self.area.contains(cell)):
             outcome = Outcome.INVALID
-        elif self.probe(cell):  # sensed now, a known obstacle too: what stood there may have walked on
+        elif self._sense(cell):  # sensed now, a known obstacle too: what stood there may have walked on
             outcome = Outcome.BLOCKED
-            self.obstacles[self._index(cell)] = True
             if (cell == self.target).all():  # T_cell turned out to be an obstacle: head for the next best cell
                 self._choose_target()
-        else:
-            self.obstacles[self._index(cell)] = False  # a moving obstacle (an animal) that has left the cell
+        else:  # free now, recorded so by _sense: a moving obstacle (an animal) may have left the cell
             # ĝ ends the decision map (and the mission) even where it is not T_cell: an animal on ĝ moved T_cell
             # beside it, then walked on. Else the episode went on past ĝ and the next reset began a new mission.
             at_target = (cell == self.target).all() or (cell == self.goal).all()
