@@ -285,29 +285,27 @@ def jobs_table(out: Path, root: Path) -> Path | None:
                   "The protocol's jobs: what the tables hold and what they still miss (rerun the command to continue)")
 
 
-def job_costs_table(out: Path, root: Path) -> Path | None:
+def job_costs_table(out: Path, training: dict, missions: dict, pairs: dict) -> Path | None:
     """What each job has cost so far, in wall time on the machine that ran it (shared with whatever ran beside):
     training (summary.json's `time_s`, summed over its resumes), Tests I–X and the weather pairs (each finished
     flight's `wall_time_s`; a flight killed and flown again counts once), and the total: the measured side of
-    docs/distributed.md's cost table. Jobs still training have no summary.json yet and are not listed."""
-    jobs = []
-    for summary_path in Path(root).glob("*/summary.json"):
-        summary = json.loads(summary_path.read_text())
-        if summary.get("algo") not in METHOD_NAMES:
-            continue
-        flights = [[json.loads(p.read_text())["wall_time_s"] / 60 for p in (summary_path.parent / part).glob(
-            "*/mission.json")] for part in ("sequence", "weather_pairs")]
-        jobs.append((METHOD_ORDER.index(summary["algo"]), summary.get("seed"), summary_path.parent.name,
-                     summary["time_s"] / 60, summary["env_steps"], *flights))
-    if not jobs:
-        return None
+    docs/distributed.md's cost table. From what `collect` and `collect_pairs` read; jobs still training have no
+    summary.json yet and are not listed."""
     rows, total = [], np.zeros(3)
-    for _, _, name, train_min, frames, tests, pairs in sorted(jobs, key=lambda j: (j[0], j[1] is None, j[1])):
-        minutes = np.array([train_min, sum(tests), sum(pairs)])
-        total += minutes
-        rows.append([name, f"{train_min:.1f}", frames, len(tests), f"{minutes[1]:.1f}", len(pairs),
-                     f"{minutes[2]:.1f}", f"{minutes.sum() / 60:.2f}"])
-    rows.append([f"all {len(jobs)} jobs", f"{total[0]:.1f}", "", "", f"{total[1]:.1f}", "", f"{total[2]:.1f}",
+    for m in _methods(training):
+        for summary in sorted(training[m], key=lambda x: (x.get("seed") is None, x.get("seed"))):
+            seed = summary.get("seed")
+            tests = [r["wall_time_s"] / 60 for (mm, _), reports in missions.items() if mm == m
+                     for r in reports if r["seed"] == seed]
+            flown = [r["wall_time_s"] / 60 for (s, _), draw in pairs.get(m, {}).items() if s == seed
+                     for r in draw.values()]
+            minutes = np.array([summary["time_s"] / 60, sum(tests), sum(flown)])
+            total += minutes
+            rows.append([f"{m}-{seed}", f"{minutes[0]:.1f}", summary["env_steps"], len(tests), f"{minutes[1]:.1f}",
+                         len(flown), f"{minutes[2]:.1f}", f"{minutes.sum() / 60:.2f}"])
+    if not rows:
+        return None
+    rows.append([f"all {len(rows)} jobs", f"{total[0]:.1f}", "", "", f"{total[1]:.1f}", "", f"{total[2]:.1f}",
                  f"{total.sum() / 60:.2f}"])
     return _write(out, "job_costs", ["job", "training (min)", "training frames", "tests flown", "tests (min)",
                                      "weather pairs flown", "weather pairs (min)", "job so far (h)"], rows,
@@ -336,8 +334,9 @@ def build_tables(root: Path) -> list[Path]:
         written.append(ddrn_ours_table(out, missions))
     if training:
         written.append(summary_table(out, training, missions))
-    written += weather_pair_tables(out, collect_pairs(root))
-    for table in (jobs_table(out, root), job_costs_table(out, root)):
+    pairs = collect_pairs(root)
+    written += weather_pair_tables(out, pairs)
+    for table in (jobs_table(out, root), job_costs_table(out, training, missions, pairs)):
         if table is not None:
             written.append(table)
     figures = route_density_figures(missions, out)
