@@ -21,7 +21,7 @@ from scipy import ndimage
 
 from envs.config import EnvConfig
 from envs.modes import make_mover
-from envs.navigation import AHEAD, LEFT_SPAN, Navigator, Outcome, SearchArea
+from envs.navigation import AHEAD, LEFT_SPAN, WEDGE_SHAPE, Navigator, Outcome, SearchArea
 from envs.sim import Camera
 from envs.worlds import World, make_world
 
@@ -115,6 +115,26 @@ class NavigationCore:
         # Moving obstacles (animals) where they stand now, in the frame the agent acted on.
         return bool(self.world.movers) and self.world.moving_obstacle_near(
             np.array([x + 0.5, y + 0.5, self.config.altitude]), self.time, self.config.proximity)
+
+    def ahead_occupancy(self) -> np.ndarray:
+        """The `ahead_occupancy` labels: for each cell of the camera's view wedge (`WEDGE_SHAPE`, 1-5 cells ahead),
+        1 where the world holds an obstacle within `proximity` of its centre now, 0 where it is free, -1 where
+        there is nothing to predict (outside the 90° field of view or T_sa). What `env.sense_ahead` would record,
+        occlusion ignored: the free labels of the camera's occupancy head (modules/q_network.py). Read from the
+        world's own geometry in both modes (the grid multirotor mode's sensing agrees with cell for cell, and the
+        animals where they stand at the world clock), without asking the simulator 35 times a step."""
+        cells, seen = self.navigator.wedge_cells()
+        out = np.full(WEDGE_SHAPE, -1.0, dtype=np.float32)
+        x, y = cells[..., 0], cells[..., 1]
+        size = self.world.size
+        on_world = (x >= 0) & (y >= 0) & (x < size) & (y < size)
+        blocked = ~on_world | self.blocked[np.clip(x, 0, size - 1), np.clip(y, 0, size - 1)]
+        if self.world.movers:
+            for i, j in zip(*np.nonzero(seen & ~blocked)):
+                point = np.array([x[i, j] + 0.5, y[i, j] + 0.5, self.config.altitude])
+                blocked[i, j] = self.world.moving_obstacle_near(point, self.time, self.config.proximity)
+        out[seen] = blocked[seen]
+        return out
 
     def _nearest_free(self, cell: np.ndarray, area: SearchArea) -> np.ndarray:
         sub = self._free[area.x0:area.x1 + 1, area.y0:area.y1 + 1]
@@ -235,6 +255,7 @@ class NavigationCore:
             "clutter": clutter(depth, self.config.view_distance),
             "decision_map": nav.decision_map(),
             "visits": nav.visit_map(),
+            "ahead_occupancy": self.ahead_occupancy(),
             "action_mask": nav.action_mask(),
             "target_distance": nav.target_distance(),
             "position": nav.position.copy(),

@@ -10,15 +10,15 @@ from gymnasium import spaces
 
 from envs.config import EnvConfig
 from envs.core import CLUTTER_STRIPS, NavigationCore
-from envs.navigation import MAP_SIZE, Action
+from envs.navigation import MAP_SIZE, WEDGE_SHAPE, Action
 
 # Keys the policy reads go in the observation; the bookkeeping ones go in `info`.
 INFO_FIELDS = ("position", "target_cell", "goal", "heading", "outcome", "sim_time", "collisions", "battery")
 
 
 class UAVForestGymEnv(gym.Env):
-    """Dict observation (pixels, depth, clutter, decision_map, visits, action_mask, target_distance), Discrete(4)
-    actions."""
+    """Dict observation (pixels, depth, clutter, decision_map, visits, ahead_occupancy, action_mask,
+    target_distance), Discrete(4) actions."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 4}
 
@@ -36,6 +36,7 @@ class UAVForestGymEnv(gym.Env):
             decision_map=spaces.Box(-1.0, 1.0, (MAP_SIZE, MAP_SIZE), dtype=np.float32),
             clutter=spaces.Box(0.0, 1.0, (CLUTTER_STRIPS,), dtype=np.float32),
             visits=spaces.Box(0.0, 1e6, (MAP_SIZE, MAP_SIZE), dtype=np.float32),  # entries per cell
+            ahead_occupancy=spaces.Box(-1.0, 1.0, WEDGE_SHAPE, dtype=np.float32),  # the camera wedge's labels
             action_mask=spaces.Box(0, 1, (len(Action),), dtype=np.int8),
             target_distance=spaces.Box(0.0, 2.0 * MAP_SIZE, (len(Action),), dtype=np.float32),
         )

@@ -80,6 +80,16 @@ def _moves(heading: int) -> np.ndarray:
 MOVES = np.stack([_moves(h) for h in range(4)])
 MOVES.setflags(write=False)
 
+# The camera's view wedge in the UAV's frame: rows 1..AHEAD cells ahead, columns -AHEAD..+AHEAD cells to the right,
+# inside the 90° field of view where |right| <= ahead. `Navigator.wedge_cells` and the `ahead_occupancy` labels
+# are laid out this way (WEDGE_SHAPE), and so is the network's prediction of them (modules/q_network.py).
+WEDGE_SHAPE = (AHEAD, 2 * AHEAD + 1)
+WEDGE_AHEAD = np.arange(1, AHEAD + 1)[:, None].repeat(WEDGE_SHAPE[1], 1)
+WEDGE_RIGHT = np.arange(-AHEAD, AHEAD + 1)[None, :].repeat(AHEAD, 0)
+WEDGE = np.abs(WEDGE_RIGHT) <= WEDGE_AHEAD
+for _a in (WEDGE_AHEAD, WEDGE_RIGHT, WEDGE):
+    _a.setflags(write=False)
+
 
 def move_vector(heading: int, action: int) -> np.ndarray:
     """The grid step of `action` when "forward" is `HEADING_VECTORS[heading]` (right is clockwise from it)."""
@@ -235,9 +245,18 @@ class Navigator:
         field of view: |right offset| <= forward offset), probed as if the camera's view were a perfect obstacle
         detector, occlusion ignored: the most that seeing ahead could tell the map (docs/results.md). Like sensing on
         arrival it records what the probe answers now, so a cell an animal has left is seen free again."""
-        for f in range(1, self.sense_ahead + 1):
-            for r in range(-f, f + 1):
-                self._sense(cell + f * self.forward + r * self.right)
+        cells, seen = self.wedge_cells(cell)
+        for c in cells[seen & (WEDGE_AHEAD <= self.sense_ahead)]:
+            self._sense(c)
+
+    def wedge_cells(self, cell: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The camera's view wedge from `cell` (default: the UAV's), laid out as `WEDGE_SHAPE` (row k is k + 1
+        cells ahead, column j is j - AHEAD cells to the right): the global cells ``(5, 11, 2)`` and which of them
+        lie in the 90° field of view and inside T_sa ``(5, 11)``."""
+        cell = self.position if cell is None else np.asarray(cell)
+        cells = cell + WEDGE_AHEAD[..., None] * self.forward + WEDGE_RIGHT[..., None] * self.right
+        inside, _, _ = self._area_index(cells)
+        return cells, WEDGE & inside
 
     def _sense(self, cell: np.ndarray) -> bool:
         """Record in P_o what the probe answers now for `cell` (inside T_sa): blocked, or free again where an animal

@@ -87,4 +87,5 @@ def make_loss(
         action_spec=action_spec,
         loss_function=config.loss_function,
         clutter_weight=config.clutter_weight,
+        ahead_weight=config.ahead_weight,
     )

@@ -43,6 +43,16 @@ class NetworkConfig:
     """Branch M also outputs the last conv layer's features at the UAV's own cell, beside its dense layer: the same
     local rule ("which neighbour leads on") read the same way wherever the UAV stands in m̂, where the dense layer
     must learn it once per position (a departure from the paper's table)."""
+    value_iterations: int = 0
+    """A learned planner in branch M (0: none): a value-iteration module (Tamar et al. 2016) over m̂'s planes, a
+    reward map from two convolutions, then this many 3×3 Bellman backups with shared weights, its Q channels read at
+    the UAV's cell beside the other features. The learned alternative to ``distance_plane`` (a departure from the
+    paper, which names "multiple size-preserving convolutions" but no iteration)."""
+    camera_map: bool = False
+    """Branch I also predicts the occupancy of the camera's view wedge (1-5 cells ahead of the UAV, the env's
+    ``ahead_occupancy``), trained against the world beside the Q-loss (``learner.ahead_weight``), and the prediction
+    enters m̂ as a plane branch M reads; with ``distance_plane`` the cells predicted blocked also count as blocked in
+    the distances. A departure from the paper: the camera writes what it sees into the map. Unused without branch I."""
     map_convs: tuple[int, ...] = (32, 64)
     """Output channels of the conv branch's 3×3 'same' convolutions, one entry per layer ("multiple convolutions":
     the paper gives no number). Two layers see 5 × 5 cells around each cell; n layers see (2n + 1)²."""
@@ -60,7 +70,7 @@ class NetworkConfig:
         if self.image_activation not in IMAGE_ACTIVATIONS:
             raise ValueError(f"algo.image_activation must be one of {', '.join(IMAGE_ACTIVATIONS)}; "
                              f"got {self.image_activation!r}")
-        for name in ("image_branch", "visit_plane", "distance_plane", "uav_readout"):
+        for name in ("image_branch", "visit_plane", "distance_plane", "uav_readout", "camera_map"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"algo.{name} must be true or false; got {getattr(self, name)!r}")
         convs = tuple(self.map_convs) if isinstance(self.map_convs, (list, tuple)) else None
@@ -68,6 +78,9 @@ class NetworkConfig:
             raise ValueError("algo.map_convs must be a non-empty list of positive channel counts; "
                              f"got {self.map_convs!r}")
         object.__setattr__(self, "map_convs", convs)  # a YAML list becomes the tuple the dataclass compares by
+        if isinstance(self.value_iterations, bool) or not isinstance(self.value_iterations, int) or not (
+                0 <= self.value_iterations <= 100):
+            raise ValueError(f"algo.value_iterations must be an int in [0, 100]; got {self.value_iterations!r}")
 
     def in_keys(self) -> tuple[str, ...]:
         """The TensorDict keys the network reads, in its forward's order."""
@@ -95,6 +108,9 @@ class LearnerConfig:
     """Training frames over which the learning rate goes from ``lr`` to ``lr_final``."""
     betas: tuple[float, float] = (0.9, 0.999)
     """Adam (β1, β2), "the default parameters following those provided in the original papers"."""
+    ahead_weight: float = 1.0
+    """Weight of the camera's occupancy loss (binary cross-entropy of ``algo.camera_map``'s prediction against the
+    env's ``ahead_occupancy``, over the wedge's labelled cells). Unused without ``algo.camera_map`` and branch I."""
     clutter_weight: float = 1.0
     """Weight of the auxiliary loss that asks branch I's features for the env's ``clutter`` (free depth per strip
     of the frame; `modules.losses.DQNStarLoss`); 0: none, the paper's. A departure from the paper: with it the
@@ -198,8 +214,10 @@ class LearnerConfig:
             raise ValueError(f"learner.precision must be one of {', '.join(PRECISIONS)}; got {self.precision!r}")
         if not self.lr > 0:  # Adam's own check says "Invalid learning rate" without naming the key
             raise ValueError(f"lr must be a positive number; got {self.lr!r}")
-        if isinstance(self.clutter_weight, bool) or not self.clutter_weight >= 0:
-            raise ValueError(f"clutter_weight must be a number >= 0; got {self.clutter_weight!r}")
+        for name in ("clutter_weight", "ahead_weight"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+                raise ValueError(f"{name} must be a number >= 0; got {value!r}")
         if isinstance(self.image_lr_scale, bool) or not 0 < self.image_lr_scale <= 1:
             raise ValueError(f"image_lr_scale must be in (0, 1]; got {self.image_lr_scale!r}")
         if self.weight_average not in WEIGHT_AVERAGES:

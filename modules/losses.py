@@ -21,7 +21,8 @@ from torchrl.modules import QValueActor, set_recurrent_mode
 from torchrl.objectives import DQNLoss, ValueEstimators
 
 from modules.drqn import is_recurrent
-from modules.q_network import CLUTTER_STRIPS, IMAGE_FEATURES, NUM_ACTIONS, image_branch_of, training_mode
+from modules.q_network import (CLUTTER_STRIPS, IMAGE_FEATURES, NUM_ACTIONS, DualBranchEncoder, branch_features,
+                               image_branch_of, training_mode)
 from modules.q_targets import QTargetEstimator
 
 
@@ -46,6 +47,10 @@ class DQNStarLoss(DQNLoss):
             cluttered or non-cluttered", as the paper says they do, whether or not the returns teach it (an
             auxiliary task as in Mirowski et al. 2017's depth prediction). The head lives in the loss; a network
             without branch I, or a batch without ``clutter`` (synthetic states), leaves it unused.
+        ahead_weight: weight of the camera's occupancy loss (``algo.camera_map``): binary cross-entropy of the
+            network's wedge logits against the env's ``ahead_occupancy`` over its labelled cells (1 blocked, 0 free;
+            -1 is no label). The head lives in the network (its prediction is a plane of m̂); a network without it
+            leaves the weight unused.
 
     The Q-network runs with dropout on for ``Q(s, a)`` (as Keras' ``fit``) when the loss is in train mode,
     and with dropout off for the bootstrap (as Keras' ``predict``), whatever mode the shared policy left.
@@ -66,6 +71,7 @@ class DQNStarLoss(DQNLoss):
         action_spec: TensorSpec | None = None,
         loss_function: str = "l2",
         clutter_weight: float = 0.0,
+        ahead_weight: float = 0.0,
     ) -> None:
         action_spec = Categorical(NUM_ACTIONS) if action_spec is None else action_spec
         # double_dqn stays False: the estimator forms every target, DQNLoss's own double path is not used.
@@ -83,6 +89,9 @@ class DQNStarLoss(DQNLoss):
         self.clutter_weight = float(clutter_weight) if self._image_branch[0] is not None else 0.0
         if self.clutter_weight > 0:
             self.clutter_head = nn.Linear(IMAGE_FEATURES, CLUTTER_STRIPS)
+        encoder = next((m for m in q_network.modules() if isinstance(m, DualBranchEncoder)), None)
+        self._ahead_head = (encoder.ahead_head,) if encoder is not None and encoder.ahead_head is not None else (None,)
+        self.ahead_weight = float(ahead_weight) if self._ahead_head[0] is not None else 0.0
         self._estimator_kwargs = {
             "gamma": gamma,
             "next_action_mask_key": action_mask_key if mask_next_action else None,
@@ -111,23 +120,39 @@ class DQNStarLoss(DQNLoss):
                 "DRQN* learns on [batch, time] slices; reshape the SliceSampler batch to "
                 f"(num_slices, slice_len); got batch_size {tuple(tensordict.batch_size)}"
             )
-        if self.clutter_weight == 0 or "clutter" not in tensordict.keys():  # e.g. q_value_decay's synthetic states
+        keys = tensordict.keys()
+        clutter = self.clutter_weight > 0 and "clutter" in keys  # not in e.g. q_value_decay's synthetic states
+        ahead = self.ahead_weight > 0 and "ahead_occupancy" in keys
+        if not (clutter or ahead):
             with set_recurrent_mode(True), training_mode(self.value_network, self.training):
                 return super().forward(tensordict)
         # The first pass of branch I inside DQNLoss.forward is Q(s_t) with the online weights, with grad: its
-        # features are the ones the clutter head reads (no second pass over the frames).
+        # features (and the occupancy head's logits) are the ones the auxiliary losses read (no second pass).
         features: list[torch.Tensor] = []
-        hook = self._image_branch[0].register_forward_hook(
-            lambda _m, _i, out: features.append(out) if not features else None)
+        logits: list[torch.Tensor] = []
+        hooks = [self._image_branch[0].register_forward_hook(
+            lambda _m, _i, out: features.append(branch_features(out)) if not features else None)]
+        if ahead:
+            hooks.append(self._ahead_head[0].register_forward_hook(
+                lambda _m, _i, out: logits.append(out) if not logits else None))
         try:
             with set_recurrent_mode(True), training_mode(self.value_network, self.training):
                 out = super().forward(tensordict)
         finally:
-            hook.remove()
-        predicted = self.clutter_head(features[0].float())
-        clutter = tensordict["clutter"].reshape(predicted.shape).to(predicted.dtype)
-        out["loss_clutter"] = nn.functional.mse_loss(predicted, clutter)
-        out["loss"] = out["loss"] + self.clutter_weight * out["loss_clutter"]
+            for hook in hooks:
+                hook.remove()
+        if clutter:
+            predicted = self.clutter_head(features[0].float())
+            target = tensordict["clutter"].reshape(predicted.shape).to(predicted.dtype)
+            out["loss_clutter"] = nn.functional.mse_loss(predicted, target)
+            out["loss"] = out["loss"] + self.clutter_weight * out["loss_clutter"]
+        if ahead:
+            predicted = logits[0].float()
+            labels = tensordict["ahead_occupancy"].reshape(predicted.shape).to(predicted.dtype)
+            labelled = labels >= 0
+            bce = nn.functional.binary_cross_entropy_with_logits(predicted, labels.clamp(min=0), reduction="none")
+            out["loss_ahead"] = (bce * labelled).sum() / labelled.sum().clamp(min=1)
+            out["loss"] = out["loss"] + self.ahead_weight * out["loss_ahead"]
         return out
 
 

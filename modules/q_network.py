@@ -79,6 +79,22 @@ class ImageBranch(nn.Sequential):
             nn.Linear(256, IMAGE_FEATURES),
             {"relu": nn.ReLU, "prelu": lambda: nn.PReLU(IMAGE_FEATURES), "none": nn.Identity}[activation](),
         )
+        self.hidden_index = len(convs) + 1  # the ReLU after the dense 256: what the occupancy head reads
+
+    def forward(self, frames: torch.Tensor, with_hidden: bool = False):
+        """Branch I's 10 features; with ``with_hidden`` also the 256 features before the dropout (the occupancy
+        head's input, `DualBranchEncoder`). One pass either way."""
+        hidden = None
+        for i, layer in enumerate(self):
+            frames = layer(frames)
+            if i == self.hidden_index:
+                hidden = frames
+        return (frames, hidden) if with_hidden else frames
+
+
+def branch_features(output: torch.Tensor | tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
+    """Branch I's 10 features from what its forward returned (features, or features and hidden): for forward hooks."""
+    return output[0] if isinstance(output, tuple) else output
 
 
 def image_branch_of(module: nn.Module) -> ImageBranch | None:
@@ -110,6 +126,33 @@ CODE_TOLERANCE = 0.1
 
 VISIT_CAP = 8
 """Visit counts are clipped here and scaled to [0, 1] for the visit plane."""
+
+AHEAD = 5
+"""m̂ reaches 5 cells ahead of where its UAV starts (row 0); the camera's wedge is predicted 1..AHEAD cells ahead."""
+
+WEDGE_SHAPE = (AHEAD, 2 * AHEAD + 1)
+"""The env's ``ahead_occupancy`` layout (`envs.navigation.WEDGE_SHAPE`, checked equal in the tests): row k is k + 1
+cells ahead of the UAV, column j is j - AHEAD cells to its right; the 90° wedge is |right| <= ahead."""
+
+PREDICTED_BLOCKED = 0.5
+"""With ``camera_map`` and ``distance_plane``: an available cell the camera predicts blocked with at least this
+probability counts as blocked in the in-network distances."""
+
+
+def wedge_to_map(wedge: torch.Tensor, current: torch.Tensor) -> torch.Tensor:
+    """The camera's wedge ``(N, 5, 11)`` (`WEDGE_SHAPE`, relative to the UAV) laid into m̂ ``(N, 10, 10)`` around the
+    UAV's cell (``current``: its one-hot plane, ``(N, 10, 10)``); 0 outside the 90° wedge and beyond m̂'s edge."""
+    n = wedge.shape[0]
+    at = current.reshape(n, -1).to(torch.uint8).argmax(1)
+    row, col = (at // MAP_SIZE).view(n, 1, 1), (at % MAP_SIZE).view(n, 1, 1)
+    cells = torch.arange(MAP_SIZE, device=wedge.device)
+    ahead = row - cells.view(1, -1, 1)  # (N, 10, 1): how far ahead of the UAV each row of m̂ lies
+    right = cells.view(1, 1, -1) - col  # (N, 1, 10)
+    seen = (ahead >= 1) & (ahead <= AHEAD) & (right.abs() <= ahead)
+    index = ((ahead - 1).clamp(0, AHEAD - 1) * WEDGE_SHAPE[1] + (right + AHEAD).clamp(0, WEDGE_SHAPE[1] - 1))
+    values = wedge.reshape(n, -1).gather(1, index.expand(n, MAP_SIZE, MAP_SIZE).reshape(n, -1))
+    return values.view(n, MAP_SIZE, MAP_SIZE) * seen
+
 
 DISTANCE_CAP = 30
 """The distance plane counts moves up to this many (0.1 per move, so it spans [0, 3]); farther and unreachable
@@ -156,22 +199,30 @@ class MapPlanes(nn.Module):
     layer over them mixes kinds; one-hot planes let a convolution ask "is my neighbour an obstacle" directly.
     """
 
-    OBSTACLE, OUTSIDE, CURRENT, TARGET = 0, 1, 2, 4  # plane indices, in MAP_CODES' order
+    OBSTACLE, OUTSIDE, CURRENT, TARGET, AVAILABLE = 0, 1, 2, 4, 5  # plane indices, in MAP_CODES' order
 
-    def __init__(self, visit_plane: bool = False, distance_plane: bool = False) -> None:
+    def __init__(self, visit_plane: bool = False, distance_plane: bool = False, camera_plane: bool = False) -> None:
         super().__init__()
         self.register_buffer("codes", torch.tensor(MAP_CODES, dtype=torch.float32).view(1, -1, 1, 1),
                              persistent=False)
-        self.visit_plane, self.distance_plane = visit_plane, distance_plane
-        self.planes = len(MAP_CODES) + int(visit_plane) + int(distance_plane)
+        self.visit_plane, self.distance_plane, self.camera_plane = visit_plane, distance_plane, camera_plane
+        self.planes = len(MAP_CODES) + int(visit_plane) + int(distance_plane) + int(camera_plane)
 
-    def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None) -> torch.Tensor:
+    def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None,
+                ahead: torch.Tensor | None = None) -> torch.Tensor:
+        """``ahead``: with ``camera_plane``, the camera's predicted occupancy of its wedge ``(N, 5, 11)``, laid into m̂
+        around the UAV's cell (`wedge_to_map`)."""
         kinds = (decision_map.unsqueeze(1) - self.codes).abs() < CODE_TOLERANCE
         planes = [kinds.to(decision_map.dtype)]
         if self.visit_plane:
             planes.append((visits.clamp(0, VISIT_CAP) / VISIT_CAP).unsqueeze(1))
+        if self.camera_plane:
+            ahead = wedge_to_map(ahead, kinds[:, self.CURRENT])
+            planes.append(ahead.to(decision_map.dtype).unsqueeze(1))
         if self.distance_plane:
             passable = ~(kinds[:, self.OBSTACLE] | kinds[:, self.OUTSIDE])
+            if self.camera_plane:  # what the camera sees blocked is planned around before the UAV bumps into it
+                passable &= ~(kinds[:, self.AVAILABLE] & (ahead >= PREDICTED_BLOCKED))
             dist = free_space_distances(passable, kinds[:, self.TARGET])
             planes.append((dist / 10.0).to(decision_map.dtype).unsqueeze(1))
         return torch.cat(planes, dim=1) if len(planes) > 1 else planes[0]
@@ -187,7 +238,8 @@ class ConvMapBranch(nn.Module):
         super().__init__()
         network = NetworkConfig() if network is None else network
         channels = network.map_convs
-        self.planes = MapPlanes(network.visit_plane, network.distance_plane)
+        camera = network.camera_map and network.image_branch
+        self.planes = MapPlanes(network.visit_plane, network.distance_plane, camera_plane=camera)
         layers: list[nn.Module] = []
         for c_in, c_out in zip((self.planes.planes, *channels[:-1]), channels):
             layers += [nn.Conv2d(c_in, c_out, kernel_size=3, padding=1), nn.PReLU(c_out)]
@@ -197,15 +249,48 @@ class ConvMapBranch(nn.Module):
         )
         self.conv_layers = len(layers)
         self.uav_readout = network.uav_readout
-        self.out_features = MAP_FEATURES + (channels[-1] if network.uav_readout else 0)
+        self.value_iteration = (ValueIteration(self.planes.planes, network.value_iterations)
+                                if network.value_iterations else None)
+        self.out_features = (MAP_FEATURES + (channels[-1] if network.uav_readout else 0)
+                             + (ValueIteration.ACTIONS if self.value_iteration is not None else 0))
 
-    def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None) -> torch.Tensor:
-        planes = self.planes(decision_map, visits)
+    def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None,
+                ahead: torch.Tensor | None = None) -> torch.Tensor:
+        planes = self.planes(decision_map, visits, ahead)
+        uav = planes[:, MapPlanes.CURRENT:MapPlanes.CURRENT + 1]
+        planned = [] if self.value_iteration is None else [self.value_iteration(planes, uav)]
         if not self.uav_readout:
-            return self.convs(planes)
+            return torch.cat([self.convs(planes), *planned], dim=-1) if planned else self.convs(planes)
         grid = self.convs[:self.conv_layers](planes)  # (N, C, 10, 10)
-        at_uav = (grid * planes[:, MapPlanes.CURRENT:MapPlanes.CURRENT + 1]).sum((-2, -1))  # (N, C)
-        return torch.cat([self.convs[self.conv_layers:](grid), at_uav], dim=-1)
+        at_uav = (grid * uav).sum((-2, -1))  # (N, C)
+        return torch.cat([self.convs[self.conv_layers:](grid), at_uav, *planned], dim=-1)
+
+
+class ValueIteration(nn.Module):
+    """A value-iteration module over m̂ (Tamar et al. 2016, "Value Iteration Networks"): a reward map from the
+    planes (3×3 conv → PReLU → 1×1 conv), then ``iterations`` Bellman backups ``Q = conv3×3([R, V])``,
+    ``V = max over Q's channels``, the same weights every time, so that a value travels one cell per backup; the Q
+    channels are read at the UAV's cell (the module's attention step). The learned counterpart of the distance
+    plane: 20 backups cover any route through a 10 × 10 map that bends a few times."""
+
+    ACTIONS = 10  # Q channels (Tamar et al.: more than the moves, so the backup can mix directions)
+    HIDDEN = 32
+
+    def __init__(self, planes: int, iterations: int) -> None:
+        super().__init__()
+        self.iterations = int(iterations)
+        self.reward = nn.Sequential(nn.Conv2d(planes, self.HIDDEN, 3, padding=1), nn.PReLU(self.HIDDEN),
+                                    nn.Conv2d(self.HIDDEN, 1, 1))
+        self.backup = nn.Conv2d(2, self.ACTIONS, 3, padding=1, bias=False)
+
+    def forward(self, planes: torch.Tensor, uav: torch.Tensor) -> torch.Tensor:
+        reward = self.reward(planes)
+        value = torch.zeros_like(reward)
+        for _ in range(self.iterations):
+            q = self.backup(torch.cat([reward, value], dim=1))
+            value = q.amax(dim=1, keepdim=True)
+        q = self.backup(torch.cat([reward, value], dim=1))
+        return (q * uav).sum((-2, -1))  # (N, ACTIONS) at the UAV's cell
 
 
 class DualBranchEncoder(nn.Module):
@@ -223,10 +308,13 @@ class DualBranchEncoder(nn.Module):
         self.network = network = NetworkConfig() if network is None else network
         self.image_branch = (ImageBranch(image_size, dropout, network.image_activation) if network.image_branch
                              else None)
+        # The camera's occupancy head: logits of the wedge's cells being blocked, from branch I's 256 features.
+        self.camera_map = network.camera_map and network.image_branch
+        self.ahead_head = nn.Linear(256, AHEAD * WEDGE_SHAPE[1]) if self.camera_map else None
         if network.map_branch == "conv":
             self.map_branch = ConvMapBranch(network)
         else:
-            for name in ("visit_plane", "distance_plane", "uav_readout"):
+            for name in ("visit_plane", "distance_plane", "uav_readout", "camera_map", "value_iterations"):
                 if getattr(network, name):
                     raise ValueError(f"algo.{name} needs algo.map_branch=conv (the dense branch reads the codes only)")
             self.map_branch = MapBranch()
@@ -239,9 +327,18 @@ class DualBranchEncoder(nn.Module):
         decision_map = inputs.pop(0)
         lead = decision_map.shape[:-2]
         maps = [t.reshape(-1, MAP_SIZE, MAP_SIZE) for t in [decision_map, *inputs]]
-        features = [self.map_branch(*maps)]
-        if image is not None:
-            features.insert(0, self.image_branch(image.reshape(-1, *image.shape[-3:])))
+        if image is None:
+            return self.map_branch(*maps).reshape(*lead, self.out_features)
+        frames = image.reshape(-1, *image.shape[-3:])
+        if not self.camera_map:
+            features = [self.image_branch(frames), self.map_branch(*maps)]
+        else:
+            seen, hidden = self.image_branch(frames, with_hidden=True)
+            # The prediction is a sensor reading for branch M (detached: only the occupancy loss trains the head).
+            ahead = torch.sigmoid(self.ahead_head(hidden).float()).view(-1, *WEDGE_SHAPE).detach()
+            if len(maps) == 1:  # no visit plane
+                maps.append(None)
+            features = [seen, self.map_branch(*maps, ahead)]
         return torch.cat(features, dim=-1).reshape(*lead, self.out_features)
 
 

@@ -1,0 +1,116 @@
+"""The gap between a trained model and the planner that learns nothing, on the same flights.
+
+For each run: F100 and F400 (computer-vision mode by default, the missions' rules, the model frozen, ε = the run's
+`learner.epsilon_mission`, 0.05) over several mission seeds (the ε-draws), flown by
+
+- **model**: the trained network with its camera;
+- **grey frame**: the same network with a mid-grey frame in place of every camera frame (runs with branch I);
+- **planner**: `modules/free_space_planner.py` (BFS over m̂'s cells not known to be blocked) under the same ε,
+  with the map as the run senses it (`env.sense_ahead=0`) and with the wedge oracle (`env.sense_ahead=5`: every
+  obstacle of the camera's view wedge up to 5 cells ahead recorded on arrival, what a perfect camera could tell).
+
+Prints each flight's SPL, the means, and model ÷ planner with the sensing the run was trained with. Planner
+flights depend only on the env, so runs of one env share them.
+
+    python benchmarks/planning_gap.py runs/<run> [runs/<run2> ...]
+    python benchmarks/planning_gap.py runs/<run> --missions F100 --seeds 0,1,2,3,4,5,6,7,8,9 --json gap.json
+
+SPL and steps are the figures (no timing): they do not depend on the CPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import torch
+from tensordict.nn import TensorDictModule, TensorDictSequential
+from torchrl.data import Categorical
+
+from modules import make_policy
+from modules.exploration import ValidEGreedyModule
+from modules.free_space_planner import FreeSpacePlanner
+from modules.q_network import NUM_ACTIONS
+from pipeline.evaluation.mission import mission_spec, run_mission
+from pipeline.training.agent import load_agent
+
+ORACLE = 5  # env.sense_ahead of the planner's second row: the whole wedge m̂ shows ahead
+
+
+def fly(factory, policy, mission: str, mode: str, seed: int, max_maps: int) -> dict:
+    """One mission flown by `policy` as `pipeline.evaluation.protocol.fly` flies a frozen model (same ε seeding)."""
+    spec = mission_spec(mission)
+    env = factory.with_env(mode=mode, domain=spec.domain, weather=spec.weather)
+    torch.manual_seed(seed)
+    r = run_mission(env, policy, distance=spec.distance, max_decision_maps=max_maps, seed=seed)
+    return {"success": r.success, "steps": r.steps, "spl": r.spl, "failed_maps": r.failed_maps,
+            "blocked": len(r.blocked)}
+
+
+def rows_for(run: str, args, planner_cache: dict) -> dict[str, dict[str, list[dict]]]:
+    _, agent = load_agent(run)
+    eps = agent.learner_cfg.epsilon_mission if args.epsilon is None else args.epsilon
+    policy = make_policy(agent.q_net, epsilon=eps, correction=True, greedy_masked=agent.learner_cfg.greedy_masked,
+                         action_spec=agent.action_spec)
+    policies = {"model": policy}
+    if "image" in agent.q_net.in_keys:
+        grey = TensorDictModule(torch.zeros_like, in_keys=["image"], out_keys=["image"])  # 0: mid-grey in [-1, 1]
+        policies["grey frame"] = TensorDictSequential(grey, policy)
+    planner = TensorDictSequential(FreeSpacePlanner(), ValidEGreedyModule(Categorical(NUM_ACTIONS), eps)).eval()
+    rows: dict[str, dict[str, list[dict]]] = {}
+    for name, p in policies.items():
+        rows[name] = {m: [fly(agent.env_factory, p, m, args.mode, s, args.max_decision_maps) for s in args.seeds]
+                      for m in args.missions}
+    env = agent.env_factory.env
+    for sense in (0, ORACLE):
+        key = (dataclasses.replace(env, sense_ahead=sense), eps, args.mode)
+        if key not in planner_cache:
+            factory = agent.env_factory.with_env(sense_ahead=sense)
+            planner_cache[key] = {m: [fly(factory, planner, m, args.mode, s, args.max_decision_maps)
+                                      for s in args.seeds] for m in args.missions}
+        rows[f"planner, sense_ahead={sense}"] = planner_cache[key]
+    return rows
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("runs", nargs="+", help="training run directories (or mission directories)")
+    parser.add_argument("--missions", type=lambda v: v.split(","), default=["F100", "F400"])
+    parser.add_argument("--seeds", type=lambda v: [int(s) for s in v.split(",")], default=[0, 1, 2, 3, 4])
+    parser.add_argument("--mode", default="computer_vision", choices=["computer_vision", "multirotor"])
+    parser.add_argument("--epsilon", type=float, default=None, help="default: the run's learner.epsilon_mission")
+    parser.add_argument("--max-decision-maps", type=int, default=400)
+    parser.add_argument("--json", default=None, help="write every flight here")
+    args = parser.parse_args()
+    cache: dict = {}
+    everything = {}
+    for run in args.runs:
+        rows = rows_for(run, args, cache)
+        everything[run] = rows
+        _, agent = load_agent(run)
+        own = f"planner, sense_ahead={ORACLE if agent.env_factory.env.sense_ahead else 0}"
+        print(f"\n{run} (trained with env.sense_ahead={agent.env_factory.env.sense_ahead}), "
+              f"{args.mode}, seeds {','.join(map(str, args.seeds))}")
+        for name, by_mission in rows.items():
+            cells = []
+            for m, flights in by_mission.items():
+                spl = [f["spl"] for f in flights]
+                done = sum(f["success"] for f in flights)
+                cells.append(f"{m} {np.mean(spl):.3f} ({done}/{len(flights)}: "
+                             + " ".join(f"{v:.2f}" for v in spl) + ")")
+            print(f"  {name:<24} " + " | ".join(cells))
+        for m in args.missions:
+            model = np.mean([f["spl"] for f in rows["model"][m]])
+            plan = np.mean([f["spl"] for f in rows[own][m]])
+            grey = (f", grey − model {np.mean([f['spl'] for f in rows['grey frame'][m]]) - model:+.3f}"
+                    if "grey frame" in rows else "")
+            print(f"  {m}: model ÷ {own} {model / plan:.3f}{grey}", flush=True)
+    if args.json:
+        Path(args.json).write_text(json.dumps(everything, indent=1) + "\n")
+
+
+if __name__ == "__main__":
+    main()
