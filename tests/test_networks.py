@@ -222,6 +222,12 @@ def test_bad_network_options_are_one_line_errors():
         DualBranchQNet(network=NetworkConfig.paper(distance_plane=True))
     with pytest.raises(ValueError, match=r"algo.distance_plane must be true or false; got 'yes'"):
         NetworkConfig(distance_plane="yes")
+    for name, value in (("camera_map", True), ("value_iterations", 10)):
+        with pytest.raises(ValueError, match=rf"algo.{name} needs algo.map_branch=conv"):
+            DualBranchQNet(network=NetworkConfig.paper(**{name: value}))
+    for bad in (-1, 101, 2.5, True):
+        with pytest.raises(ValueError, match=r"algo.value_iterations must be an int in \[0, 100\]"):
+            NetworkConfig(value_iterations=bad)
 
 
 def test_drqn_parameter_count_by_hand():
@@ -312,3 +318,27 @@ def test_drqn_primer_registers_the_recurrent_states():
     primer = DRQNet(1000, network=PLAIN).make_tensordict_primer()
     assert primer.primers["recurrent_state_h"].shape == (1, 1000)
     assert primer.primers["recurrent_state_c"].shape == (1, 1000)
+
+
+def test_value_iteration_carries_values_one_cell_per_backup():
+    import envs.navigation as nav
+    from modules.q_network import ValueIteration
+
+    torch.manual_seed(0)
+    k = 3
+    net = DualBranchQNet(network=NetworkConfig(image_branch=False, value_iterations=k))
+    branch = net.module.encoder.map_branch
+    assert isinstance(branch.value_iteration, ValueIteration) and branch.value_iteration.iterations == k
+    # The head reads 10 Q channels at the UAV's cell beside the dense 100 and the readout's 64.
+    assert net.module.encoder.out_features == 100 + 64 + ValueIteration.ACTIONS
+    # The module's own weights: reward 3×3 conv (7 planes → 32) + PReLU + 1×1 conv (32 → 1), backup 3×3 (2 → 10).
+    vi = sum(p.numel() for p in branch.value_iteration.parameters())
+    assert vi == (7 * 9 * 32 + 32) + 32 + (32 + 1) + 2 * 9 * 10
+    m = torch.full((3, 10, 10), nav.MAP_CODE["available"])
+    m[:, 9, 0] = nav.MAP_CODE["current"]
+    m[:, 0, 9] = nav.MAP_CODE["target"]
+    m[1, 9, 5] = nav.MAP_CODE["obstacle"]  # 5 cells from the UAV: inside the reach of the reward conv + k + 1 backups
+    m[2, 9, 6] = nav.MAP_CODE["obstacle"]  # 6 cells: beyond it
+    planes = branch.planes(m, torch.zeros(3, 10, 10))
+    out = branch.value_iteration(planes, planes[:, MapPlanes.CURRENT:MapPlanes.CURRENT + 1])
+    assert not torch.allclose(out[1], out[0]) and torch.equal(out[2], out[0])
