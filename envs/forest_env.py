@@ -46,7 +46,7 @@ class ForestEnv(EnvBase):
             decision_map=Bounded(-1.0, 1.0, shape=(MAP_SIZE, MAP_SIZE), dtype=torch.float32, device=self.device),
             # Entries into each m̂ cell in this decision map (how often a route cell was visited; the visit plane).
             visits=Unbounded(shape=(MAP_SIZE, MAP_SIZE), dtype=torch.float32, device=self.device),
-            # What the camera's view wedge holds (1 blocked, 0 free, -1 nothing to predict): the occupancy head's labels.
+            # What the camera's view wedge holds (1 blocked, 0 free, -1 no label): the occupancy head's labels.
             ahead_occupancy=Bounded(-1.0, 1.0, shape=WEDGE_SHAPE, dtype=torch.float32, device=self.device),
             action_mask=Binary(n=len(Action), dtype=torch.bool, device=self.device),
             target_distance=Unbounded(shape=(len(Action),), dtype=torch.float32, device=self.device),

@@ -21,8 +21,15 @@ from torchrl.modules import QValueActor, set_recurrent_mode
 from torchrl.objectives import DQNLoss, ValueEstimators
 
 from modules.drqn import is_recurrent
-from modules.q_network import (CLUTTER_STRIPS, IMAGE_FEATURES, NUM_ACTIONS, DualBranchEncoder, branch_features,
-                               image_branch_of, training_mode)
+from modules.q_network import (
+    CLUTTER_STRIPS,
+    IMAGE_FEATURES,
+    NUM_ACTIONS,
+    DualBranchEncoder,
+    branch_features,
+    image_branch_of,
+    training_mode,
+)
 from modules.q_targets import QTargetEstimator
 
 

@@ -58,7 +58,8 @@ def _passes(q_net: torch.nn.Module, states: TensorDictBase, replacement: str,
             images: torch.Tensor | None) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Q with the states' own frames, Q with the replaced frames (fp32, dropout off) and branch I's outputs."""
     features: list[torch.Tensor] = []
-    hook = image_branch_of(q_net).register_forward_hook(lambda _m, _i, out: features.append(branch_features(out).detach()))
+    hook = image_branch_of(q_net).register_forward_hook(
+        lambda _m, _i, out: features.append(branch_features(out).detach()))
     try:
         # fp32 throughout (a bf16 replay's frames widen exactly); DRQN* reads [N, T] slices as sequences.
         states = states.select(*[k for k in ("image", "decision_map", "visits", "action_mask", "is_init",

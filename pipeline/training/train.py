@@ -15,6 +15,7 @@ import math
 import time
 import uuid
 import warnings
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from functools import partial
@@ -279,6 +280,19 @@ def _finished(settings: TrainSettings, state: LoopState, tracker: EpisodeTracker
             or (s.max_minutes is not None and state.wall_time >= 60 * s.max_minutes))
 
 
+def frames_to_go(settings: TrainSettings, state: LoopState, tracker: EpisodeTracker, steps_per_episode: float) -> int:
+    """The env steps the loop is expected to collect still: on to `train.min_frames`, then the rest of a streak of
+    `success_streak` at the recent episode length (a streak under way is taken to go on), never past the episode or
+    frame cap. The progress bar's total, so that its ETA is the run's, not the 1 500-episode cap's."""
+    s = settings
+    streak_left = max(s.success_streak - tracker.streak, 0) * steps_per_episode
+    to_go = max(s.min_frames - state.frames, 0) + streak_left
+    caps = [max(s.max_episodes - tracker.episodes, 0) * steps_per_episode]
+    if s.max_frames is not None:
+        caps.append(max(s.max_frames - state.frames, 0))
+    return int(min(to_go, *caps))
+
+
 def _loop(t: Training) -> None:
     """Collect a batch, extend the replay, learn, record the finished episodes, log, checkpoint; until `_finished`.
 
@@ -287,8 +301,10 @@ def _loop(t: Training) -> None:
     if t.config.run.progress:
         print(f"learner: {t.algo} updates in {t.learner.precision} on {t.device.type} "
               f"(learner.precision={t.learner_cfg.precision}); network {t.config.algo.network()}", flush=True)
-    progress = tqdm(total=s.max_episodes, initial=tracker.episodes, desc=f"train {t.algo}", unit="ep",
-                    disable=not t.config.run.progress, dynamic_ncols=True)
+    # The last episodes' lengths, for the bar's estimate of what is left (a fresh run starts at the step limit).
+    recent_steps: deque[int] = deque([t.env_factory.env.max_steps], maxlen=s.success_streak)
+    progress = tqdm(total=state.frames + frames_to_go(s, state, tracker, recent_steps[0]), initial=state.frames,
+                    desc=f"train {t.algo}", unit="frame", disable=not t.config.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state.wall_time
     update = update_step(t)
     shared = _shares_network(t.device, t.config.collector["kind"])
@@ -315,8 +331,10 @@ def _loop(t: Training) -> None:
         eps = epsilon(t.policy)
         rows = _record_episodes(batch, frames_before, learned, started, state, tracker, eps)
         t.run.append_metrics(rows)
-        progress.update(len(rows))
-        progress.set_postfix(streak=tracker.streak, eps=f"{eps:.2f}",
+        recent_steps.extend(int(r["steps"]) for r in rows)
+        progress.total = state.frames + frames_to_go(s, state, tracker, sum(recent_steps) / len(recent_steps))
+        progress.update(state.frames - progress.n)
+        progress.set_postfix(ep=tracker.episodes, streak=tracker.streak, eps=f"{eps:.2f}",
                              loss=f"{state.loss:.4f}" if state.loss is not None else "-")
         _log_batch(t.logger, batch, rows, state, tracker, eps=eps, lr=t.learner_cfg.lr_at(state.frames),
                    log_images_every=s.log_images_every)
