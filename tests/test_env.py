@@ -76,7 +76,8 @@ def test_gymnasium_face_passes_its_checker():
     env = gymnasium.make("UAVForest-v0", **SMALL)
     check_env(env.unwrapped, skip_render_check=True)
     obs, info = env.reset(seed=0)
-    assert set(obs) == {"pixels", "depth", "clutter", "decision_map", "visits", "action_mask", "target_distance"}
+    assert set(obs) == {"pixels", "depth", "clutter", "decision_map", "visits", "ahead_occupancy", "action_mask",
+                        "target_distance"}
     assert {"position", "target_cell", "goal", "outcome"} <= set(info)
     obs, reward, terminated, truncated, info = env.step(int(np.flatnonzero(obs["action_mask"])[0]))
     assert reward in (-0.04, -0.25, -1.5, 1.0)
