@@ -35,10 +35,12 @@ class NetworkConfig:
     training (a map-only agent); ``none`` keeps them linear (a departure from the paper)."""
     visit_plane: bool = True
     """An extra input plane with how often each m̂ cell was entered (a departure from the paper: breaks loops)."""
-    distance_plane: bool = False
+    distance_plane: bool = True
     """An extra input plane with each m̂ cell's free-space distance to T_cell (moves through cells not known to be
     blocked: what `modules.free_space_planner` plans on), computed in the network from m̂ alone. A departure from
-    the paper: it hands branch M the reachability that its two convolutions do not compute (dead ends)."""
+    the paper: it hands branch M the reachability that its two convolutions do not compute, so the network plans
+    over its map (with `uav_readout`: F100 SPL 0.646 → 0.713 grid-only, 0.589 → 0.837 given the camera's wedge;
+    docs/results.md, "A network that plans over its map")."""
     uav_readout: bool = True
     """Branch M also outputs the last conv layer's features at the UAV's own cell, beside its dense layer: the same
     local rule ("which neighbour leads on") read the same way wherever the UAV stands in m̂, where the dense layer
@@ -60,8 +62,9 @@ class NetworkConfig:
     @classmethod
     def paper(cls, **changes) -> NetworkConfig:
         """Table network_structure as written: the dense map branch, branch I ending in ReLU, no extra planes, no
-        readout (`settings=paper`'s `algo:` node)."""
-        values = dict(map_branch="dense", image_activation="relu", visit_plane=False, uav_readout=False)
+        readout, no camera map (`settings=paper`'s `algo:` node)."""
+        values = dict(map_branch="dense", image_activation="relu", visit_plane=False, uav_readout=False,
+                      distance_plane=False)
         return cls(**{**values, **changes})
 
     def __post_init__(self) -> None:

@@ -10,7 +10,7 @@ from modules import DRQNet, DualBranchQNet, NetworkConfig, make_q_network
 from modules.q_network import DISTANCE_CAP, MAP_CODES, MapPlanes, table_order
 
 PAPER_TABLE = NetworkConfig.paper()  # Table network_structure as listed
-PLAIN = NetworkConfig(visit_plane=False, uav_readout=False)  # the conv branch on m̂ and the frame, nothing added
+PLAIN = NetworkConfig(visit_plane=False, uav_readout=False, distance_plane=False)  # the conv branch, nothing added
 
 
 def _obs(*batch: int, seed: int = 0) -> TensorDict:
@@ -106,7 +106,7 @@ def test_conv_map_branch_parameter_count_and_shapes_by_hand():
         assert x.shape[-2:] == (10, 10)  # size-preserving
     assert branch(torch.zeros(2, 10, 10)).shape == (2, 100)
     # Map-only with the visit plane: 7 planes, the head reads 100 features.
-    map_only = DualBranchQNet(network=NetworkConfig(image_branch=False, uav_readout=False))
+    map_only = DualBranchQNet(network=NetworkConfig(image_branch=False, uav_readout=False, distance_plane=False))
     assert map_only.in_keys == ["decision_map", "visits"]
     assert sum(p.numel() for p in map_only.parameters()) == conv_map_branch(7) + (100 * 4 + 4) == 661_244
 
@@ -114,7 +114,7 @@ def test_conv_map_branch_parameter_count_and_shapes_by_hand():
 def test_map_convs_set_the_conv_branch_depth():
     # 7 planes → 32 → 64 → 64 → 64: weights 7·9·32 + 32 (bias) + 32 (PReLU), 32·9·64 + 64 + 64, then two of
     # 64·9·64 + 64 + 64, and the dense 6 400 → 100 (+ 100 bias, 100 PReLU).
-    deep = NetworkConfig(image_branch=False, uav_readout=False, map_convs=[32, 64, 64, 64])
+    deep = NetworkConfig(image_branch=False, uav_readout=False, distance_plane=False, map_convs=[32, 64, 64, 64])
     assert deep.map_convs == (32, 64, 64, 64)  # a YAML list is kept as a tuple
     branch = DualBranchQNet(network=deep).module.encoder.map_branch
     assert sum(p.numel() for p in branch.parameters()) == 2_080 + 18_560 + 2 * 36_992 + 640_200 == 734_824
@@ -191,11 +191,11 @@ def test_distance_plane_is_the_free_space_planners_breadth_first_distance():
 def test_uav_readout_appends_the_last_conv_features_at_the_uavs_cell():
     import envs.navigation as nav
 
-    net = DualBranchQNet(network=NetworkConfig(image_branch=False))
+    net = DualBranchQNet(network=NetworkConfig(image_branch=False))  # 8 planes: kinds, visits, distances
     branch = net.module.encoder.map_branch
     assert net.module.encoder.out_features == 100 + 64
     # The same weights as without the readout; only the head reads 64 more features: 164 · 4 + 4.
-    assert sum(p.numel() for p in net.parameters()) == conv_map_branch(7) + (164 * 4 + 4)
+    assert sum(p.numel() for p in net.parameters()) == conv_map_branch(8) + (164 * 4 + 4)
     m = torch.full((2, 10, 10), nav.MAP_CODE["available"])
     m[0, 5, 4] = m[1, 2, 7] = nav.MAP_CODE["current"]
     m[:, 0, 0] = nav.MAP_CODE["target"]
@@ -215,9 +215,11 @@ def test_bad_network_options_are_one_line_errors():
         with pytest.raises(ValueError, match=r"algo.map_convs must be a non-empty list of positive channel counts"):
             NetworkConfig(map_convs=bad)
     with pytest.raises(ValueError, match=r"visit_plane needs algo.map_branch=conv"):
-        DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=True, uav_readout=False))
+        DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=True, uav_readout=False,
+                                             distance_plane=False))
     with pytest.raises(ValueError, match=r"algo.uav_readout needs algo.map_branch=conv"):
-        DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=False, uav_readout=True))
+        DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=False, uav_readout=True,
+                                             distance_plane=False))
     with pytest.raises(ValueError, match=r"algo.distance_plane needs algo.map_branch=conv"):
         DualBranchQNet(network=NetworkConfig.paper(distance_plane=True))
     with pytest.raises(ValueError, match=r"algo.distance_plane must be true or false; got 'yes'"):
@@ -331,9 +333,10 @@ def test_value_iteration_carries_values_one_cell_per_backup():
     assert isinstance(branch.value_iteration, ValueIteration) and branch.value_iteration.iterations == k
     # The head reads 10 Q channels at the UAV's cell beside the dense 100 and the readout's 64.
     assert net.module.encoder.out_features == 100 + 64 + ValueIteration.ACTIONS
-    # The module's own weights: reward 3×3 conv (7 planes → 32) + PReLU + 1×1 conv (32 → 1), backup 3×3 (2 → 10).
+    # Its own weights: reward 3×3 conv (8 planes: kinds, visits, distances → 32) + PReLU + 1×1 conv (32 → 1),
+    # backup 3×3 (2 → 10, no bias).
     vi = sum(p.numel() for p in branch.value_iteration.parameters())
-    assert vi == (7 * 9 * 32 + 32) + 32 + (32 + 1) + 2 * 9 * 10
+    assert vi == (8 * 9 * 32 + 32) + 32 + (32 + 1) + 2 * 9 * 10
     m = torch.full((3, 10, 10), nav.MAP_CODE["available"])
     m[:, 9, 0] = nav.MAP_CODE["current"]
     m[:, 0, 9] = nav.MAP_CODE["target"]

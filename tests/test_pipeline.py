@@ -186,11 +186,11 @@ def test_same_seed_gives_identical_metrics(tmp_path):
 def test_min_frames_keeps_training_past_the_criterion(tmp_path):
     from pipeline.training.train import train
 
-    # A streak of one is first reached at frame 15 (grid-only, 30-step maps, seed 0), before the first update
+    # A streak of one is first reached at frame 17 (grid-only, 30-step maps, seed 3), before the first update
     # (warm-up 32 frames), so on any CPU; min_frames makes the run go on to 224 frames and stop at the first batch
     # after that where the streak stands (or at the 400-frame cap).
     t = train(compose_config(*TINY, "env.render=false", "algo.image_branch=false", "env.max_steps=30",
-                             "seed=0", "logger=none", "train.success_streak=1", "train.min_frames=224",
+                             "seed=3", "logger=none", "train.success_streak=1", "train.min_frames=224",
                              "train.max_frames=400", "evaluation.episodes=0", f"run.dir={tmp_path / 'run'}"))
     summary = t.run.read_summary()
     assert summary["reached_criterion"] and summary["env_steps_to_criterion"] < 224

@@ -9,6 +9,7 @@ algo:
   image_activation: relu
   visit_plane: false
   uav_readout: false
+  distance_plane: false
 env:
   reachable_target: false
   sense_neighbours: false
