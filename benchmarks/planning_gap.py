@@ -66,9 +66,10 @@ def rows_for(run: str, args, planner_cache: dict) -> dict[str, dict[str, list[di
                       for m in args.missions}
     env = agent.env_factory.env
     for sense in (0, ORACLE):
-        key = (dataclasses.replace(env, sense_ahead=sense), eps, args.mode)
+        # The planner reads m̂ alone: its flights are the same without rendering, and far cheaper.
+        key = (dataclasses.replace(env, sense_ahead=sense, render=False), eps, args.mode)
         if key not in planner_cache:
-            factory = agent.env_factory.with_env(sense_ahead=sense)
+            factory = agent.env_factory.with_env(sense_ahead=sense, render=False)
             planner_cache[key] = {m: [fly(factory, planner, m, args.mode, s, args.max_decision_maps)
                                       for s in args.seeds] for m in args.missions}
         rows[f"planner, sense_ahead={sense}"] = planner_cache[key]
