@@ -1,0 +1,94 @@
+"""What limits the camera's occupancy head (`algo.camera_map`): branch I and the head trained offline on a run's
+replay memory (the frames and `ahead_occupancy` labels of its training forest), under several training recipes,
+then scored like `benchmarks/camera_map.py` on states of an unseen forest (precision / recall at p >= 0.5 per
+distance ahead).
+
+    python benchmarks/camera_head.py runs/<run with algo.camera_map=true> --updates 2000
+
+Recipes: the run's own head as trained; afresh at the run's rates (branch I at `learner.image_lr_scale` × lr, the
+head at lr); afresh at lr for both; the same with the blocked class weighted 3× (`pos_weight`). Counts, not times.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import torch
+from torch import nn
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from modules import make_policy
+from modules.q_network import AHEAD, PREDICTED_BLOCKED, DualBranchEncoder, ImageBranch
+from pipeline.training.agent import load_agent
+
+
+def scores(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torch.Tensor) -> str:
+    with torch.no_grad():
+        _, hidden = branch.eval()(frames, with_hidden=True)
+        blocked = torch.sigmoid(head(hidden)).view(labels.shape)
+    cells = []
+    for k in range(AHEAD):
+        known = labels[:, k] >= 0
+        truth, said = labels[:, k][known] > 0.5, blocked[:, k][known] >= PREDICTED_BLOCKED
+        tp = int((truth & said).sum())
+        cells.append(f"{tp / max(int(said.sum()), 1):.2f}/{tp / max(int(truth.sum()), 1):.2f}")
+    return " ".join(cells)
+
+
+def fit(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torch.Tensor, *, lr_branch: float,
+        lr_head: float, updates: int, pos_weight: float = 1.0, batch: int = 32) -> None:
+    optimizer = torch.optim.Adam([{"params": branch.parameters(), "lr": lr_branch},
+                                  {"params": head.parameters(), "lr": lr_head}])
+    branch.train()
+    weight = torch.tensor(pos_weight)
+    for _ in range(updates):
+        index = torch.randint(0, len(frames), (batch,))
+        _, hidden = branch(frames[index], with_hidden=True)
+        target = labels[index].reshape(batch, -1)
+        known = target >= 0
+        bce = nn.functional.binary_cross_entropy_with_logits(head(hidden), target.clamp(min=0), reduction="none",
+                                                             pos_weight=weight)
+        loss = (bce * known).sum() / known.sum().clamp(min=1)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("run", help="a training run with algo.camera_map=true")
+    parser.add_argument("--updates", type=int, default=2000, help="mini-batches of 32 per recipe")
+    parser.add_argument("--world-seed", type=int, default=1000, help="the unseen forest the heads are scored on")
+    parser.add_argument("--states", type=int, default=1500)
+    args = parser.parse_args()
+    torch.manual_seed(0)
+    _, agent = load_agent(args.run)
+    encoder = next(m for m in agent.q_net.modules() if isinstance(m, DualBranchEncoder))
+    if encoder.ahead_head is None:
+        raise SystemExit("error: this run's network has no occupancy head (trained without algo.camera_map)")
+    stored = agent.replay[:len(agent.replay)]
+    frames, labels = stored["image"].float(), stored["ahead_occupancy"]
+    env = agent.env_factory.with_env(seed=args.world_seed)()
+    env.set_seed(0)
+    policy = make_policy(agent.q_net, epsilon=0.05, action_spec=agent.action_spec)
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        test = env.rollout(args.states, policy, break_when_any_done=False)
+    env.close()
+    test_frames, test_labels = test["image"].float(), test["ahead_occupancy"]
+    share = float((labels > 0.5).sum() / (labels >= 0).sum())
+    print(f"{args.run}: {len(frames)} replayed frames ({share:.0%} of labelled cells blocked), scored on "
+          f"{len(test_frames)} states of forest {args.world_seed}; precision/recall, 1..{AHEAD} cells ahead")
+    print(f"  the run's head: {scores(encoder.image_branch, encoder.ahead_head, test_frames, test_labels)}", flush=True)
+    lr, scale = agent.learner_cfg.lr, agent.learner_cfg.image_lr_scale
+    activation = agent.config.algo.image_activation
+    for name, lr_branch, pos_weight in ((f"afresh, branch I at {lr * scale:g}, head at {lr:g}", lr * scale, 1.0),
+                                        (f"afresh, both at {lr:g}", lr, 1.0),
+                                        (f"afresh, both at {lr:g}, blocked weighted 3x", lr, 3.0)):
+        branch, head = ImageBranch(activation=activation), nn.Linear(256, encoder.ahead_head.out_features)
+        fit(branch, head, frames, labels, lr_branch=lr_branch, lr_head=lr, updates=args.updates,
+            pos_weight=pos_weight)
+        print(f"  {name}: {scores(branch, head, test_frames, test_labels)}", flush=True)
+
+
+if __name__ == "__main__":
+    main()
