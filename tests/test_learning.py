@@ -1,13 +1,13 @@
 """The agent learns to navigate: DDQN* in grid-only mode reaches the paper's criterion within a fixed budget.
 
 This is the project's learning regression test, the way Tianshou's tests train CartPole to a threshold: the main
-recipe's defaults (reachable T_cell, neighbour sensing, the conv map branch with the visit plane, read at the UAV's
-cell as well, annealed ε over valid moves, a 20 000-transition replay, C = 100) with the image branch off and no
-rendering, on the default forest. Measured on 2 AMD EPYC cores at one torch thread, as README's parallel test
-command runs it (tests/conftest.py; docs/results.md, "Reading branch M at the UAV's own cell"): seed 0 reaches 50
-consecutive successful decision maps after 10 701 frames (20 857 on average over three seeds before
-`algo.uav_readout`), then trains on to the default train.min_frames (30 000) as the main job does, where its
-greedy policy succeeds on 99 % of an unseen forest's maps (200 maps, path ratio 1.21). Other CPUs round
+recipe's defaults (reachable T_cell, neighbour sensing, the conv map branch with the visit and distance planes,
+read at the UAV's cell as well, annealed ε over valid moves, a 20 000-transition replay, C = 100) with the image
+branch off and no rendering, on the default forest. Measured on 2 AMD EPYC cores at one torch thread, as README's
+parallel test command runs it (tests/conftest.py; docs/results.md, "A network that plans over its map"): seed 0
+reaches 50 consecutive successful decision maps after 10 887 frames (10 701 before `algo.distance_plane`, 20 857 on
+average over three seeds before `algo.uav_readout`), then trains on to the default train.min_frames (30 000) as the
+main job does, where its greedy policy succeeds on 99.5 % of an unseen forest's maps (200 maps, path ratio 1.14). Other CPUs round
 differently (bf16 on AMX), so the budget leaves room. A change that breaks
 learning anywhere on the path (env, network, loss, replay, collector, loop) fails here.
 """
@@ -23,7 +23,7 @@ CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
 GRID_ONLY = ["env.render=false", "algo.image_branch=false", "logger=none", "run.progress=false",
              "evaluation.episodes=100", "evaluation.max_decision_maps=1", "evaluation.video=false"]
-FRAME_BUDGET = 18_000  # to the first 50 in a row; seed 0 needs 10 701 on one thread (without the readout: ~20 000)
+FRAME_BUDGET = 18_000  # to the first 50 in a row; seed 0 needs 10 887 on one thread (without the readout: ~20 000)
 FRAME_CAP = 32_000  # then on to the default train.min_frames (30 000) and the next streak
 
 
