@@ -303,10 +303,6 @@ class Navigator:
             self._look_ahead(self.position)  # the new heading's view
         self._choose_target()
 
-    def window_cells(self) -> np.ndarray:
-        """(10, 10, 2) global cells of m̂, indexed [row, col] (read-only)."""
-        return self._window
-
     def in_window(self, cells: np.ndarray) -> np.ndarray:
         """Which of `cells` (..., 2) lie inside m̂ (a bool, or a bool array)."""
         rel = cells - self.origin

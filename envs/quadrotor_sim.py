@@ -142,10 +142,6 @@ class QuadrotorSim(Sim):
                 bodies.append(body)
             self._solids[tile] = bodies
 
-    @property
-    def solids_in_scene(self) -> int:
-        return len(self._solid_bounds)
-
     # --- sensing --------------------------------------------------------------------------------------------
     def obstacle_within(self, point, radius: float) -> bool:
         """Proximity sensing: does any scenery solid come closer than `radius` to `point` (world, m)?"""

@@ -7,9 +7,9 @@ branch off and no rendering, on the default forest. Measured on 2 AMD EPYC cores
 parallel test command runs it (tests/conftest.py; docs/results.md, "A network that plans over its map"): seed 0
 reaches 50 consecutive successful decision maps after 10 887 frames (10 701 before `algo.distance_plane`, 20 857 on
 average over three seeds before `algo.uav_readout`), then trains on to the default train.min_frames (30 000) as the
-main job does, where its greedy policy succeeds on 99.5 % of an unseen forest's maps (200 maps, path ratio 1.14). Other CPUs round
-differently (bf16 on AMX), so the budget leaves room. A change that breaks
-learning anywhere on the path (env, network, loss, replay, collector, loop) fails here.
+main job does, where its greedy policy succeeds on 99.5 % of an unseen forest's maps (200 maps, path ratio 1.14).
+Other CPUs round differently (bf16 on AMX), so the budget leaves room. A change that breaks learning anywhere on the
+path (env, network, loss, replay, collector, loop) fails here.
 """
 
 from pathlib import Path
