@@ -18,7 +18,7 @@ from torch import nn
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from modules import make_policy
-from modules.q_network import AHEAD, PREDICTED_BLOCKED, DualBranchEncoder, ImageBranch
+from modules.q_network import AHEAD, PREDICTED_BLOCKED, ImageBranch, encoder_of
 from pipeline.training.agent import load_agent
 
 
@@ -63,8 +63,8 @@ def main() -> None:
     args = parser.parse_args()
     torch.manual_seed(0)
     _, agent = load_agent(args.run)
-    encoder = next(m for m in agent.q_net.modules() if isinstance(m, DualBranchEncoder))
-    if encoder.ahead_head is None:
+    encoder = encoder_of(agent.q_net)
+    if encoder is None or encoder.ahead_head is None:
         raise SystemExit("error: this run's network has no occupancy head (trained without algo.camera_map)")
     stored = agent.replay[:len(agent.replay)]
     frames, labels = stored["image"].float(), stored["ahead_occupancy"]

@@ -23,14 +23,14 @@ import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from modules import make_policy
-from modules.q_network import AHEAD, PREDICTED_BLOCKED, DualBranchEncoder
+from modules.q_network import AHEAD, PREDICTED_BLOCKED, encoder_of
 from pipeline.training.agent import load_agent
 
 
 def occupancy_scores(agent, weather: str, world_seed: int, steps: int, seed: int) -> list[dict]:
     """Per distance ahead (1..5): labelled cells, blocked share, precision and recall of the prediction."""
-    encoder = next(m for m in agent.q_net.modules() if isinstance(m, DualBranchEncoder))
-    if encoder.ahead_head is None:
+    encoder = encoder_of(agent.q_net)
+    if encoder is None or encoder.ahead_head is None:
         raise ValueError("this run's network has no occupancy head (trained without algo.camera_map)")
     env = agent.env_factory.with_env(seed=world_seed, weather=weather)()
     env.set_seed(seed)

@@ -25,7 +25,7 @@ from modules.q_network import (
     CLUTTER_STRIPS,
     IMAGE_FEATURES,
     NUM_ACTIONS,
-    DualBranchEncoder,
+    ahead_head_of,
     branch_features,
     image_branch_of,
     training_mode,
@@ -96,8 +96,7 @@ class DQNStarLoss(DQNLoss):
         self.clutter_weight = float(clutter_weight) if self._image_branch[0] is not None else 0.0
         if self.clutter_weight > 0:
             self.clutter_head = nn.Linear(IMAGE_FEATURES, CLUTTER_STRIPS)
-        encoder = next((m for m in q_network.modules() if isinstance(m, DualBranchEncoder)), None)
-        self._ahead_head = (encoder.ahead_head,) if encoder is not None and encoder.ahead_head is not None else (None,)
+        self._ahead_head = (ahead_head_of(q_network),)  # in a tuple, as branch I above
         self.ahead_weight = float(ahead_weight) if self._ahead_head[0] is not None else 0.0
         self._estimator_kwargs = {
             "gamma": gamma,

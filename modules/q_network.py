@@ -99,7 +99,17 @@ def branch_features(output: torch.Tensor | tuple[torch.Tensor, torch.Tensor]) ->
 
 def image_branch_of(module: nn.Module) -> ImageBranch | None:
     """Branch I inside `module` (a Q-network, DRQN* or a loss around one), or None when it has none."""
-    return next((m.image_branch for m in module.modules() if isinstance(m, DualBranchEncoder)), None)
+    return getattr(encoder_of(module), "image_branch", None)
+
+
+def ahead_head_of(module: nn.Module) -> nn.Linear | None:
+    """The camera's occupancy head inside `module` (`algo.camera_map`), or None when it has none."""
+    return getattr(encoder_of(module), "ahead_head", None)
+
+
+def encoder_of(module: nn.Module) -> DualBranchEncoder | None:
+    """The `DualBranchEncoder` inside `module` (a Q-network, DRQN* or a loss around one), or None."""
+    return next((m for m in module.modules() if isinstance(m, DualBranchEncoder)), None)
 
 
 def table_order(branch: ImageBranch) -> nn.Sequential:
