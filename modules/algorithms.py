@@ -88,4 +88,5 @@ def make_loss(
         loss_function=config.loss_function,
         clutter_weight=config.clutter_weight,
         ahead_weight=config.ahead_weight,
+        ahead_pos_weight=config.ahead_pos_weight,
     )

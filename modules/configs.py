@@ -114,6 +114,10 @@ class LearnerConfig:
     ahead_weight: float = 1.0
     """Weight of the camera's occupancy loss (binary cross-entropy of ``algo.camera_map``'s prediction against the
     env's ``ahead_occupancy``, over the wedge's labelled cells). Unused without ``algo.camera_map`` and branch I."""
+    ahead_pos_weight: float = 1.0
+    """Weight of a blocked cell against a free one in that loss (BCE's ``pos_weight``): about a quarter of the
+    labelled wedge cells are blocked, so at 1 the head says "free" where unsure and misses obstacles (recall
+    0.24-0.55 at 1 ahead to 5, docs/results.md). Unused without ``algo.camera_map``."""
     clutter_weight: float = 1.0
     """Weight of the auxiliary loss that asks branch I's features for the env's ``clutter`` (free depth per strip
     of the frame; `modules.losses.DQNStarLoss`); 0: none, the paper's. A departure from the paper: with it the
@@ -221,6 +225,8 @@ class LearnerConfig:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
                 raise ValueError(f"{name} must be a number >= 0; got {value!r}")
+        if isinstance(self.ahead_pos_weight, bool) or not self.ahead_pos_weight > 0:
+            raise ValueError(f"ahead_pos_weight must be a number > 0; got {self.ahead_pos_weight!r}")
         if isinstance(self.image_lr_scale, bool) or not 0 < self.image_lr_scale <= 1:
             raise ValueError(f"image_lr_scale must be in (0, 1]; got {self.image_lr_scale!r}")
         if self.weight_average not in WEIGHT_AVERAGES:

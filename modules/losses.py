@@ -58,6 +58,7 @@ class DQNStarLoss(DQNLoss):
             network's wedge logits against the env's ``ahead_occupancy`` over its labelled cells (1 blocked, 0 free;
             -1 is no label). The head lives in the network (its prediction is a plane of m̂); a network without it
             leaves the weight unused.
+        ahead_pos_weight: weight of a blocked cell against a free one in that cross-entropy (``pos_weight``).
 
     The Q-network runs with dropout on for ``Q(s, a)`` (as Keras' ``fit``) when the loss is in train mode,
     and with dropout off for the bootstrap (as Keras' ``predict``), whatever mode the shared policy left.
@@ -79,6 +80,7 @@ class DQNStarLoss(DQNLoss):
         loss_function: str = "l2",
         clutter_weight: float = 0.0,
         ahead_weight: float = 0.0,
+        ahead_pos_weight: float = 1.0,
     ) -> None:
         action_spec = Categorical(NUM_ACTIONS) if action_spec is None else action_spec
         # double_dqn stays False: the estimator forms every target, DQNLoss's own double path is not used.
@@ -98,6 +100,7 @@ class DQNStarLoss(DQNLoss):
             self.clutter_head = nn.Linear(IMAGE_FEATURES, CLUTTER_STRIPS)
         self._ahead_head = (ahead_head_of(q_network),)  # in a tuple, as branch I above
         self.ahead_weight = float(ahead_weight) if self._ahead_head[0] is not None else 0.0
+        self.ahead_pos_weight = float(ahead_pos_weight)
         self._estimator_kwargs = {
             "gamma": gamma,
             "next_action_mask_key": action_mask_key if mask_next_action else None,
@@ -156,7 +159,9 @@ class DQNStarLoss(DQNLoss):
             predicted = logits[0].float()
             labels = tensordict["ahead_occupancy"].reshape(predicted.shape).to(predicted.dtype)
             labelled = labels >= 0
-            bce = nn.functional.binary_cross_entropy_with_logits(predicted, labels.clamp(min=0), reduction="none")
+            bce = nn.functional.binary_cross_entropy_with_logits(
+                predicted, labels.clamp(min=0), reduction="none",
+                pos_weight=predicted.new_tensor(self.ahead_pos_weight))
             out["loss_ahead"] = (bce * labelled).sum() / labelled.sum().clamp(min=1)
             out["loss"] = out["loss"] + self.ahead_weight * out["loss_ahead"]
         return out

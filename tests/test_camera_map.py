@@ -113,6 +113,10 @@ def test_occupancy_loss_is_the_cross_entropy_over_labelled_cells_by_hand():
     out["loss"].backward()
     assert head.weight.grad.abs().sum() > 0 and head.bias.grad[[4, 5, 6]].ne(0).all()
     assert head.bias.grad[7:].eq(0).all()  # unlabelled cells (-1) teach nothing
+    # pos_weight 3 weighs the blocked cell's term 3×: (3 · 0.3133 + 2 · 1.3133) / 3 = 1.1889.
+    weighted = make_loss("ddqn", q, config=LearnerConfig(clutter_weight=0.0, ahead_pos_weight=3.0)).eval()(batch)
+    assert weighted["loss_ahead"].item() == pytest.approx(
+        (3 * math.log1p(math.exp(-1)) + 2 * math.log1p(math.e)) / 3, abs=1e-5)
 
 
 def test_without_the_flag_or_branch_i_nothing_changes():
@@ -123,5 +127,7 @@ def test_without_the_flag_or_branch_i_nothing_changes():
     assert "loss_ahead" not in make_loss("ddqn", plain)(_batch(2, torch.zeros(2, 5, 11))).keys()
     with pytest.raises(ValueError, match=r"ahead_weight must be a number >= 0; got -1"):
         LearnerConfig(ahead_weight=-1)
+    with pytest.raises(ValueError, match=r"ahead_pos_weight must be a number > 0; got 0"):
+        LearnerConfig(ahead_pos_weight=0)
     with pytest.raises(ValueError, match=r"algo.camera_map must be true or false; got 'on'"):
         NetworkConfig(camera_map="on")
