@@ -46,7 +46,7 @@ def fly(factory, policy, mission: str, mode: str, seed: int, max_maps: int) -> d
     env = factory.with_env(mode=mode, domain=spec.domain, weather=spec.weather)
     torch.manual_seed(seed)
     r = run_mission(env, policy, distance=spec.distance, max_decision_maps=max_maps, seed=seed)
-    return {"success": r.success, "steps": r.steps, "spl": r.spl, "failed_maps": r.failed_maps,
+    return {"success": r.success, "steps": r.steps, "spl": r.spl, "spl_path": r.spl_path, "failed_maps": r.failed_maps,
             "blocked": len(r.blocked)}
 
 

@@ -48,7 +48,7 @@ def fly_pairs(run: Path, draws: range, weathers: list[str], out: Path, rules: Mi
         spec = MissionSpec(f"F400-{weather}", 400.0, weather=weather)
         r = flight(agent, spec, rules, mode="computer_vision", seed=WEATHER_PAIR_SEED + draw, learn=False)
         row = {"draw": draw, "weather": weather, "success": r.success, "steps": r.steps, "maps": r.decision_maps,
-               "corrections": r.corrections, "spl": r.spl, "route": r.route}
+               "corrections": r.corrections, "spl": r.spl, "spl_path": r.spl_path, "route": r.route}
         with out.open("a") as f:
             f.write(json.dumps(row) + "\n")
         rows.append(row)

@@ -7,7 +7,9 @@ route on the world's blocked grid is a 4-connected, unit-cost shortest path; A* 
 
     SPL = (1/N) Σ_i S_i · l_i / max(p_i, l_i)
 
-with S_i the success of mission i, l_i its shortest path length and p_i the length the agent flew.
+with S_i the success of mission i, l_i its shortest path length and p_i the length the agent flew. A UAV that
+meets an obstacle has flown toward it and back: `flight_spl` takes p_i as the moves flown (blocked ones included),
+and gives the path-based figure beside it.
 """
 
 from __future__ import annotations
@@ -100,3 +102,13 @@ def spl(successes: Sequence[bool], shortest: Sequence[float], taken: Sequence[fl
     denom = np.maximum(flown[ok], lengths[ok])
     ratio[ok] = np.where(denom > 0, lengths[ok] / np.where(denom > 0, denom, 1.0), 1.0)
     return float(np.mean(s * ratio))
+
+
+def flight_spl(success: bool, shortest: float, steps: int, path_length: float) -> tuple[float, float]:
+    """(SPL by the moves flown, SPL by the path): S·l / max(p, l) with p the decisions flown, each one cell's flight
+    whether the UAV moved or met an obstacle and turned back (blocked moves cost battery and time: a flight of 225
+    blocked moves over 710 cells is not a 0.79 flight), and with p the metres moved, as Anderson et al. (2018) write
+    it for agents that cannot bump. A failed flight scores 0 either way."""
+    if not success:
+        return 0.0, 0.0
+    return spl([True], [shortest], [float(steps)]), spl([True], [shortest], [path_length])

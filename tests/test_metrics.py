@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from envs.metrics import path_length, shortest_path, shortest_path_length, spl
+from envs.metrics import flight_spl, path_length, shortest_path, shortest_path_length, spl
 
 
 def wall_grid() -> np.ndarray:
@@ -66,3 +66,10 @@ def test_spl_by_hand():
         spl([True], [float("inf")], [3])
     with pytest.raises(ValueError, match="equal-length"):
         spl([True, False], [1], [1])
+
+
+def test_flight_spl_counts_blocked_moves_and_gives_the_path_figure_beside():
+    # 564 m shortest; 935 moves flown, 225 of them blocked (the UAV stays), 710 m moved
+    assert flight_spl(True, 564.0, 935, 710.0) == pytest.approx((564 / 935, 564 / 710))
+    assert flight_spl(True, 10.0, 8, 8.0) == (1.0, 1.0)  # never above 1
+    assert flight_spl(False, 10.0, 12, 12.0) == (0.0, 0.0)

@@ -28,8 +28,11 @@ def write_run(root: Path, algo: str, seed: int, summary: dict, missions: dict[st
 
 def mission(success: bool, time: float, obstacles: int, predictions: int, corrections: int, random: int,
             spl: float = 0.0, **extra) -> dict:
+    """A record whose SPL by the moves flown is `spl`: 100 steps, a shortest path of 100 · spl m, and every move but
+    the blocked ones moved a cell (path 100 − obstacles m)."""
     return dict(success=success, sim_time_s=time, obstacles=obstacles, predictions=predictions,
-                corrections=corrections, random=random, spl=spl, **extra)
+                corrections=corrections, random=random, steps=100, shortest_path=100 * spl,
+                path_length=100.0 - obstacles, **extra)
 
 
 def test_mean_and_student_t_interval_over_seeds():
@@ -71,6 +74,8 @@ def test_tables_in_the_paper_layout_with_the_papers_numbers_beside(tmp_path):
     assert row["Time (ours / paper)"] == "300.0 s / 368.2 s"  # the completed flight only
     assert row["Obstacles (ours / paper)"] == "8 / 8"
     assert row["SPL"] == "0.250 ± 3.177"  # every flight, a failure counting 0
+    # by path: 50 m over 100 − 8 = 92 m moved, 0.5435, and 0; half-width 12.706 · (0.5435 / √2) / √2 = 3.453
+    assert row["SPL by path"] == "0.272 ± 3.453"
     # 10 / 8: the map without an optimum left out, and the failed one (cut after 4 of its 9 steps) too
     assert row["steps ÷ optimum"] == "1.25"
     assert row["maps failed"] == "1"  # of the completed flight
@@ -93,6 +98,26 @@ def test_tables_in_the_paper_layout_with_the_papers_numbers_beside(tmp_path):
     assert rows["EDDQN"]["tests flown per seed"] == "7 / 7"
     assert rows["DRQN*100"]["all weather tests completed"] == "no"
     assert (tmp_path / "tables" / "routes_F100.png").exists()
+
+
+def test_spl_counts_blocked_moves_and_corrections_read_na_under_masked_greedy(tmp_path):
+    # ddqn-2's S400 of the archive: 564 m shortest, 935 moves of which 225 blocked, 710 m moved; written before
+    # "spl_path" existed, its "spl" (path-based, 0.794) is recomputed, not read.
+    s400 = dict(success=True, sim_time_s=1118.9, obstacles=225, predictions=891, corrections=0, random=44, steps=935,
+                shortest_path=564.0, path_length=710.0, spl=0.7944)
+    write_run(tmp_path, "ddqn", 2, dict(steps_avg=10.0, completed=40, reward_avg=-1.0, time_s=600.0,
+                                        reached_criterion=True, env_steps=30000), {"S400": s400})
+    (tmp_path / "ddqn-2" / "config.yaml").write_text("learner:\n  greedy_masked: true\n")
+    write_run(tmp_path, "dqn", 0, dict(steps_avg=10.0, completed=40, reward_avg=-1.0, time_s=600.0,
+                                       reached_criterion=True, env_steps=30000),
+              {"S400": {**s400, "corrections": 7, "greedy_masked": False}})  # the paper's rule: corrections fire
+    build_tables(tmp_path)
+    with open(tmp_path / "tables" / "test_domains.csv") as f:
+        rows = {r["Method"]: r for r in csv.DictReader(f)}
+    assert rows["DDQN*"]["SPL"] == "0.603"  # 564 / 935
+    assert rows["DDQN*"]["SPL by path"] == "0.794"  # 564 / 710
+    assert rows["DDQN*"]["Corrections (ours / paper)"].startswith("n/a (masked greedy) / ")
+    assert rows["DQN*"]["Corrections (ours / paper)"].startswith("7 / ")
 
 
 def test_a_seed_still_flying_does_not_count_as_failures(tmp_path):
@@ -137,7 +162,8 @@ def write_pair(root: Path, algo: str, seed: int, draw: int, test: str, steps: in
     d = root / f"{algo}-{seed}" / "weather_pairs" / f"{draw}-{test}"
     d.mkdir(parents=True)
     (d / "mission.json").write_text(json.dumps({"algo": algo, "mission": test, "steps": steps, "route": route,
-                                                "success": True, "spl": 100 / steps, "blocked": [],
+                                                "success": True, "shortest_path": 100.0, "path_length": float(steps),
+                                                "blocked": [],
                                                 "wall_time_s": 0.3 * steps}))
 
 

@@ -21,7 +21,7 @@ from tqdm import tqdm
 
 from envs import Outcome
 from envs.factory import EnvFactory
-from envs.metrics import path_length, shortest_path_length, spl
+from envs.metrics import flight_spl, path_length, shortest_path_length
 from envs.navigation import move_vector
 from modules import action_counts
 from pipeline.training.replay import NOT_REPLAYED
@@ -82,7 +82,9 @@ class MissionReport:
     battery_depleted: bool = False
     path_length: float = 0.0  # metres flown (cell moves)
     shortest_path: float = float("inf")  # A* on the true obstacle grid within T_sa
-    spl: float = 0.0  # success weighted by path length (Anderson et al., 2018)
+    spl: float = 0.0  # success weighted by the moves flown, blocked ones included (see `flight_spl`)
+    spl_path: float = 0.0  # the same over the cells moved: blocked moves left out (the path-based reading)
+    greedy_masked: bool | None = None  # the greedy step's rule (True: over valid moves only, so no correction fires)
     start: list[int] = field(default_factory=list)
     goal: list[int] = field(default_factory=list)
     route: list[list[int]] = field(default_factory=list)
@@ -119,7 +121,7 @@ class MissionReport:
             "corrections": self.corrections, "random": self.random, "steps_avg": round(self.steps_avg, 3),
             "reward_avg": round(self.reward_avg, 4), "decision_maps": self.decision_maps, "steps": self.steps,
             "collisions": self.collisions, "path_length_m": round(self.path_length, 1),
-            "shortest_path_m": self.shortest_path, "spl": round(self.spl, 4),
+            "shortest_path_m": self.shortest_path, "spl": round(self.spl, 4), "spl_path": round(self.spl_path, 4),
         }
 
     def to_dict(self) -> dict:
@@ -212,7 +214,7 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
     area = forest.search_area
     report.shortest_path = shortest_path_length(forest.blocked, report.start, report.goal,
                                                 (area.x0, area.y0, area.x1, area.y1))
-    report.spl = spl([report.success], [report.shortest_path], [report.path_length]) if report.success else 0.0
+    report.spl, report.spl_path = flight_spl(report.success, report.shortest_path, report.steps, report.path_length)
     report.truth = forest.blocked
     env.close()
     return report

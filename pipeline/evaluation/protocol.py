@@ -55,6 +55,7 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
     report = run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
                          update=update, frames_before=agent.frames, frames=frames, progress=progress,
                          label=f"mission {spec.name}", loop_limit=loop_limit, retarget_failed=retarget_failed)
+    report.greedy_masked = agent.learner_cfg.greedy_masked
     if learn:
         agent.frames += report.steps
     return report

@@ -11,7 +11,9 @@ How a cell reads:
 - `x / y` is ours / the paper's (one run per approach in the paper);
 - a mission's time, obstacles, predictions, corrections and random are over the flights that reached ĝ only; a test
   no seed completed reads "fail", as the paper prints it; the column "completed" says k of n seeds;
-- SPL (0 for a failed flight), steps ÷ optimum (the steps of the decision maps that reached their T_cell over
+- SPL is over the moves flown, blocked ones included (`envs.metrics.flight_spl`), recomputed from
+  each record's success, shortest path and steps, so that records written before it read the same way; "SPL by
+  path" is over the cells moved (blocked moves left out). Both are 0 for a failed flight. Steps ÷ optimum (the steps of the decision maps that reached their T_cell over
   those maps' BFS optima, summed over a completed flight; a failed map's steps stop at a cut, so they would pull
   the ratio below 1) and maps failed (decision maps per completed flight that did not reach T_cell) are ours
   alone;
@@ -30,8 +32,10 @@ from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
+import yaml
 from scipy import stats
 
+from envs.metrics import flight_spl
 from pipeline.evaluation import paper_numbers as paper
 
 METHOD_NAMES = {"dqn": "DQN*", "ddqn": "DDQN*", "drqn100": "DRQN*100", "drqn1000": "DRQN*1000", "eddqn": "EDDQN"}
@@ -42,6 +46,17 @@ TEST_ROMAN = {"F100": "I", "F400": "II", "s15": "III", "d15": "IV", "f15": "V", 
 MISSION_COLUMNS = (("Obstacles", "obstacles"), ("Predictions", "predictions"), ("Corrections", "corrections"),
                    ("Random", "random"))
 FAIL = "fail"
+MASKED = "n/a (masked greedy)"  # the greedy step picks among valid moves only: the correction has nothing to void
+
+
+def flight_spls(report: dict) -> tuple[float, float]:
+    """(SPL by the moves flown, SPL by the path) of a mission.json record, from its success, shortest path, steps
+    and metres moved (records before `spl_path` existed hold the path-based figure under "spl")."""
+    return flight_spl(report["success"], report["shortest_path"], report["steps"], report["path_length"])
+
+
+def spl_of(report: dict) -> float:
+    return flight_spls(report)[0]
 
 
 def mean_ci(values: Sequence[float]) -> tuple[float, float | None]:
@@ -72,11 +87,23 @@ def collect(root: Path) -> tuple[dict, dict]:
     for summary_path in sorted(Path(root).glob("*/summary.json")):
         summary = json.loads(summary_path.read_text())
         training[summary["algo"]].append(summary)
+        masked = greedy_masked(summary_path.parent)
         for mission_path in sorted((summary_path.parent / "sequence").glob("*/mission.json")):
             report = json.loads(mission_path.read_text())
             report["seed"] = summary.get("seed")
+            if report.get("greedy_masked") is None:
+                report["greedy_masked"] = masked
             missions[(report["algo"], report["mission"])].append(report)
     return training, missions
+
+
+def greedy_masked(job_dir: Path) -> bool | None:
+    """The run's `learner.greedy_masked` from its config.yaml (None where there is none to read)."""
+    path = Path(job_dir) / "config.yaml"
+    if not path.is_file():
+        return None
+    learner = (yaml.safe_load(path.read_text()) or {}).get("learner", {})
+    return bool(learner.get("greedy_masked", True))  # the key's default since it exists
 
 
 def _write(out: Path, name: str, header: Sequence[str], rows: Sequence[Sequence], caption: str) -> Path:
@@ -122,10 +149,12 @@ def mission_cells(reports: list[dict], method: str, test: str) -> list[str]:
     ours_time = fmt([_time(r, test) for r in ok], time_digits) if ok else FAIL
     cells.append(beside(f"{ours_time} {_unit(test)}" if ok else FAIL,
                         theirs if theirs in ("–", None) else f"{theirs[0]:.{time_digits}f} {_unit(test)}"))
+    masked = bool(reports) and all(r.get("greedy_masked") for r in reports)
     for i, (_, key) in enumerate(MISSION_COLUMNS):
-        cells.append(beside(fmt([r[key] for r in ok], 0) if ok else FAIL,
-                            theirs if theirs in ("–", None) else theirs[i + 1]))
-    cells.append(fmt([r["spl"] for r in reports], 3))
+        ours = MASKED if key == "corrections" and masked else fmt([r[key] for r in ok], 0) if ok else FAIL
+        cells.append(beside(ours, theirs if theirs in ("–", None) else theirs[i + 1]))
+    cells.append(fmt([spl_of(r) for r in reports], 3))
+    cells.append(fmt([flight_spls(r)[1] for r in reports], 3))
     ratios = [x for x in (steps_over_optimum(r) for r in ok) if x is not None]
     cells.append(fmt(ratios, 2))
     cells.append(fmt([r["reached_per_map"].count(False) for r in ok if "reached_per_map" in r], 0))
@@ -133,7 +162,8 @@ def mission_cells(reports: list[dict], method: str, test: str) -> list[str]:
 
 
 MISSION_HEADER = ["Method", "Test", "completed", "Time (ours / paper)",
-                  *[f"{c} (ours / paper)" for c, _ in MISSION_COLUMNS], "SPL", "steps ÷ optimum", "maps failed"]
+                  *[f"{c} (ours / paper)" for c, _ in MISSION_COLUMNS], "SPL", "SPL by path", "steps ÷ optimum",
+                  "maps failed"]
 
 
 def _mission_table(out: Path, missions: dict, name: str, tests: Sequence[str], caption: str) -> Path | None:
@@ -179,7 +209,7 @@ def ddrn_ours_table(out: Path, missions: dict) -> Path:
             p = paper.DDRN_OURS[t].get(m, ("–", "–", "–"))
             rows.append([TEST_ROMAN[t], METHOD_NAMES[m], beside(fmt([x["steps_avg"] for x in r], 2), p[0]),
                          beside(fmt([x["reward_avg"] for x in r], 4), p[1]),
-                         beside(fmt([x["sim_time_s"] / 60 for x in r], 2), p[2]), fmt([x["spl"] for x in r], 3)])
+                         beside(fmt([x["sim_time_s"] / 60 for x in r], 2), p[2]), fmt([spl_of(x) for x in r], 3)])
     names = ", ".join(METHOD_NAMES[m] for m in chosen) or "none"
     return _write(out, "ddrn_ours", ["Test", "Approach", "Steps (avg)", "Reward (avg)", "Time (min)", "SPL"], rows,
                   f"Table ddrn_ours: the approaches that completed all six weather tests on every seed ({names}; "
@@ -206,7 +236,7 @@ def summary_table(out: Path, training: dict, missions: dict) -> Path:
                      f"{ours:.1f} / {theirs}" + ("" if full or not counted else " (so far)"),
                      "yes" if completes_all_weather(missions, m) else
                      "no" if all(missions.get((m, t)) for t in WEATHER_TESTS) else "not all flown yet",
-                     fmt([float(np.mean([r["spl"] for r in rs])) for rs in by_seed.values() if rs], 3)
+                     fmt([float(np.mean([spl_of(r) for r in rs])) for rs in by_seed.values() if rs], 3)
                      if counted else "–"])
     return _write(out, "summary", ["Approach", "seeds", "tests flown per seed",
                                    "tests completed per seed (ours / paper, of 10)", "all weather tests completed",
@@ -243,7 +273,7 @@ def weather_pair_tables(out: Path, pairs: dict) -> list[Path]:
             rows.append([METHOD_NAMES[m], f"{TEST_ROMAN[t]} {t}", len(both),
                          f"{sum(w['success'] for _, w in both)}/{len(both)}",
                          f"{fmt([c['steps'] for c, _ in both], 0)} → {fmt([w['steps'] for _, w in both], 0)}",
-                         fmt(ratios, 2), f"{differs}/{len(both)}", fmt([w["spl"] for _, w in both], 3)])
+                         fmt(ratios, 2), f"{differs}/{len(both)}", fmt([spl_of(w) for _, w in both], 3)])
         for kind, light, heavy in WEATHER_KINDS:
             both = [(f[light], f[heavy]) for f in flights.values() if light in f and heavy in f]
             if both:

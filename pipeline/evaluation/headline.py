@@ -1,0 +1,135 @@
+"""The README's headline table, computed from the archived records rather than typed: the main job's three seeds
+(docs/protocol/planning/, issue 44's measurements) and the standard protocol's tables (docs/protocol/standard/).
+
+    python -m pipeline.evaluation.headline     # prints the table; tests/test_headline.py holds the README to it
+
+Every cell names the file it comes from. The paper's SPL is what its Table test_sizes' moves give against the
+shortest 4-connected path, 141 moves at 100 m and 566 at 400 m (docs/results.md, "What F100 SPL measures").
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+
+from pipeline.evaluation import paper_numbers as paper
+from pipeline.evaluation.reports import METHOD_NAMES, METHOD_ORDER
+
+ARCHIVE = Path(__file__).resolve().parents[2] / "docs" / "protocol"
+MAIN_JOB_RUNS = ("img-P-0", "img-P-1", "img-P-2")  # `python recipes/eddqn_forest.py seed=<s>` at the defaults
+MAIN_JOB_FLIGHTS = ("img0.json", "img1.json", "img2.json")  # benchmarks/planning_gap.py on each of them
+MAIN_JOB_CPU = "AMD EPYC 2.6 GHz"
+PROTOCOL_CPU = "AMD EPYC 2.0 GHz"
+PAPER_SHORTEST = {"F100": 141, "F400": 566}
+BEGIN, END = "<!-- headline: python -m pipeline.evaluation.headline -->", "<!-- /headline -->"
+
+
+def paper_spl(test: str, method: str) -> float:
+    """The paper's flight as SPL: the shortest path over its moves (Predictions + Random)."""
+    _, _, predictions, _, random = paper.MISSIONS[test][method]
+    return PAPER_SHORTEST[test] / (predictions + random)
+
+
+def _paper_band(test: str) -> str:
+    spls = {m: paper_spl(test, m) for m in METHOD_ORDER}
+    low, high = min(spls, key=spls.get), max(spls, key=spls.get)
+    return (f"{spls[low]:.2f}–{spls[high]:.2f} over its five approaches ({METHOD_NAMES[high]} {spls[high]:.2f}, "
+            f"{METHOD_NAMES[low]} {spls[low]:.2f})")
+
+
+def _table(name: str) -> list[dict]:
+    with open(ARCHIVE / "standard" / "tables" / f"{name}.csv") as f:
+        return list(csv.DictReader(f))
+
+
+def _cell(name: str, column: str, **match: str) -> str:
+    [row] = [r for r in _table(name) if all(r[k] == v for k, v in match.items())]
+    return row[column]
+
+
+def _main_job() -> tuple[list[dict], dict[str, dict[str, list[float]]]]:
+    runs = [json.loads((ARCHIVE / "planning" / "runs" / r / "summary.json").read_text()) for r in MAIN_JOB_RUNS]
+    spl: dict[str, dict[str, list[float]]] = {}
+    for name in MAIN_JOB_FLIGHTS:
+        [rows] = [rows for run, rows in json.loads((ARCHIVE / "planning" / name).read_text()).items()
+                  if Path(run).name in MAIN_JOB_RUNS]
+        for arm, missions in rows.items():
+            for mission, flights in missions.items():
+                spl.setdefault(arm, {}).setdefault(mission, []).append(float(np.mean([f["spl"] for f in flights])))
+    return runs, spl
+
+
+def _thousands(n: int) -> str:
+    return f"{n:,}".replace(",", " ")
+
+
+def _span(values, digits: int = 3, scale: float = 1.0) -> str:
+    low, high = min(values) * scale, max(values) * scale
+    return f"{low:.{digits}f}" if f"{low:.{digits}f}" == f"{high:.{digits}f}" else f"{low:.{digits}f}–{high:.{digits}f}"
+
+
+def headline_rows() -> list[tuple[str, str, str, str]]:
+    """(measure, canopy, from, the paper) rows."""
+    runs, spl = _main_job()
+    seeds = "docs/protocol/planning/runs/img-P-{0,1,2}/summary.json"
+    flights = "docs/protocol/planning/img{0,1,2}.json"
+    steps = [r["env_steps_to_criterion"] for r in runs]
+    minutes = [r["time_s"] / 60 for r in runs]
+    rows = [
+        ("main job (`python recipes/eddqn_forest.py seed=<0,1,2>`, DDQN*): the criterion, 50 decision maps in a "
+         "row", f"{sum(r['reached_criterion'] for r in runs)} of {len(runs)} seeds, after {_thousands(min(steps))}–"
+         f"{_thousands(max(steps))} env steps; the whole job {_span(minutes, 0)} min",
+         f"{seeds} ({MAIN_JOB_CPU}, two jobs side by side)",
+         "its stop rule; Table training_forest gives times, not steps"),
+        ("main job: greedy success on an unseen forest (200 decision maps, ε = 0), path ratio",
+         f"{_span([r['evaluation']['success_rate'] for r in runs], 1, 100)} %, "
+         f"{_span([r['evaluation']['path_ratio'] for r in runs], 2)}", seeds, "not measured"),
+    ]
+    for test in ("F100", "F400"):
+        model = spl["model"][test]
+        rows.append((f"main job: {test} SPL (computer-vision mode, frozen, ε 0.05, 5 draws per seed)",
+                     f"{np.mean(model):.3f} (seeds " + " / ".join(f"{v:.3f}" for v in model) + ")", flights,
+                     _paper_band(test)))
+    rows.append(("the same flights: a grey frame in place of the camera; the free-space planner (BFS over m̂)",
+                 " · ".join(f"{t} {np.mean(spl['grey frame'][t]):.3f}; {np.mean(spl['planner, sense_ahead=0'][t]):.3f}"
+                            for t in ("F100", "F400")), flights, "–"))
+    protocol = "docs/protocol/standard/tables/"
+    completed = "tests completed per seed (ours / paper, of 10)"
+    rows.append(("Tests I–X (`recipes/paper_tables.py preset=standard`: multirotor, learning online; models trained "
+                 "before issue 44's defaults): tests completed per seed, of 10",
+                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', completed, Approach=METHOD_NAMES[m]).split(' / ')[0]}"
+                           for m in METHOD_ORDER),
+                 f"{protocol}summary.csv ({PROTOCOL_CPU})",
+                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', completed, Approach=METHOD_NAMES[m]).split(' / ')[1]}"
+                           for m in METHOD_ORDER)))
+    rows.append(("Tests I–X: SPL, mean of the ten tests (by the moves flown)",
+                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', 'SPL (mean of the tests flown)', Approach=METHOD_NAMES[m])}"
+                           for m in METHOD_ORDER), f"{protocol}summary.csv", "–"))
+    for test, roman in (("F100", "I"), ("F400", "II")):
+        rows.append((f"Test {roman} ({test}), DDQN*: SPL over 3 seeds",
+                     _cell("test_sizes", "SPL", Method="DDQN*", Test=f"{roman} {test}"),
+                     f"{protocol}test_sizes.csv", f"DDQN* {paper_spl(test, 'ddqn'):.2f}"))
+    rows.append(("EDDQN as written (`algo=eddqn`): the criterion in training",
+                 "reached by " + _cell("training_forest", "criterion reached", Approach="EDDQN"),
+                 f"{protocol}training_forest.csv", "the paper's proposed method"))
+    return rows
+
+
+def headline_markdown() -> str:
+    lines = [BEGIN, "| measure | canopy | from | the paper |", "|---|---|---|---|"]
+    lines += [f"| {' | '.join(row)} |" for row in headline_rows()]
+    return "\n".join([*lines, END])
+
+
+def readme_block(text: str) -> str:
+    """The headline block of a README's text, markers included ('' when it has none)."""
+    if BEGIN not in text or END not in text:
+        return ""
+    return text[text.index(BEGIN):text.index(END) + len(END)]
+
+
+if __name__ == "__main__":
+    print(headline_markdown())
