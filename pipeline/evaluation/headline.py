@@ -105,8 +105,9 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
                  f"{protocol}summary.csv ({PROTOCOL_CPU})",
                  ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', completed, Approach=METHOD_NAMES[m]).split(' / ')[1]}"
                            for m in METHOD_ORDER)))
+    mean_spl = "SPL (mean of the tests flown)"
     rows.append(("Tests I–X: SPL, mean of the ten tests (by the moves flown)",
-                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', 'SPL (mean of the tests flown)', Approach=METHOD_NAMES[m])}"
+                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', mean_spl, Approach=METHOD_NAMES[m])}"
                            for m in METHOD_ORDER), f"{protocol}summary.csv", "–"))
     for test, roman in (("F100", "I"), ("F400", "II")):
         rows.append((f"Test {roman} ({test}), DDQN*: SPL over 3 seeds",

@@ -11,12 +11,13 @@ How a cell reads:
 - `x / y` is ours / the paper's (one run per approach in the paper);
 - a mission's time, obstacles, predictions, corrections and random are over the flights that reached ĝ only; a test
   no seed completed reads "fail", as the paper prints it; the column "completed" says k of n seeds;
-- SPL is over the moves flown, blocked ones included (`envs.metrics.flight_spl`), recomputed from
-  each record's success, shortest path and steps, so that records written before it read the same way; "SPL by
-  path" is over the cells moved (blocked moves left out). Both are 0 for a failed flight. Steps ÷ optimum (the steps of the decision maps that reached their T_cell over
-  those maps' BFS optima, summed over a completed flight; a failed map's steps stop at a cut, so they would pull
-  the ratio below 1) and maps failed (decision maps per completed flight that did not reach T_cell) are ours
-  alone;
+- SPL is over the moves flown, blocked ones included (`envs.metrics.flight_spl`), recomputed from each record's
+  success, shortest path and steps, so that records written before it read the same way; "SPL by path" is over
+  the cells moved (blocked moves left out). Both are 0 for a failed flight;
+- Corrections reads "n/a (masked greedy)" where the greedy step picked among valid moves only (nothing to void);
+- steps ÷ optimum (the steps of the decision maps that reached their T_cell over those maps' BFS optima, summed
+  over a completed flight; a failed map's steps stop at a cut, so they would pull the ratio below 1) and maps
+  failed (decision maps per completed flight that did not reach T_cell) are ours alone;
 - missions' time is simulated flight time, in the paper's unit (seconds for F100, minutes elsewhere); training's
   is wall time in minutes on the machine that ran it.
 """
