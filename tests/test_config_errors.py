@@ -212,6 +212,8 @@ def test_a_bad_mission_value_is_one_line_naming_the_key(overrides, message):
     ("paper_tables", ["preset.mission.max_decision_maps=abc"],
      "preset.mission.max_decision_maps must be an int; got 'abc'"),
     ("paper_tables", ["preset.weather_draws=-1"], "preset.weather_draws must be an int >= 0; got -1"),
+    ("paper_tables", ["preset=standard", "preset.mission.max_flight_time_s=-5"],
+     "preset.mission.max_flight_time_s must be a positive number of seconds or null; got -5.0"),
     ("paper_tables", ["launcher.mem_gb=lots"], "launcher.mem_gb must be an int; got 'lots'"),
 ])
 def test_every_recipes_bad_value_is_one_line_naming_the_key(name, overrides, message):

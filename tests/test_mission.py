@@ -120,3 +120,20 @@ def test_a_mission_cuts_a_looping_decision_map_short(rules, steps):
     assert report.reached_per_map == [False] * 3 and report.failed_maps == 3
     assert report.per_map_text().split() == [f"{s}/{o}x" for s, o in zip(steps, report.optimal_steps_per_map)]
     assert report.route[0] == report.route[-1]  # every map ended back where the mission started
+
+
+def test_a_flight_budget_ends_the_mission_where_a_battery_would():
+    from envs import EnvConfig
+    from envs.factory import EnvFactory
+    from pipeline.evaluation.mission import run_mission
+
+    factory = EnvFactory(EnvConfig(render=False))
+    # The paper's rule: each looping map runs to the 100-step limit, 100 s of computer-vision flight (1 s a move).
+    # A 150 s budget lets the first map end at 100 s and ends the mission with the second, at 200 s.
+    report = run_mission(factory, OutAndBack(), distance=100.0, max_decision_maps=5, loop_limit=None,
+                         retarget_failed=False, max_flight_time_s=150.0)
+    assert report.decision_maps == 2 and report.steps == 200 and report.sim_time_s == 200.0
+    assert report.out_of_time and not report.success and report.spl == 0.0
+    assert report.row()["out_of_time"] is True
+    with pytest.raises(ValueError, match=r"max_flight_time_s must be a positive number of seconds or null; got 0"):
+        run_mission(factory, OutAndBack(), max_flight_time_s=0)

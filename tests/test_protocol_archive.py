@@ -97,3 +97,22 @@ def test_the_recipe_builds_the_tables_in_the_archive_and_refuses_a_foreign_one(t
     other = paper_tables("preset=standard", "algos=[ddqn]", f"root={tmp_path / 'other'}", f"archive={kept}")
     assert other.returncode == 2 and "archive=" in other.stderr and "holds another protocol's runs" in other.stderr
     assert not (tmp_path / "other").exists()
+
+
+def test_the_standard_archive_is_the_standard_preset_without_its_flight_budget():
+    """docs/protocol/standard was flown before `max_flight_time_s` existed: its protocol.json reads with the rule's
+    default (no budget), so the preset with its 50-minute budget is another protocol and the budget-less one is
+    the archive's own (continued with preset.mission.max_flight_time_s=null)."""
+    from pathlib import Path
+
+    from pipeline.cli.tables_recipe import plan_protocol, tables_settings
+    from tests.test_config_errors import compose_config
+
+    kept = Path(__file__).resolve().parents[1] / "docs" / "protocol" / "standard"
+    budget = tables_settings(compose_config("paper_tables", "preset=standard", f"archive={kept}", "tables_only=true"))
+    assert budget.preset.mission.max_flight_time_s == 3000
+    with pytest.raises(ValueError, match=r"holds another protocol's runs \(its rules differ"):
+        plan_protocol(budget)
+    unlimited = tables_settings(compose_config("paper_tables", "preset=standard", f"archive={kept}",
+                                               "tables_only=true", "preset.mission.max_flight_time_s=null"))
+    assert plan_protocol(unlimited).rules.max_flight_time_s is None

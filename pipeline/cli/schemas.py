@@ -46,6 +46,8 @@ class MissionSettings:
     """Failed maps' T_cells are set aside until a map succeeds closer to ĝ (None + False: the paper's rule)."""
     route_memory: str | None = None
     """The route m̂ shows: None keeps the run's env.route_memory | decision_map | mission."""
+    max_flight_time_s: float | None = None
+    """The flight budget: the mission fails once a decision map ends past this much simulated flight (None: none)."""
     video: bool = True
     """Write the camera frames as a GIF."""
     out: str | None = None
@@ -59,6 +61,9 @@ class MissionSettings:
         check_int("max_decision_maps", self.max_decision_maps, 1)
         check_int("max_steps", self.max_steps, 1, nullable=True)
         check_int("loop_limit", self.loop_limit, 1, nullable=True)
+        if self.max_flight_time_s is not None and not self.max_flight_time_s > 0:
+            raise ValueError(f"max_flight_time_s must be a positive number of seconds or null; "
+                             f"got {self.max_flight_time_s!r}")
         if self.route_memory is not None and self.route_memory not in ROUTE_MEMORIES:
             raise ValueError(f"route_memory must be null or one of {', '.join(ROUTE_MEMORIES)}; "
                              f"got {self.route_memory!r}")
@@ -148,6 +153,10 @@ class PresetSettings:
             raise ValueError(f"preset must be one of {', '.join(PRESETS)}; got {self.name!r}")
         if self.mission.mode not in MODES:
             raise ValueError(f"preset.mission.mode must be multirotor or computer_vision; got {self.mission.mode!r}")
+        budget = self.mission.max_flight_time_s
+        if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, float)) or not budget > 0):
+            raise ValueError(f"preset.mission.max_flight_time_s must be a positive number of seconds or null; "
+                             f"got {budget!r}")
         check_int("weather_draws", self.weather_draws, 0)
         if self.weather_mode not in MODES:
             raise ValueError(f"weather_mode must be multirotor or computer_vision; got {self.weather_mode!r}")

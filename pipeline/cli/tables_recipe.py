@@ -76,6 +76,8 @@ def plan_protocol(config: TablesSettings) -> Protocol:
     for key, given, where in places:
         saved = where / PROTOCOL_FILE
         theirs = json.loads(saved.read_text()) if saved.is_file() else protocol.identity()
+        if isinstance(theirs.get("rules"), dict):  # written before a rule existed: it read as that rule's default
+            theirs["rules"] = asdict(MissionRules(**theirs["rules"]))
         if theirs != protocol.identity():
             diff = sorted(k for k in theirs.keys() | protocol.identity().keys()
                           if theirs.get(k) != protocol.identity().get(k))

@@ -56,6 +56,7 @@ class MissionRules:
     retarget_failed: bool = RETARGET_FAILED  # False: the paper's rule
     epsilon: float | None = None  # None: the run's learner.epsilon_mission (0.05, the paper's)
     learn: bool = True  # learn online through the sequence, as the paper's models do
+    max_flight_time_s: float | None = None  # a test fails once its simulated flight time passes this (None: no budget)
 
 
 @dataclass(frozen=True)
@@ -182,7 +183,7 @@ def flight(agent, spec, rules: MissionRules, *, mode: str, seed: int, learn: boo
     """One mission of `spec` under the protocol's caps and failed-map rule (evaluation/protocol.py's `fly`)."""
     return fly(agent, spec, mode=mode, seed=seed, learn=learn, max_decision_maps=rules.max_decision_maps,
                max_steps=rules.max_steps, loop_limit=rules.loop_limit, retarget_failed=rules.retarget_failed,
-               epsilon=rules.epsilon)
+               epsilon=rules.epsilon, max_flight_time_s=rules.max_flight_time_s)
 
 
 def _fly(job: ProtocolJob) -> None:

@@ -80,6 +80,7 @@ class MissionReport:
     sim_time_s: float = 0.0  # simulated flight time (multirotor: physics; computer vision: 1 s per move)
     collisions: int = 0  # contacts with scenery (multirotor mode)
     battery_depleted: bool = False
+    out_of_time: bool = False  # the flight budget (`max_flight_time_s`) ran out before ĝ
     path_length: float = 0.0  # metres flown (cell moves)
     shortest_path: float = float("inf")  # A* on the true obstacle grid within T_sa
     spl: float = 0.0  # success weighted by the moves flown, blocked ones included (see `flight_spl`)
@@ -120,7 +121,8 @@ class MissionReport:
             "wall_time_s": round(self.wall_time_s, 2), "obstacles": self.obstacles, "predictions": self.predictions,
             "corrections": self.corrections, "random": self.random, "steps_avg": round(self.steps_avg, 3),
             "reward_avg": round(self.reward_avg, 4), "decision_maps": self.decision_maps, "steps": self.steps,
-            "collisions": self.collisions, "path_length_m": round(self.path_length, 1),
+            "collisions": self.collisions, "out_of_time": self.out_of_time,
+            "path_length_m": round(self.path_length, 1),
             "shortest_path_m": self.shortest_path, "spl": round(self.spl, 4), "spl_path": round(self.spl_path, 4),
         }
 
@@ -131,14 +133,21 @@ class MissionReport:
         return out
 
 
+def flight_time(step: TensorDictBase, steps: int) -> float:
+    """Simulated seconds flown so far: the physics clock in multirotor mode, one second a move otherwise."""
+    return float(step.get("sim_time", torch.tensor(float(steps))))
+
+
 def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distance: float = 100.0,
                 max_decision_maps: int = 60, seed: int = 0, update: UpdateStep | None = None,
                 frames_before: int = 0, frames: list | None = None, progress: bool = False,
                 label: str | None = None, loop_limit: int | None = LOOP_LIMIT,
-                retarget_failed: bool = RETARGET_FAILED) -> MissionReport:
+                retarget_failed: bool = RETARGET_FAILED, max_flight_time_s: float | None = None) -> MissionReport:
     """Fly one mission; `frames`, when a list, receives the camera frames for a video.
 
     `loop_limit` and `retarget_failed` are the mission's rules for a failed decision map (see `LOOP_LIMIT`).
+    `max_flight_time_s` is a flight budget: the mission fails (`out_of_time`) when a decision map ends past that
+    much simulated flight time (multirotor: physics time; computer vision: 1 s a move), as a battery would end it.
 
     With `update` (pipeline/training/update_step.py, training's own learning round), each finished decision map
     goes to the replay and one mini-batch update follows, with the schedules at `frames_before` (the agent's env
@@ -147,6 +156,8 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
     """
     if max_decision_maps < 1:
         raise ValueError(f"max_decision_maps must be a positive int; got {max_decision_maps!r}")
+    if max_flight_time_s is not None and not max_flight_time_s > 0:
+        raise ValueError(f"max_flight_time_s must be a positive number of seconds or null; got {max_flight_time_s!r}")
     env = env_factory.with_env(random_start=False, mission_distance=float(distance), loop_limit=loop_limit,
                                retarget_failed=retarget_failed)()
     env.set_seed(seed)
@@ -205,10 +216,13 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                 if bool(nxt.get("battery", torch.ones(())) <= 0):
                     report.battery_depleted = True
                     break
+                if max_flight_time_s is not None and flight_time(nxt, report.steps) >= max_flight_time_s:
+                    report.out_of_time = True
+                    break
                 map_optimum = forest.map_optimum()  # of the decision map generated where this one ended
     report.reward = float(sum(report.reward_per_map))
     report.wall_time_s = time.perf_counter() - started
-    report.sim_time_s = float(nxt.get("sim_time", torch.tensor(float(report.steps))))
+    report.sim_time_s = flight_time(nxt, report.steps)
     report.collisions = int(nxt.get("collisions", torch.zeros((), dtype=torch.int64)))
     report.path_length = path_length(report.route)
     area = forest.search_area

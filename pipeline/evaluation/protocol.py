@@ -34,12 +34,14 @@ from pipeline.training.update_step import UpdateStep, learner_device
 def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
         correction: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
         loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = RETARGET_FAILED, epsilon: float | None = None,
-        route_memory: str | None = None, frames: list | None = None, progress: bool = False) -> MissionReport:
+        route_memory: str | None = None, frames: list | None = None, progress: bool = False,
+        max_flight_time_s: float | None = None) -> MissionReport:
     """One mission of `spec` with `agent`, which keeps learning when `learn` (its learner and replay change).
 
     `max_steps`, `loop_limit` and `retarget_failed` end and follow a failed decision map (see `run_mission`);
     `epsilon` overrides the agent's `learner.epsilon_mission` (the paper's 0.05), `route_memory` its
-    `env.route_memory` (which route m̂ shows: envs.navigation); None keeps the run's."""
+    `env.route_memory` (which route m̂ shows: envs.navigation); None keeps the run's. `max_flight_time_s`: the
+    flight budget (see `run_mission`)."""
     changes = {"mode": mode, "domain": spec.domain}
     if max_steps is not None:
         changes["max_steps"] = int(max_steps)
@@ -54,7 +56,8 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
                         learner_device(agent.learner)) if learn else None
     report = run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
                          update=update, frames_before=agent.frames, frames=frames, progress=progress,
-                         label=f"mission {spec.name}", loop_limit=loop_limit, retarget_failed=retarget_failed)
+                         label=f"mission {spec.name}", loop_limit=loop_limit, retarget_failed=retarget_failed,
+                         max_flight_time_s=max_flight_time_s)
     report.greedy_masked = agent.learner_cfg.greedy_masked
     if learn:
         agent.frames += report.steps
