@@ -48,6 +48,8 @@ class EnvConfig:
     route_memory: str = "decision_map"  # the route m̂ shows and revisits count: this decision map's, or the whole
     # mission's ("mission", the earlier literal reading); the same in training from random starts (envs.navigation)
     render: bool = True  # False: grid-only, no pybullet; pixels are a constant black frame (a map-only ablation)
+    occupancy_labels: bool = False  # compute `ahead_occupancy` from the world each step (the labels of the camera's
+    # occupancy head: algo.camera_map turns it on); False: every cell -1, no label (29 % of a grid-only step saved)
     width: int = 84  # native camera width (px)
     height: int = 84  # native camera height (px)
     fov: float = 90.0  # vertical field of view (degrees)
@@ -65,7 +67,8 @@ class EnvConfig:
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
         check_int("seed", self.seed)
-        for name in ("random_start", "reachable_target", "sense_neighbours", "retarget_failed", "render"):
+        for name in ("random_start", "reachable_target", "sense_neighbours", "retarget_failed", "render",
+                     "occupancy_labels"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false; got {getattr(self, name)!r}")
         check_number("mission_distance", self.mission_distance, positive=True)

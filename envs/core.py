@@ -255,7 +255,8 @@ class NavigationCore:
             "clutter": clutter(depth, self.config.view_distance),
             "decision_map": nav.decision_map(),
             "visits": nav.visit_map(),
-            "ahead_occupancy": self.ahead_occupancy(),
+            "ahead_occupancy": (self.ahead_occupancy() if self.config.occupancy_labels
+                                else np.full(WEDGE_SHAPE, -1.0, dtype=np.float32)),
             "action_mask": nav.action_mask(),
             "target_distance": nav.target_distance(),
             "position": nav.position.copy(),

@@ -33,7 +33,8 @@ def test_wedge_cells_follow_the_heading():
 
 
 def test_ahead_occupancy_is_what_the_probe_answers_in_the_wedge():
-    env = ForestEnv(render=False)
+    assert (ForestEnv(render=False).reset()["ahead_occupancy"] == -1).all()  # not asked for: no label anywhere
+    env = ForestEnv(render=False, occupancy_labels=True)
     td = env.reset()
     core = env.core
     for _ in range(30):

@@ -5,7 +5,7 @@ stopped ("second phase", section "Learning Setting")."""
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import torch
@@ -66,7 +66,10 @@ def agent_config(config: MainConfig) -> AgentConfig:
     if learner.prioritized and recurrent:
         raise ValueError(f"learner.prioritized=true needs a feed-forward algorithm (dqn, ddqn, eddqn); "
                          f"algo.name={algo} learns on DRQN*'s slices")
-    return AgentConfig(algo, recurrent, config.algo.network(), learner, env, weather, config.seed)
+    network = config.algo.network()
+    if network.camera_map and network.image_branch:  # its occupancy head learns from the env's labels
+        env = replace(env, occupancy_labels=True)
+    return AgentConfig(algo, recurrent, network, learner, env, weather, config.seed)
 
 
 def env_factory(config: AgentConfig, extra_transforms: tuple = ()) -> EnvFactory:
