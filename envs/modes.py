@@ -106,7 +106,7 @@ class QuadrotorMover:
         f = self.flight
         leg = Leg(self.sim.position(), end, speed or f.speed, f.acceleration, self.sim.yaw(), yaw,
                   math.radians(f.yaw_rate), min_duration)
-        self.last_flight = self.sim.fly(leg, self.battery, landing=landing)
+        self.last_flight = self.sim.fly(leg, self.battery, landing=landing, clock=self.sim_time)
         self.sim_time += self.last_flight.duration
         return self.last_flight.duration
 

@@ -11,6 +11,11 @@ Scenery collisions: one static body per tile holding a compound shape of the til
 (`envs.worlds.colliders`), streamed around the UAV like the visual tiles are streamed around the camera. Collision
 bodies carry a dummy visual shape far underground, because TinyRenderer draws the collision geometry of a body that
 has no visual shape; the drone carries one too, so the on-board camera never sees its own airframe.
+
+Moving obstacles (the savanna's animals) are kinematic: their pose is a function of the world clock, so they are
+not pybullet bodies to collide with. Each physics step also asks the world whether an animal's occupancy cylinder
+(`World.moving_obstacle_near`, the same one proximity sensing reads) comes within the airframe's half-width of the
+body's centre at that instant; touching one is a contact as touching scenery is.
 """
 
 from __future__ import annotations
@@ -23,6 +28,7 @@ import numpy as np
 from envs.multirotor import Battery, CascadedPID, Leg, MultirotorConfig, Rotors, body_wrench
 from envs.sim import Camera, Sim
 from envs.worlds import World
+from envs.worlds.base import cylinder_distance
 from envs.worlds.colliders import BOX, CAPSULE, CYLINDER, SPHERE, TileColliders, max_overhang, tile_colliders
 
 _PROBE_RADIUS = 1e-3  # the sensing query is a point (a 1 mm sphere)
@@ -35,7 +41,7 @@ class Flight:
 
     duration: float  # simulated seconds
     arrived: bool  # ended within tolerance of the leg's end, slow enough (landed, for a landing)
-    contacts: int  # new contacts with scenery during the leg
+    contacts: int  # new contacts with scenery or a moving obstacle during the leg
     depleted: bool  # the battery ran out during the leg
 
 
@@ -48,7 +54,7 @@ class QuadrotorSim(Sim):
         self.params = self.config.quadrotor
         self.controller = CascadedPID(self.params, self.config.gains)
         self.rotors = Rotors(self.params, self.config.dt)
-        self.contacts = 0  # contact events with scenery over the client's life
+        self.contacts = 0  # contact events with scenery and moving obstacles over the client's life
         self.clock = 0.0  # simulated seconds flown over the sim's life
         self.landed = True
         self._reset_ids()
@@ -224,10 +230,11 @@ class QuadrotorSim(Sim):
 
     # --- flight ---------------------------------------------------------------------------------------------
     def fly(self, leg: Leg, battery: Battery, landing: bool = False, stop_on_contact: bool = True,
-            trace: list | None = None) -> Flight:
+            trace: list | None = None, clock: float = 0.0) -> Flight:
         """Track `leg` at the physics rate until the UAV settles at its end (lands, if `landing`), the flight
-        times out (`flight_timeout` beyond the leg's duration), it touches scenery (`stop_on_contact`) or the
-        battery runs out. `trace`, if given, receives the body's position after every physics step."""
+        times out (`flight_timeout` beyond the leg's duration), it touches scenery or an animal
+        (`stop_on_contact`) or the battery runs out. `clock` is the world time at the leg's start (where the
+        animals stand); `trace`, if given, receives the body's position after every physics step."""
         self.connect()
         cfg, params, ctrl, rotors = self.config, self.params, self.controller, self.rotors
         pb, cid, drone = self._pb, self._client, self._drone
@@ -235,11 +242,16 @@ class QuadrotorSim(Sim):
         self._stream_solids(*((leg.start[:2] + leg.end[:2]) / 2))
         tol2, settle2 = cfg.arrive_tolerance ** 2, cfg.settle_speed ** 2
         allocation = rotors.allocation
-        world = pb.WORLD_FRAME
+        frame = pb.WORLD_FRAME
         end = leg.end
         limit = leg.duration + cfg.flight_timeout
         t, new_contacts, arrived = 0.0, 0, False
         self.landed = False
+        reach = float(max(params.half_extents[0], params.half_extents[1]))  # the airframe's half-width
+        centre = (leg.start[:2] + leg.end[:2]) / 2
+        span = float(np.linalg.norm(leg.end[:2] - leg.start[:2])) / 2 + reach + 1.0  # the leg, plus overshoot
+        animals = [g.near(centre, span, clock, limit) for g in getattr(self.world, "movers", ()) if g.obstacle]
+        animals = [g for g in animals if len(g)]
         while True:
             pos, quat = pb.getBasePositionAndOrientation(drone, physicsClientId=cid)
             vel, omega = pb.getBaseVelocity(drone, physicsClientId=cid)
@@ -250,14 +262,17 @@ class QuadrotorSim(Sim):
             command = ctrl.rotor_thrusts(p, rot, v, rates, ref_p, ref_v, ref_a, ref_yaw, dt)
             thrusts = rotors.update(command)
             force, torque = body_wrench(rot, v, rates, thrusts, params, allocation)
-            pb.applyExternalForce(drone, -1, force.tolist(), pos, world, physicsClientId=cid)
-            pb.applyExternalTorque(drone, -1, torque.tolist(), world, physicsClientId=cid)
+            pb.applyExternalForce(drone, -1, force.tolist(), pos, frame, physicsClientId=cid)
+            pb.applyExternalTorque(drone, -1, torque.tolist(), frame, physicsClientId=cid)
             pb.stepSimulation(physicsClientId=cid)
             t += dt
             battery.drain(thrusts, dt)
             if trace is not None:
                 trace.append(pb.getBasePositionAndOrientation(drone, physicsClientId=cid)[0])
             scenery, ground = self._contacts()
+            if animals and not scenery:
+                scenery = _touches(animals, pb.getBasePositionAndOrientation(drone, physicsClientId=cid)[0],
+                                   clock + t, reach)
             if scenery and not self._touching:
                 self.contacts += 1
                 new_contacts += 1
@@ -299,6 +314,15 @@ class QuadrotorSim(Sim):
             self._place_movers(float(pos[0]), float(pos[1]), t)
         view = self._pb.computeViewMatrix(pos.tolist(), (pos + rot[:, 0]).tolist(), rot[:, 2].tolist())
         return self.capture(view)
+
+
+def _touches(groups, point, t: float, reach: float) -> bool:
+    """Does a moving obstacle of `groups` come closer than `reach` to `point` at world time `t`?"""
+    for group in groups:
+        x, y, r, z0, z1 = group.occupancy(t).T
+        if (cylinder_distance(point[0], point[1], point[2], x, y, r, z0, z1) < reach).any():
+            return True
+    return False
 
 
 def _angle(a: float) -> float:

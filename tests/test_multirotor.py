@@ -123,6 +123,30 @@ def test_flying_into_a_trunk_counts_one_collision():
     sim.close()
 
 
+def test_flying_into_an_animal_counts_a_collision_where_it_stands_at_the_world_clock():
+    from dataclasses import replace
+
+    from envs.worlds.mesh import Mesh
+    from envs.worlds.movers import PathWalkers
+
+    # One animal (a 0.3 m cylinder up to 2 m) walking north at 1 m/s along x = 8.5 from y = -10 (and back): at
+    # world time 13 + t it is at y = 3 + t. The UAV crosses x = 8.5 - 0.3 - 0.28 (its half-width) ~1.7 s into the
+    # leg: at clock 13 the animal is there (y ~ 4.7), at clock 0 it is 13 m south.
+    empty = Mesh(np.zeros((0, 3)), np.zeros(0, dtype=np.int64), np.zeros((0, 2)), np.zeros((0, 3)))
+    animal = PathWalkers(meshes=(empty,), shape=np.array([0]), paths=np.array([[[8.5, -10.0], [8.5, 30.0]]]),
+                         offset=np.array([0.0]), speed=np.array([1.0]), radius=np.array([0.3]),
+                         height=np.array([2.0]))
+    world = replace(hand_world(), movers=(animal,))
+    cfg = MultirotorConfig()
+    for clock, hits in ((13.0, 1), (0.0, 0)):
+        sim, battery = airborne(world, 6.5, 4.5, cfg)
+        flight = sim.fly(flight_leg(sim.position(), [10.5, 4.5, ALT], cfg), battery, clock=clock)
+        assert flight.contacts == hits and flight.arrived == (not hits), clock
+        if hits:
+            assert sim.position()[0] < 8.5  # stopped on the animal's near side
+        sim.close()
+
+
 def test_proximity_sensing_matches_the_blocked_grid():
     world = make_world("forest", 3, 40)
     sim = QuadrotorSim(world, Camera(32, 32, 90.0, 0.1, 15.0))

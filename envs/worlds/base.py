@@ -105,7 +105,7 @@ class World:
             if group.obstacle:
                 occ = group.occupancy(t)  # (N, 5) cylinders x, y, r, z0, z1
                 x, y, r, z0, z1 = occ.T
-                if (_cylinder_distance(point[0], point[1], point[2], x, y, r, z0, z1) < radius).any():
+                if (cylinder_distance(point[0], point[1], point[2], x, y, r, z0, z1) < radius).any():
                     return True
         return False
 
@@ -181,7 +181,8 @@ def _segment_distance(px, py, x0, y0, x1, y1):
     return np.hypot(px - x0 - t * dx, py - y0 - t * dy)
 
 
-def _cylinder_distance(px, py, pz, x, y, r, z0, z1):
+def cylinder_distance(px, py, pz, x, y, r, z0, z1):
+    """Distance from the point (px, py, pz) to upright cylinders (x, y, radius r, from z0 to z1); 0 inside."""
     dh = np.maximum(np.hypot(px - x, py - y) - r, 0.0)
     dz = np.maximum(np.maximum(z0 - pz, pz - z1), 0.0)
     return np.hypot(dh, dz)
@@ -211,7 +212,7 @@ def _blocked_grid(prims: Primitives, size: int, altitude: float, radius: float) 
         if len(arr):
             x, y, r, z0, z1 = (arr[:, i:i + 1] for i in range(5))
             mark(arr[:, :2], arr[:, 2] + radius, lambda px, py, x=x, y=y, r=r, z0=z0, z1=z1:
-                 _cylinder_distance(px, py, z, x, y, r, z0, z1))
+                 cylinder_distance(px, py, z, x, y, r, z0, z1))
     if len(prims.blobs):
         b = prims.blobs
         x, y, bz, r = (b[:, i:i + 1] for i in range(4))
@@ -241,5 +242,5 @@ def _blocked_grid(prims: Primitives, size: int, altitude: float, radius: float) 
     if len(prims.tufts):
         tf = prims.tufts
         x, y, r, h = (tf[:, i:i + 1] for i in range(4))
-        mark(tf[:, :2], tf[:, 2] + radius, lambda px, py: _cylinder_distance(px, py, z, x, y, r, 0.0, h))
+        mark(tf[:, :2], tf[:, 2] + radius, lambda px, py: cylinder_distance(px, py, z, x, y, r, 0.0, h))
     return grid

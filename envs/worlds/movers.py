@@ -94,6 +94,15 @@ class PathWalkers(MovingBodies):
         d = delta[rows, seg] * np.sign(self.speed)[:, None]
         return xy, np.arctan2(d[:, 1], d[:, 0])
 
+    def near(self, xy: np.ndarray, distance: float, t: float, duration: float) -> PathWalkers:
+        """The bodies that can come within `distance` of the point `xy` during [t, t + duration] (each walks at
+        most |speed| · duration): what a flight of that long near `xy` has to watch."""
+        here, _ = self.positions(t)
+        reach = distance + np.abs(self.speed) * duration + self.radius
+        index = np.nonzero(np.hypot(here[:, 0] - xy[0], here[:, 1] - xy[1]) < reach)[0]
+        return PathWalkers(self.meshes, self.shape[index], self.paths[index], self.offset[index], self.speed[index],
+                           self.radius[index], self.height[index])
+
     def poses(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         xy, heading = self.positions(t)
         return np.column_stack([xy, np.zeros(len(xy))]), yaw_quaternion(heading)
