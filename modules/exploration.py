@@ -21,6 +21,8 @@ from tensordict.utils import NestedKey
 from torchrl.data import TensorSpec
 from torchrl.modules import EGreedyModule
 
+from modules.configs import LearnerConfig
+
 _NOT_DRAWN = -1
 """An action no Categorical spec can draw; marks the steps where EGreedyModule kept the greedy action."""
 
@@ -44,7 +46,7 @@ class ValidEGreedyModule(EGreedyModule):
     def __init__(
         self,
         spec: TensorSpec,
-        epsilon: float = 0.1,
+        epsilon: float = LearnerConfig.epsilon_train,
         *,
         action_key: NestedKey = "action",
         action_mask_key: NestedKey = "action_mask",
@@ -53,13 +55,15 @@ class ValidEGreedyModule(EGreedyModule):
         anneal_frames: int = 0,
         epsilon_revisit: float | None = None,
         outcome_key: NestedKey = "outcome",
-        revisit_code: int = 2,
+        revisit_code: int | None = None,
     ) -> None:
         start = epsilon if epsilon_start is None or anneal_frames == 0 else epsilon_start
         if start < epsilon:
             raise ValueError(f"epsilon_start ({start}) must be >= epsilon ({epsilon}): ε only decreases")
         if epsilon_revisit is not None and not epsilon <= epsilon_revisit <= 1:
             raise ValueError(f"epsilon_revisit must be in [epsilon ({epsilon}), 1] or null; got {epsilon_revisit}")
+        if epsilon_revisit is not None and revisit_code is None:  # the env's Outcome.REVISIT, from its caller
+            raise ValueError("epsilon_revisit needs revisit_code: the outcome code of a revisit (envs.Outcome.REVISIT)")
         super().__init__(
             spec.clone(),
             eps_init=float(start),
@@ -72,7 +76,7 @@ class ValidEGreedyModule(EGreedyModule):
         self.explored_key = explored_key
         self.out_keys = [action_key, explored_key]
         self.epsilon_revisit = epsilon_revisit
-        self.outcome_key, self.revisit_code = outcome_key, int(revisit_code)
+        self.outcome_key, self.revisit_code = outcome_key, revisit_code
         if epsilon_revisit is not None:
             self.in_keys = [*self.in_keys, outcome_key]
 

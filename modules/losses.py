@@ -20,6 +20,7 @@ from torchrl.data import Categorical, TensorSpec
 from torchrl.modules import QValueActor, set_recurrent_mode
 from torchrl.objectives import DQNLoss, ValueEstimators
 
+from modules.configs import LearnerConfig
 from modules.drqn import is_recurrent
 from modules.q_network import (
     CLUTTER_STRIPS,
@@ -43,7 +44,7 @@ class DQNStarLoss(DQNLoss):
             its −0.75 / −1.5 reward instead of to a masked ``-inf``.
 
     Keyword Args:
-        gamma: discount γ (0.95).
+        gamma: discount γ (`LearnerConfig.gamma`, 0.95).
         mask_next_action: the next-state argmax only considers the next state's valid moves.
         action_mask_key: where the valid moves are.
         action_spec: the env's action spec (``Categorical(4)`` by default).
@@ -73,14 +74,14 @@ class DQNStarLoss(DQNLoss):
         self,
         q_network: TensorDictModuleBase,
         *,
-        gamma: float = 0.95,
+        gamma: float = LearnerConfig.gamma,
         mask_next_action: bool = True,
         action_mask_key: NestedKey = "action_mask",
         action_spec: TensorSpec | None = None,
-        loss_function: str = "l2",
+        loss_function: str = LearnerConfig.loss_function,
         clutter_weight: float = 0.0,
         ahead_weight: float = 0.0,
-        ahead_pos_weight: float = 1.0,
+        ahead_pos_weight: float = LearnerConfig.ahead_pos_weight,
     ) -> None:
         action_spec = Categorical(NUM_ACTIONS) if action_spec is None else action_spec
         # double_dqn stays False: the estimator forms every target, DQNLoss's own double path is not used.

@@ -33,7 +33,7 @@ def make_policy(
     epsilon_start: float | None = None,
     anneal_frames: int = 0,
     epsilon_revisit: float | None = None,
-    revisit_code: int = 2,
+    revisit_code: int | None = None,
     action_spec: TensorSpec | None = None,
     action_mask_key: NestedKey = "action_mask",
     target_distance_key: NestedKey = "target_distance",

@@ -156,14 +156,14 @@ def test_a_checkpoint_holds_the_replay_stored_so_far_not_its_capacity(tmp_path):
         obs = torch.arange(start, start + count, dtype=torch.float32)[:, None].expand(count, 256)
         return TensorDict({"obs": obs, "next": {"obs": obs + 1, "reward": torch.ones(count, 1)}}, [count])
 
-    saved = make_replay_buffer(size=2000)
+    saved = make_replay_buffer(2000, 32)
     saved.extend(transitions(0, 20))
     TrainCheckpoint(tmp_path / "checkpoint", "ddqn", replay=ReplayState(saved)).save()
     on_disk = sum(p.stat().st_size for p in (tmp_path / "checkpoint").rglob("*") if p.is_file())
     stored = 20 * (2 * 256 + 1) * 4  # bytes of the 20 transitions
     assert on_disk < 2 * stored + 20_000, f"{on_disk} bytes on disk for {stored} bytes of transitions"
 
-    restored = make_replay_buffer(size=2000)
+    restored = make_replay_buffer(2000, 32)
     TrainCheckpoint(tmp_path / "checkpoint", "ddqn", replay=ReplayState(restored)).load()
     assert len(restored) == 20
     assert torch.equal(restored.storage[:20]["obs"], saved.storage[:20]["obs"])

@@ -272,6 +272,33 @@ def test_each_default_is_written_once_in_its_dataclass():
 MISSING_MARK = object()
 
 
+def test_no_signature_writes_a_learner_default_again():
+    # A function's default for a LearnerConfig field is the dataclass's own attribute (LearnerConfig.gamma), not
+    # the number typed a second time; a different value (a loss's weight 0, None: off) is another meaning.
+    import ast
+    from dataclasses import fields
+
+    from modules import LearnerConfig
+
+    defaults = {f.name: getattr(LearnerConfig(), f.name) for f in fields(LearnerConfig)}
+    defaults["epsilon"] = LearnerConfig().epsilon_train
+    copies = []
+    for path in sorted(p for pkg in ("envs", "modules", "pipeline") for p in (ROOT / pkg).rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                continue
+            args = node.args
+            positional = args.posonlyargs + args.args
+            pairs = [*zip(positional[len(positional) - len(args.defaults):], args.defaults),
+                     *((a, d) for a, d in zip(args.kwonlyargs, args.kw_defaults) if d is not None)]
+            copies += [f"{path.relative_to(ROOT)}:{node.lineno} {node.name}({arg.arg}={default.value})"
+                       for arg, default in pairs
+                       if arg.arg in defaults and isinstance(default, ast.Constant)
+                       and default.value is not None and not isinstance(default.value, bool)
+                       and default.value == defaults[arg.arg]]
+    assert not copies, copies
+
+
 def test_the_python_api_builds_the_main_jobs_network_and_policy():
     import inspect
 

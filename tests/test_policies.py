@@ -7,6 +7,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 from torchrl.data import Categorical
 
+from envs import Outcome
 from modules import ActionControl, ValidEGreedyModule, action_counts, make_policy
 
 T, F = True, False
@@ -100,7 +101,7 @@ def test_epsilon_revisit_explores_more_only_after_a_revisit_and_never_emits_a_ma
     outcome = torch.tensor([2, 1, 0, 3] * (n // 4))  # revisit, valid, reset, blocked
     mask = torch.ones(n, 4, dtype=torch.bool)
     mask[:, 3] = False
-    module = ValidEGreedyModule(Categorical(4), 0.1, epsilon_revisit=0.5, revisit_code=2)
+    module = ValidEGreedyModule(Categorical(4), 0.1, epsilon_revisit=0.5, revisit_code=int(Outcome.REVISIT))
     out = module(TensorDict(action=torch.zeros(n, dtype=torch.long), action_mask=mask, outcome=outcome,
                             batch_size=[n]))
     explored = out["explored"].float()
@@ -115,6 +116,8 @@ def test_epsilon_revisit_explores_more_only_after_a_revisit_and_never_emits_a_ma
     assert "outcome" not in plain.in_keys and "outcome" in module.in_keys
     with pytest.raises(ValueError, match=r"epsilon_revisit must be in \[epsilon \(0.1\), 1\] or null; got 0.05"):
         ValidEGreedyModule(Categorical(4), 0.1, epsilon_revisit=0.05)
+    with pytest.raises(ValueError, match=r"epsilon_revisit needs revisit_code"):
+        ValidEGreedyModule(Categorical(4), 0.1, epsilon_revisit=0.5)  # the code is the env's, never guessed
 
 
 def test_epsilon_greedy_single_env_step_leaves_the_env_spec_unmasked():

@@ -7,6 +7,7 @@ from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, RandomSampler, SliceSampler, TensorDictReplayBuffer
 from torchrl.envs.transforms import Compose, DTypeCastTransform, MultiStepTransform
 
+from modules.configs import LearnerConfig
 from pipeline.training.prioritized_replay import FlatPrioritizedSampler
 
 # What the learner never reads: the raw camera frames stay out of the replay (the network reads "image").
@@ -49,8 +50,8 @@ def _end_key(key: str) -> str:
     return f"{key}_at_window_end"
 
 
-def make_replay_buffer(size: int = 800, batch_size: int = 32, *, sequence_length: int | None = None,
-                       bf16_keys: tuple = (), n_steps: int = 1, gamma: float = 0.95,
+def make_replay_buffer(size: int, batch_size: int, *, sequence_length: int | None = None,
+                       bf16_keys: tuple = (), n_steps: int = LearnerConfig.n_steps, gamma: float | None = None,
                        priority: tuple[float, float] | None = None, seed: int = 0) -> TensorDictReplayBuffer:
     """Uniform transitions (DQN*, DDQN*, EDDQN) or, with `sequence_length`, slices of episodes (DRQN*).
 
@@ -61,9 +62,10 @@ def make_replay_buffer(size: int = 800, batch_size: int = 32, *, sequence_length
     `bf16_keys` are stored in bf16 and sampled as fp32 (TorchRL's `DTypeCastTransform`: its inverse runs on
     `extend`, its forward on `sample`); see `bf16_stored_keys`.
 
-    `n_steps` > 1 stores n-step transitions (`MultiStepTargets`, discounted by `gamma`): each `extend` must then be
-    one stretch of consecutive steps of one env (the single collector's batches), longer than `n_steps`; the last
-    `n_steps` of each wait for the next `extend` (a resume starts that window afresh, so it drops them).
+    `size` and `batch_size` are `learner.buffer_size` and `learner.batch_size` (LearnerConfig holds their defaults).
+    `n_steps` > 1 stores n-step transitions (`MultiStepTargets`, discounted by `gamma`, then required): each `extend`
+    must then be one stretch of consecutive steps of one env (the single collector's batches), longer than `n_steps`;
+    the last `n_steps` of each wait for the next `extend` (a resume starts that window afresh, so it drops them).
 
     `priority` = (alpha, beta) draws transitions by their TD error instead (`FlatPrioritizedSampler`, its masses
     from a generator seeded by `seed`); the caller hands each updated batch to `update_tensordict_priority`.
@@ -86,6 +88,8 @@ def make_replay_buffer(size: int = 800, batch_size: int = 32, *, sequence_length
         transforms.append(DTypeCastTransform(dtype_in=torch.bfloat16, dtype_out=torch.float32, in_keys=keys,
                                              in_keys_inv=keys))
     if n_steps > 1:  # last: Compose inverts in reverse order, so the n-step sums see the collected frames
+        if gamma is None:
+            raise ValueError(f"n_steps={n_steps} discounts by gamma: pass learner.gamma")
         transforms.append(MultiStepTargets(n_steps, gamma))
     transform = None if not transforms else transforms[0] if len(transforms) == 1 else Compose(*transforms)
     return TensorDictReplayBuffer(storage=LazyTensorStorage(size), sampler=sampler, batch_size=batch_size,
