@@ -21,7 +21,16 @@ from scipy import ndimage
 
 from envs.config import EnvConfig
 from envs.modes import make_mover
-from envs.navigation import AHEAD, LEFT_SPAN, WEDGE_SHAPE, Navigator, Outcome, SearchArea
+from envs.navigation import (
+    AHEAD,
+    LEFT_SPAN,
+    WEDGE_RIGHT,
+    WEDGE_SHAPE,
+    Navigator,
+    Outcome,
+    SearchArea,
+    wedge_hidden,
+)
 from envs.sim import Camera
 from envs.worlds import World, make_world
 
@@ -119,16 +128,25 @@ class NavigationCore:
     def ahead_occupancy(self) -> np.ndarray:
         """The `ahead_occupancy` labels: for each cell of the camera's view wedge (`WEDGE_SHAPE`, 1-5 cells ahead),
         1 where the world holds an obstacle within `proximity` of its centre now, 0 where it is free, -1 where
-        there is nothing to predict (outside the 90° field of view or T_sa). What `env.sense_ahead` would record,
-        occlusion ignored: the free labels of the camera's occupancy head (modules/q_network.py). Read from the
-        world's own geometry in both modes (the grid multirotor mode's sensing agrees with cell for cell, and the
-        animals where they stand at the world clock), without asking the simulator 35 times a step."""
+        there is nothing to predict: outside the 90° field of view or T_sa, or hidden behind a blocked cell of the
+        scenery on the line of sight (`wedge_hidden`; a camera cannot tell what stands behind a trunk). What
+        `env.sense_ahead` would record where the camera can see: the free labels of the camera's occupancy head
+        (modules/q_network.py). Read from the world's own geometry in both modes (the grid multirotor mode's sensing
+        agrees with cell for cell, and the animals where they stand at the world clock), without asking the
+        simulator 35 times a step."""
         cells, seen = self.navigator.wedge_cells()
         out = np.full(WEDGE_SHAPE, -1.0, dtype=np.float32)
-        x, y = cells[..., 0], cells[..., 1]
+        beside = self.navigator.position + WEDGE_RIGHT[0][:, None] * self.navigator.right  # row 0 of the sight lines
         size = self.world.size
-        on_world = (x >= 0) & (y >= 0) & (x < size) & (y < size)
-        blocked = ~on_world | self.blocked[np.clip(x, 0, size - 1), np.clip(y, 0, size - 1)]
+
+        def scenery(c: np.ndarray) -> np.ndarray:
+            x, y = c[..., 0], c[..., 1]
+            on_world = (x >= 0) & (y >= 0) & (x < size) & (y < size)
+            return ~on_world | self.blocked[np.clip(x, 0, size - 1), np.clip(y, 0, size - 1)]
+
+        blocked = scenery(cells)
+        seen = seen & ~wedge_hidden(np.vstack([scenery(beside)[None], blocked]))
+        x, y = cells[..., 0], cells[..., 1]
         if self.world.movers:
             for i, j in zip(*np.nonzero(seen & ~blocked)):
                 point = np.array([x[i, j] + 0.5, y[i, j] + 0.5, self.config.altitude])

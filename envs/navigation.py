@@ -91,6 +91,31 @@ for _a in (WEDGE_AHEAD, WEDGE_RIGHT, WEDGE):
     _a.setflags(write=False)
 
 
+def _sight_lines() -> np.ndarray:
+    """(AHEAD, 2·AHEAD + 1, AHEAD + 1, 2·AHEAD + 1) bool: for each wedge cell, the cells (0..AHEAD ahead, -AHEAD..
+    +AHEAD right) that the line from the UAV's cell centre to its centre crosses in the inner 80 % of their square,
+    both ends left out. A blocked one hides the cell from the camera (a line grazing a corner does not)."""
+    out = np.zeros((*WEDGE_SHAPE, AHEAD + 1, WEDGE_SHAPE[1]), dtype=bool)
+    t = np.linspace(0.0, 1.0, 16 * AHEAD + 1)[1:-1]
+    for k, j in zip(*np.nonzero(WEDGE)):
+        ahead, right = t * WEDGE_AHEAD[k, j], t * WEDGE_RIGHT[k, j]
+        for a in range(AHEAD + 1):
+            for r in range(-AHEAD, AHEAD + 1):
+                crossed = ((np.abs(ahead - a) < 0.4) & (np.abs(right - r) < 0.4)).any()
+                out[k, j, a, r + AHEAD] = crossed and (a, r) not in ((0, 0), (WEDGE_AHEAD[k, j], WEDGE_RIGHT[k, j]))
+    return out
+
+
+SIGHT_LINES = _sight_lines()
+SIGHT_LINES.setflags(write=False)
+
+
+def wedge_hidden(blocked: np.ndarray) -> np.ndarray:
+    """Which wedge cells (`WEDGE_SHAPE`) a blocked cell hides from the UAV: `blocked` is ``(AHEAD + 1, 2·AHEAD + 1)``,
+    row a the cells a ahead (0: beside the UAV), column r + AHEAD the cells r to the right."""
+    return (SIGHT_LINES & np.asarray(blocked, dtype=bool)).any(axis=(2, 3))
+
+
 def move_vector(heading: int, action: int) -> np.ndarray:
     """The grid step of `action` when "forward" is `HEADING_VECTORS[heading]` (right is clockwise from it)."""
     return MOVES[int(heading), int(action)].copy()

@@ -10,6 +10,7 @@ from tensordict import TensorDict
 
 import envs.navigation as nav
 from envs import ForestEnv
+from envs.navigation import SIGHT_LINES, wedge_hidden
 from modules import LearnerConfig, NetworkConfig, make_loss, make_q_network
 from modules.q_network import WEDGE_SHAPE, MapPlanes, wedge_to_map
 
@@ -32,6 +33,17 @@ def test_wedge_cells_follow_the_heading():
     assert seen[4, :6].all() and not seen[4, 6:].any() and seen.sum() == 2 + 3 + 4 + 5 + 6
 
 
+def test_a_blocked_cell_hides_the_cells_behind_it_from_the_camera():
+    blocked = np.zeros((6, 11), dtype=bool)
+    blocked[1, 5] = True  # one cell straight ahead (row: cells ahead, column: 5 + cells to the right)
+    hidden = wedge_hidden(blocked)  # rows: 1..5 ahead
+    for ahead, right in ((2, 0), (5, 0), (2, 1), (2, -1)):  # the lines to these cross its square
+        assert hidden[ahead - 1, right + 5], (ahead, right)
+    for ahead, right in ((1, 0), (1, 1), (2, 2), (5, 5)):  # the cell itself, and lines that pass beside it
+        assert not hidden[ahead - 1, right + 5], (ahead, right)
+    assert not wedge_hidden(np.zeros((6, 11), dtype=bool)).any()
+
+
 def test_ahead_occupancy_is_what_the_probe_answers_in_the_wedge():
     assert (ForestEnv(render=False).reset()["ahead_occupancy"] == -1).all()  # not asked for: no label anywhere
     env = ForestEnv(render=False, occupancy_labels=True)
@@ -40,8 +52,13 @@ def test_ahead_occupancy_is_what_the_probe_answers_in_the_wedge():
     for _ in range(30):
         labels = td["ahead_occupancy"].numpy()
         cells, seen = core.navigator.wedge_cells()
-        assert np.array_equal(labels >= 0, seen)  # labelled exactly in the wedge ∩ T_sa
-        assert all(labels[i, j] == float(core.probe(cells[i, j])) for i, j in zip(*np.nonzero(seen)))
+        assert not (labels >= 0)[~seen].any()  # labelled only in the wedge ∩ T_sa, and there unless hidden
+        nav = core.navigator
+        for k, j in zip(*np.nonzero(seen)):  # hidden exactly where the probe finds a blocked cell on the sight line
+            between = [nav.position + a * nav.forward + (r - 5) * nav.right
+                       for a, r in zip(*np.nonzero(SIGHT_LINES[k, j]))]
+            assert (labels[k, j] < 0) == any(core.probe(c) for c in between), (k, j)
+        assert all(labels[i, j] == float(core.probe(cells[i, j])) for i, j in zip(*np.nonzero(labels >= 0)))
         td = env.step(td.set("action", td["action_mask"].float().multinomial(1)[0]))["next"]
         if td["done"].item():
             td = env.reset()
