@@ -20,7 +20,7 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli.command_line import RUN_ERRORS, check_command_line, end_process, exit_status  # noqa: E402
+from pipeline.cli.command_line import RUN_ERRORS, end_process, exit_status, run_recipe  # noqa: E402
 from pipeline.cli.recipe import report_training, start_training  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
@@ -39,8 +39,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    try:
-        check_command_line(CONFIG_DIR, "eddqn_forest")  # hydra's own refusals as one line, exit 2
-    except ValueError as err:
-        end_process(exit_status(err))
-    main()
+    run_recipe(main, CONFIG_DIR, "eddqn_forest")

@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
+from pipeline.cli.command_line import end_process, exit_status, run_recipe  # noqa: E402
 from pipeline.cli.mission_recipe import check_mission_config, fly_mission, prepare_mission  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
@@ -35,8 +35,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    try:
-        check_command_line(CONFIG_DIR, "mission")  # hydra's own refusals as one line, exit 2
-    except ValueError as err:
-        end_process(exit_status(err))
-    main()
+    run_recipe(main, CONFIG_DIR, "mission")

@@ -39,7 +39,7 @@ from tqdm import tqdm  # noqa: E402
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from modules import NetworkConfig, make_learner, make_q_network  # noqa: E402
-from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
+from pipeline.cli.command_line import end_process, exit_status, run_recipe  # noqa: E402
 from pipeline.cli.schemas import NEXT_STATES, QValueDecaySettings  # noqa: E402
 from pipeline.training.agent import load_agent  # noqa: E402
 from pipeline.training.config_schema import typed  # noqa: E402
@@ -221,8 +221,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    try:
-        check_command_line(CONFIG_DIR, "q_value_decay")  # hydra's own refusals as one line, exit 2
-    except ValueError as err:
-        end_process(exit_status(err))
-    main()
+    run_recipe(main, CONFIG_DIR, "q_value_decay")

@@ -18,7 +18,7 @@ from omegaconf import DictConfig
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
-from pipeline.cli.command_line import check_command_line, end_process, exit_status  # noqa: E402
+from pipeline.cli.command_line import end_process, exit_status, run_recipe  # noqa: E402
 from pipeline.cli.schemas import TraceSettings  # noqa: E402
 from pipeline.evaluation.policy_trace import format_trace, trace_episodes, write_trace_csv  # noqa: E402
 from pipeline.training.agent import load_agent  # noqa: E402
@@ -43,8 +43,4 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
-    try:
-        check_command_line(CONFIG_DIR, "trace_policy")  # hydra's own refusals as one line, exit 2
-    except ValueError as err:
-        end_process(exit_status(err))
-    main()
+    run_recipe(main, CONFIG_DIR, "trace_policy")

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
@@ -76,3 +76,13 @@ def check_command_line(config_dir: str | Path, config_name: str, argv: Sequence[
         from pipeline.training.config_schema import typed_overrides
 
         sys.argv[1:] = typed_overrides(config_name, args)
+
+
+def run_recipe(main: Callable[[], None], config_dir: str | Path, config_name: str) -> None:
+    """A recipe's `__main__`: hydra's own refusals of the command line as one line (exit 2), then `main` (the
+    `@hydra.main` function, which checks the values and runs)."""
+    try:
+        check_command_line(config_dir, config_name)
+    except ValueError as err:
+        end_process(exit_status(err))
+    main()
