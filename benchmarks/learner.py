@@ -34,17 +34,12 @@ import time
 from collections.abc import Callable
 
 import torch
-import torch.nn.functional as F
 from tensordict import TensorDict
 
 from modules import LearnerConfig, make_learner, make_q_network
 from modules.precision import autocast, use_channels_last
-from modules.q_network import DualBranchTorchNet, table_order
-
-
-def inputs(td: TensorDict) -> list[torch.Tensor]:
-    """The torch network's positional inputs, in `NetworkConfig.in_keys()` order: [image,] decision_map[, visits]."""
-    return [td[k] for k in ("image", "decision_map", "visits") if k in td.keys()]
+from modules.q_network import table_order
+from modules.reference_update import ReferenceUpdate
 
 
 def synthetic_batch(batch_size: int, seed: int, image: bool = True) -> TensorDict:
@@ -76,40 +71,6 @@ def synthetic_batch(batch_size: int, seed: int, image: bool = True) -> TensorDic
         ),
         batch_size=[batch_size],
     )
-
-
-class PlainEDDQN:
-    """The same EDDQN update written against torch only: two network copies, Adam, a copy every C steps."""
-
-    def __init__(self, online: DualBranchTorchNet, config: LearnerConfig) -> None:
-        self.online = online
-        self.target = copy.deepcopy(online).requires_grad_(False).eval()
-        self.optimizer = torch.optim.Adam(online.parameters(), lr=config.lr, betas=config.betas)
-        self.gamma = config.gamma
-        self.interval = config.target_update_interval
-        self.steps = 0
-
-    def loss(self, batch: TensorDict) -> torch.Tensor:
-        nxt = batch["next"]
-        q = self.online(*inputs(batch)).gather(-1, batch["action"].unsqueeze(-1))
-        with torch.no_grad():
-            training = self.online.training
-            self.online.eval()
-            chooser = self.online(*inputs(nxt)).masked_fill(~nxt["action_mask"], -torch.inf)
-            self.online.train(training)
-            bootstrap = self.target(*inputs(nxt)).gather(-1, chooser.argmax(-1, keepdim=True))
-            y = nxt["reward"] - self.gamma * (~nxt["terminated"]) * bootstrap
-        return F.mse_loss(q, y)
-
-    def update(self, batch: TensorDict) -> torch.Tensor:
-        loss = self.loss(batch)
-        self.optimizer.zero_grad(set_to_none=True)
-        loss.backward()
-        self.optimizer.step()
-        self.steps += 1
-        if self.steps % self.interval == 0:
-            self.target.load_state_dict(self.online.state_dict())
-        return loss.detach()
 
 
 def timed(update: Callable[[TensorDict], torch.Tensor], batch: TensorDict, n: int) -> float:
@@ -225,8 +186,8 @@ def compare_stage_order(net: torch.nn.Module, batch: TensorDict, args: argparse.
 def compare_torchrl_and_plain(
     net: torch.nn.Module, batch: TensorDict, config: LearnerConfig, args: argparse.Namespace
 ) -> None:
-    """updates/s of ``make_learner("eddqn").update`` against :class:`PlainEDDQN`, alternating rounds."""
-    plain = PlainEDDQN(copy.deepcopy(net.module), config)
+    """updates/s of ``make_learner("eddqn").update`` against the torch-only `ReferenceUpdate`, alternating rounds."""
+    plain = ReferenceUpdate(copy.deepcopy(net.module), config, "eddqn")
     learner = make_learner("eddqn", net, config=config)
 
     # Same network, same target: without dropout both paths give the same loss on the same batch.
