@@ -14,6 +14,16 @@ from envs.worlds import DOMAINS
 MODES = ("computer_vision", "multirotor")  # teleports vs quadrotor physics (envs/modes.py)
 
 
+LOOP_LIMIT = 3
+"""The missions' rule for a failed decision map (pipeline/evaluation/mission.py): a mission ends a decision map as
+failed once the UAV enters one of its cells a fourth time (`EnvConfig.loop_limit`) and does not aim at that map's
+T_cell again until a decision map succeeds and gets the UAV closer to ĝ than it had been (`retarget_failed`):
+without these a looping policy spends the whole step limit and then meets the same decision map again
+(docs/results.md, "Failed decision maps in missions"). Both are departures from the paper; `loop_limit=None,
+retarget_failed=False` is its rule."""
+RETARGET_FAILED = True
+
+
 @dataclass(frozen=True)
 class EnvConfig:
     """Everything that defines an environment; the defaults are the paper's training setting.

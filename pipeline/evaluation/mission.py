@@ -20,6 +20,7 @@ from torchrl.envs import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from envs import Outcome
+from envs.config import LOOP_LIMIT, RETARGET_FAILED
 from envs.factory import EnvFactory
 from envs.metrics import flight_spl, path_length, shortest_path_length
 from envs.navigation import move_vector
@@ -46,13 +47,6 @@ MISSIONS = {m.name: m for m in (
     MissionSpec("P400", 400.0, domain="plain"), MissionSpec("S400", 400.0, domain="savanna"),
     MissionSpec("P100", 100.0, domain="plain"), MissionSpec("S100", 100.0, domain="savanna"),
 )}
-LOOP_LIMIT = 3
-"""Missions end a decision map as failed once the UAV enters one of its cells a fourth time
-(`envs.EnvConfig.loop_limit`) and do not aim at that map's T_cell again until a decision map succeeds and gets the
-UAV closer to ĝ than it had been (`retarget_failed`): without these a looping policy spends the whole step limit and
-then meets the same decision map again (docs/results.md, "Failed decision maps in missions"). Both are departures
-from the paper; `loop_limit=None, retarget_failed=False` is its rule."""
-RETARGET_FAILED = True
 
 TEST_SEQUENCE = ("F100", "F400", "s15", "d15", "f15", "s30", "d30", "f30", "P400", "S400")
 """Tests I–X in the paper's order (Table test_sequence); the model keeps learning from one to the next."""

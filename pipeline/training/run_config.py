@@ -22,8 +22,8 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from envs import EnvConfig
 from envs.checks import check_int, check_number
+from envs.config import LOOP_LIMIT, RETARGET_FAILED
 from modules import LearnerConfig, NetworkConfig
-from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED
 from pipeline.training.config_schema import compose as compose_config
 from pipeline.training.config_schema import construct, register
 from pipeline.training.config_schema import merged as merged_onto
