@@ -55,6 +55,11 @@ class NetworkConfig:
     ``ahead_occupancy``), trained against the world beside the Q-loss (``learner.ahead_weight``), and the prediction
     enters m̂ as a plane branch M reads; with ``distance_plane`` the cells predicted blocked also count as blocked in
     the distances. A departure from the paper: the camera writes what it sees into the map. Unused without branch I."""
+    camera_detour: int | None = 4
+    """With ``camera_map`` and ``distance_plane``: the extra moves the distances charge for entering a cell the camera
+    predicts blocked (p >= 0.5), so that a route goes round what the camera sees unless no other way is this much
+    shorter; a wrong prediction can then never wall T_cell off (None: such a cell is impassable, the first rule,
+    which looped in unseen forest: docs/results.md)."""
     map_convs: tuple[int, ...] = (32, 64)
     """Output channels of the conv branch's 3×3 'same' convolutions, one entry per layer ("multiple convolutions":
     the paper gives no number). Two layers see 5 × 5 cells around each cell; n layers see (2n + 1)²."""
@@ -81,6 +86,9 @@ class NetworkConfig:
             raise ValueError("algo.map_convs must be a non-empty list of positive channel counts; "
                              f"got {self.map_convs!r}")
         object.__setattr__(self, "map_convs", convs)  # a YAML list becomes the tuple the dataclass compares by
+        if self.camera_detour is not None and (isinstance(self.camera_detour, bool) or not isinstance(
+                self.camera_detour, int) or not 1 <= self.camera_detour <= 30):
+            raise ValueError(f"algo.camera_detour must be an int in [1, 30] or null; got {self.camera_detour!r}")
         if isinstance(self.value_iterations, bool) or not isinstance(self.value_iterations, int) or not (
                 0 <= self.value_iterations <= 100):
             raise ValueError(f"algo.value_iterations must be an int in [0, 100]; got {self.value_iterations!r}")

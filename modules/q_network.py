@@ -169,16 +169,18 @@ DISTANCE_CAP = 30
 cells read 3."""
 
 
-def free_space_distances(passable: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+def free_space_distances(passable: torch.Tensor, target: torch.Tensor,
+                         extra: torch.Tensor | None = None) -> torch.Tensor:
     """Fewest 4-connected moves from each cell to T_cell through ``passable`` cells, ``(N, 10, 10)`` bools in,
     ``(N, 10, 10)`` floats out, ``DISTANCE_CAP`` where none leads (or farther). The breadth-first distance of
     `modules.free_space_planner.distances_to_target`, batched in torch as repeated min-plus relaxation (one move per
-    pass; it stops when a pass changes nothing), so it runs inside the network on any device."""
+    pass; it stops when a pass changes nothing), so it runs inside the network on any device. ``extra``
+    ``(N, 10, 10)`` adds that many moves to entering a cell (the camera's predicted obstacles, `MapPlanes`)."""
     cap = float(DISTANCE_CAP)
     dist = torch.where(target & passable, 0.0, cap).to(torch.float32)
     blocked = ~passable
-    for _ in range(MAP_SIZE * MAP_SIZE):
-        padded = nn.functional.pad(dist, (1, 1, 1, 1), value=cap)
+    for _ in range(MAP_SIZE * MAP_SIZE * (1 if extra is None else 2)):
+        padded = nn.functional.pad(dist if extra is None else dist + extra, (1, 1, 1, 1), value=cap)
         neighbours = torch.minimum(torch.minimum(padded[:, :-2, 1:-1], padded[:, 2:, 1:-1]),
                                    torch.minimum(padded[:, 1:-1, :-2], padded[:, 1:-1, 2:]))
         relaxed = torch.minimum(dist, neighbours + 1.0).clamp(max=cap).masked_fill(blocked, cap)
@@ -211,8 +213,10 @@ class MapPlanes(nn.Module):
 
     OBSTACLE, OUTSIDE, CURRENT, TARGET, AVAILABLE = 0, 1, 2, 4, 5  # plane indices, in MAP_CODES' order
 
-    def __init__(self, visit_plane: bool = False, distance_plane: bool = False, camera_plane: bool = False) -> None:
+    def __init__(self, visit_plane: bool = False, distance_plane: bool = False, camera_plane: bool = False,
+                 camera_detour: int | None = None) -> None:
         super().__init__()
+        self.camera_detour = camera_detour
         self.register_buffer("codes", torch.tensor(MAP_CODES, dtype=torch.float32).view(1, -1, 1, 1),
                              persistent=False)
         self.visit_plane, self.distance_plane, self.camera_plane = visit_plane, distance_plane, camera_plane
@@ -231,9 +235,14 @@ class MapPlanes(nn.Module):
             planes.append(ahead.to(decision_map.dtype).unsqueeze(1))
         if self.distance_plane:
             passable = ~(kinds[:, self.OBSTACLE] | kinds[:, self.OUTSIDE])
+            extra = None
             if self.camera_plane:  # what the camera sees blocked is planned around before the UAV bumps into it
-                passable &= ~(kinds[:, self.AVAILABLE] & (ahead >= PREDICTED_BLOCKED))
-            dist = free_space_distances(passable, kinds[:, self.TARGET])
+                seen_blocked = kinds[:, self.AVAILABLE] & (ahead >= PREDICTED_BLOCKED)
+                if self.camera_detour is None:
+                    passable &= ~seen_blocked
+                else:
+                    extra = seen_blocked.to(torch.float32) * float(self.camera_detour)
+            dist = free_space_distances(passable, kinds[:, self.TARGET], extra)
             planes.append((dist / 10.0).to(decision_map.dtype).unsqueeze(1))
         return torch.cat(planes, dim=1) if len(planes) > 1 else planes[0]
 
@@ -249,7 +258,8 @@ class ConvMapBranch(nn.Module):
         network = NetworkConfig() if network is None else network
         channels = network.map_convs
         camera = network.camera_map and network.image_branch
-        self.planes = MapPlanes(network.visit_plane, network.distance_plane, camera_plane=camera)
+        self.planes = MapPlanes(network.visit_plane, network.distance_plane, camera_plane=camera,
+                                camera_detour=network.camera_detour)
         layers: list[nn.Module] = []
         for c_in, c_out in zip((self.planes.planes, *channels[:-1]), channels):
             layers += [nn.Conv2d(c_in, c_out, kernel_size=3, padding=1), nn.PReLU(c_out)]

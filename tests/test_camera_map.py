@@ -149,3 +149,22 @@ def test_without_the_flag_or_branch_i_nothing_changes():
         LearnerConfig(ahead_pos_weight=0)
     with pytest.raises(ValueError, match=r"algo.camera_map must be true or false; got 'on'"):
         NetworkConfig(camera_map="on")
+
+
+def test_a_cell_the_camera_calls_blocked_costs_a_detour_not_a_wall():
+    from modules.q_network import DISTANCE_CAP, free_space_distances
+
+    passable = torch.ones(1, 10, 10, dtype=torch.bool)
+    target = torch.zeros(1, 10, 10, dtype=torch.bool)
+    target[0, 0, 0] = True
+    extra = torch.zeros(1, 10, 10)
+    extra[0, 0, 1] = 4.0  # entering (0, 1) costs 1 + 4 moves
+    plain, soft = free_space_distances(passable, target), free_space_distances(passable, target, extra)
+    assert plain[0, 0, 3] == 3 and plain[0, 0, 2] == 2
+    # From (0, 2): through (0, 1) 2 + 4 = 6, round it by row 1 in 4; from (0, 3): 3 + 4 = 7 or 5 round it.
+    assert soft[0, 0, 2] == 4 and soft[0, 0, 3] == 5 and soft[0, 0, 1] == 1
+    wall = torch.zeros(1, 10, 10)
+    wall[0, :, 1] = 4.0  # a predicted wall across m̂: the far side still reaches T_cell, 4 moves dearer
+    assert free_space_distances(passable, target, wall)[0, 0, 9] == 9 + 4 < DISTANCE_CAP
+    with pytest.raises(ValueError, match=r"algo.camera_detour must be an int in \[1, 30\] or null; got 0"):
+        NetworkConfig(camera_detour=0)
