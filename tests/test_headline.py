@@ -21,7 +21,7 @@ def test_the_headline_names_a_file_for_every_figure_and_reads_the_archive():
     rows = {measure: (canopy, source) for measure, canopy, source, _ in headline_rows()}
     assert all(source.startswith("docs/protocol/") for _, source in rows.values())
     # docs/protocol/standard/tables/test_sizes.csv, DDQN* I F100: three seeds' SPL by the moves flown
-    assert rows["Test I (F100), DDQN*: SPL over 3 seeds"][0] == "0.567 ± 0.387"
+    assert rows["the earlier record: Test I (F100), DDQN*: SPL over 3 seeds"][0] == "0.567 ± 0.387"
 
 
 def test_the_papers_flights_as_spl_by_hand():

@@ -118,6 +118,7 @@ def test_spl_counts_blocked_moves_and_corrections_read_na_under_masked_greedy(tm
     assert rows["DDQN*"]["SPL by path"] == "0.794"  # 564 / 710
     assert rows["DDQN*"]["Corrections (ours / paper)"].startswith("n/a (masked greedy) / ")
     assert rows["DQN*"]["Corrections (ours / paper)"].startswith("7 / ")
+    assert rows["DDQN*"]["collisions"] == "0"
 
 
 def test_a_seed_still_flying_does_not_count_as_failures(tmp_path):

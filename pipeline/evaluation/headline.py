@@ -1,5 +1,6 @@
 """The README's headline table, computed from the archived records rather than typed: the main job's three seeds
-(docs/protocol/planning/, issue 44's measurements) and the standard protocol's tables (docs/protocol/standard/).
+(docs/protocol/planning/, issue 44's measurements), the standard protocol at today's defaults
+(docs/protocol/standard-v2/) and its earlier record (docs/protocol/standard/).
 
     python -m pipeline.evaluation.headline     # prints the table; tests/test_headline.py holds the README to it
 
@@ -16,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.evaluation import paper_numbers as paper
-from pipeline.evaluation.reports import METHOD_NAMES, METHOD_ORDER
+from pipeline.evaluation.reports import METHOD_NAMES, METHOD_ORDER, TEST_ROMAN
 
 ARCHIVE = Path(__file__).resolve().parents[2] / "docs" / "protocol"
 MAIN_JOB_RUNS = ("img-P-0", "img-P-1", "img-P-2")  # `python recipes/eddqn_forest.py seed=<s>` at the defaults
@@ -40,13 +41,13 @@ def _paper_band(test: str) -> str:
             f"{METHOD_NAMES[low]} {spls[low]:.2f})")
 
 
-def _table(name: str) -> list[dict]:
-    with open(ARCHIVE / "standard" / "tables" / f"{name}.csv") as f:
+def _table(name: str, record: str = "standard") -> list[dict]:
+    with open(ARCHIVE / record / "tables" / f"{name}.csv") as f:
         return list(csv.DictReader(f))
 
 
-def _cell(name: str, column: str, **match: str) -> str:
-    [row] = [r for r in _table(name) if all(r[k] == v for k, v in match.items())]
+def _cell(name: str, column: str, record: str = "standard", **match: str) -> str:
+    [row] = [r for r in _table(name, record) if all(r[k] == v for k, v in match.items())]
     return row[column]
 
 
@@ -96,24 +97,44 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
     rows.append(("the same flights: a grey frame in place of the camera; the free-space planner (BFS over m̂)",
                  " · ".join(f"{t} {np.mean(spl['grey frame'][t]):.3f}; {np.mean(spl['planner, sense_ahead=0'][t]):.3f}"
                             for t in ("F100", "F400")), flights, "–"))
+    today = "docs/protocol/standard-v2/tables/"
+
+    def now(table: str, column: str, test: str) -> str:  # today's record, DDQN*'s row of `test`
+        roman = TEST_ROMAN[test]
+        return _cell(table, column, record="standard-v2", Method="DDQN*", Test=f"{roman} {test}")
+
+    summary = {k: _cell("summary", k, record="standard-v2", Approach="DDQN*")
+               for k in ("seeds", "tests completed per seed (ours / paper, of 10)", "SPL (mean of the tests flown)")}
+    seeds, completed, mean = summary.values()
+    rows.append((f"Tests I–X at today's defaults (DDQN*, {seeds} of 3 seeds so far, the 50-minute flight budget): "
+                 "tests completed per seed, of 10; SPL, mean of the ten", f"{completed.split(' / ')[0]}; {mean}",
+                 f"{today}summary.csv ({MAIN_JOB_CPU})", "DDQN* 7"))
+    for test, table in (("F100", "test_sizes"), ("F400", "test_sizes"), ("S400", "test_domains")):
+        cell = now(table, "SPL", test)
+        if test == "S400":
+            cell += (f"; by path {now(table, 'SPL by path', test)}, {now(table, 'collisions', test)} collisions "
+                     "with the animals")
+        rows.append((f"Test {TEST_ROMAN[test]} ({test}) at today's defaults, DDQN*: SPL", cell, f"{today}{table}.csv",
+                     f"DDQN* {paper_spl(test, 'ddqn'):.2f}" if test in PAPER_SHORTEST else "–"))
     protocol = "docs/protocol/standard/tables/"
     completed = "tests completed per seed (ours / paper, of 10)"
-    rows.append(("Tests I–X (`recipes/paper_tables.py preset=standard`: multirotor, learning online; models trained "
-                 "before issue 44's defaults): tests completed per seed, of 10",
+    rows.append(("Tests I–X, the earlier record (`recipes/paper_tables.py preset=standard`: multirotor, learning "
+                 "online; models trained before issue 44's defaults, no flight budget): tests completed per seed, "
+                 "of 10",
                  ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', completed, Approach=METHOD_NAMES[m]).split(' / ')[0]}"
                            for m in METHOD_ORDER),
                  f"{protocol}summary.csv ({PROTOCOL_CPU})",
                  ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', completed, Approach=METHOD_NAMES[m]).split(' / ')[1]}"
                            for m in METHOD_ORDER)))
     mean_spl = "SPL (mean of the tests flown)"
-    rows.append(("Tests I–X: SPL, mean of the ten tests (by the moves flown)",
+    rows.append(("the earlier record: SPL, mean of the ten tests (by the moves flown)",
                  ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', mean_spl, Approach=METHOD_NAMES[m])}"
                            for m in METHOD_ORDER), f"{protocol}summary.csv", "–"))
     for test, roman in (("F100", "I"), ("F400", "II")):
-        rows.append((f"Test {roman} ({test}), DDQN*: SPL over 3 seeds",
+        rows.append((f"the earlier record: Test {roman} ({test}), DDQN*: SPL over 3 seeds",
                      _cell("test_sizes", "SPL", Method="DDQN*", Test=f"{roman} {test}"),
                      f"{protocol}test_sizes.csv", f"DDQN* {paper_spl(test, 'ddqn'):.2f}"))
-    rows.append(("EDDQN as written (`algo=eddqn`): the criterion in training",
+    rows.append(("the earlier record: EDDQN as written (`algo=eddqn`), the criterion in training",
                  "reached by " + _cell("training_forest", "criterion reached", Approach="EDDQN"),
                  f"{protocol}training_forest.csv", "the paper's proposed method"))
     return rows

@@ -17,7 +17,8 @@ How a cell reads:
 - Corrections reads "n/a (masked greedy)" where the greedy step picked among valid moves only (nothing to void);
 - steps ÷ optimum (the steps of the decision maps that reached their T_cell over those maps' BFS optima, summed
   over a completed flight; a failed map's steps stop at a cut, so they would pull the ratio below 1) and maps
-  failed (decision maps per completed flight that did not reach T_cell) are ours alone;
+  failed (decision maps per completed flight that did not reach T_cell) are ours alone, and so is collisions (the
+  contacts with scenery or an animal, summed over every flight of the test; multirotor mode);
 - missions' time is simulated flight time, in the paper's unit (seconds for F100, minutes elsewhere); training's
   is wall time in minutes on the machine that ran it.
 """
@@ -159,12 +160,13 @@ def mission_cells(reports: list[dict], method: str, test: str) -> list[str]:
     ratios = [x for x in (steps_over_optimum(r) for r in ok) if x is not None]
     cells.append(fmt(ratios, 2))
     cells.append(fmt([r["reached_per_map"].count(False) for r in ok if "reached_per_map" in r], 0))
+    cells.append(str(sum(int(r.get("collisions", 0)) for r in reports)))  # every flight's, a failed one's too
     return cells
 
 
 MISSION_HEADER = ["Method", "Test", "completed", "Time (ours / paper)",
                   *[f"{c} (ours / paper)" for c, _ in MISSION_COLUMNS], "SPL", "SPL by path", "steps ÷ optimum",
-                  "maps failed"]
+                  "maps failed", "collisions"]
 
 
 def _mission_table(out: Path, missions: dict, name: str, tests: Sequence[str], caption: str) -> Path | None:
