@@ -47,7 +47,7 @@ def main(cfg: DictConfig) -> None:
     if not protocol.tables_only:
         statuses = run_protocol(protocol)
         print_status(statuses)
-    print_tables(protocol.root, started, protocol.archive)
+    print_tables(protocol.root, started, protocol.archive, [job.name for job in protocol.jobs()])
 
 
 if __name__ == "__main__":

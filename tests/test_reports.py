@@ -121,6 +121,17 @@ def test_spl_counts_blocked_moves_and_corrections_read_na_under_masked_greedy(tm
     assert rows["DDQN*"]["collisions"] == "0"
 
 
+def test_the_jobs_table_lists_the_planned_jobs_not_started_yet(tmp_path):
+    from pipeline.evaluation.reports import jobs_table
+
+    assert jobs_table(tmp_path / "tables", tmp_path) is None  # nothing started, nothing planned
+    jobs_table(tmp_path / "tables", tmp_path, planned=["eddqn-2", "ddqn-0"])
+    with open(tmp_path / "tables" / "jobs.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["job"], r["state"], r["tests missing"]) for r in rows] == [("ddqn-0", "not started", "all"),
+                                                                         ("eddqn-2", "not started", "all")]
+
+
 def test_a_seed_still_flying_does_not_count_as_failures(tmp_path):
     every = ("F100", "F400", *WEATHER, "P400", "S400")
     for seed, tests in ((0, every), (1, every[:3])):  # seed 1 has flown 3 of 10 so far, one of them failed

@@ -7,6 +7,7 @@ import shutil
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -127,7 +128,7 @@ def q_value_decay_figure(root: Path, seed: int = 0, rounds: int = 40) -> Path | 
     return out
 
 
-def print_tables(root: Path, started: float, kept: Path | None = None) -> None:
+def print_tables(root: Path, started: float, kept: Path | None = None, planned: Sequence[str] = ()) -> None:
     """Build every table the finished runs under `root` allow (pipeline/evaluation/reports.py) and print them;
     with `kept`, archive the root's results there first and build the tables from the archive."""
     if (root / PROTOCOL_FILE).is_file():
@@ -137,7 +138,7 @@ def print_tables(root: Path, started: float, kept: Path | None = None) -> None:
         if kept is not None:
             print(f"archived into {kept}: {', '.join(archive(root, kept)) or 'no jobs'}", flush=True)
     where = kept if kept is not None else root
-    written = build_tables(where)
+    written = build_tables(where, planned)
     print(f"tables in {where / 'tables'} ({len(written)} files) after {time.perf_counter() - started:.0f} s:")
     for path in written:
         print(path.read_text())

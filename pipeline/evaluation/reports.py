@@ -298,9 +298,10 @@ def weather_pair_tables(out: Path, pairs: dict) -> list[Path]:
     return written
 
 
-def jobs_table(out: Path, root: Path) -> Path | None:
+def jobs_table(out: Path, root: Path, planned: Sequence[str] = ()) -> Path | None:
     """Which jobs of the root have finished, which are still running or failed (with the log to read), and so
-    which cells of the other tables are missing; from jobs/<job>/job.json and the job's files."""
+    which cells of the other tables are missing; from jobs/<job>/job.json and the job's files. `planned` names the
+    jobs the protocol asks for (`<algo>-<seed>`): one that has not started yet reads "not started"."""
     from pipeline.evaluation.jobs import ProtocolJob, finished_pairs, job_status
 
     rows = []
@@ -312,6 +313,9 @@ def jobs_table(out: Path, root: Path) -> Path | None:
         rows.append([job.name, status["state"], f"{len(flown)}/{len(job.tests)}",
                      f"{finished_pairs(job)}/{len(job.pair_dirs())}", ", ".join(missing) or "–",
                      status.get("why", "") and f"{status['why']} (log: {status['log']})"])
+    started = {row[0] for row in rows}
+    rows += [[name, "not started", "0/–", "0/–", "all", ""] for name in planned if name not in started]
+    rows.sort(key=lambda row: row[0])
     if not rows:
         return None
     return _write(out, "jobs", ["job", "state", "tests flown", "weather pairs", "tests missing", "failure"], rows,
@@ -346,8 +350,9 @@ def job_costs_table(out: Path, training: dict, missions: dict, pairs: dict) -> P
                   "it (one torch thread each)")
 
 
-def build_tables(root: Path) -> list[Path]:
-    """Write every table the finished runs under `root` allow; returns the Markdown files."""
+def build_tables(root: Path, planned: Sequence[str] = ()) -> list[Path]:
+    """Write every table the finished runs under `root` allow; returns the Markdown files. `planned`: the jobs the
+    protocol asks for, so that the jobs table lists those not started too."""
     root = Path(root)
     out = root / "tables"
     training, missions = collect(root)
@@ -369,7 +374,7 @@ def build_tables(root: Path) -> list[Path]:
         written.append(summary_table(out, training, missions))
     pairs = collect_pairs(root)
     written += weather_pair_tables(out, pairs)
-    for table in (jobs_table(out, root), job_costs_table(out, training, missions, pairs)):
+    for table in (jobs_table(out, root, planned), job_costs_table(out, training, missions, pairs)):
         if table is not None:
             written.append(table)
     figures = route_density_figures(missions, out)
