@@ -2,7 +2,9 @@
 
 Prints, for each mission size, steps/s of the bare core and of the TorchRL env with the default transforms, the
 mean time of a bare `getCameraImage` of the same scenes (the floor a step cannot beat) and the ratios the issue
-sets goals for: >= 300 steps/s at 84 × 84 on one core, and 400 m ÷ 100 m step time <= 1.2.
+sets goals for: >= 300 steps/s at 84 × 84 on one core, and 400 m ÷ 100 m step time <= 1.2. Then what the camera's
+occupancy labels cost a grid-only step (`env.occupancy_labels`, on only with `algo.camera_map`): the bare core
+with them off and on, in alternating rounds in one process.
 
     python benchmarks/env_throughput.py [--steps 1500] [--seed 0]
 
@@ -60,6 +62,20 @@ def core_rate(config: EnvConfig, steps: int, seed: int) -> tuple[float, list]:
     return rate, [bare, bodies]
 
 
+def grid_step_time(config: EnvConfig, steps: int, seed: int) -> float:
+    """Seconds per step of a grid-only `NavigationCore` under random valid moves."""
+    core = NavigationCore(config)
+    core.seed(seed)
+    core.reset()
+    rng = np.random.default_rng(seed)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = core.step(int(rng.choice(np.flatnonzero(core.navigator.action_mask()))))
+        if term or trunc:
+            core.reset()
+    return (time.perf_counter() - start) / steps
+
+
 def torchrl_rate(config: EnvConfig, steps: int, seed: int) -> float:
     """Steps/s of `ForestEnv` + default transforms, stepped as a collector does (`step_and_maybe_reset`)."""
     from torchrl.envs import ActionMask, TransformedEnv
@@ -96,6 +112,14 @@ def main() -> None:
         ratio = rows[100.0][i] / rows[400.0][i]
         print(f"{name}: 400 m / 100 m step time = {ratio:.2f} (goal <= 1.2)")
     print(f"best 84x84 rate: {max(rows[100.0][0], rows[400.0][0]):.0f} steps/s (goal >= 300 on one core)")
+    times: dict[bool, list[float]] = {False: [], True: []}
+    for _ in range(4):
+        for labels in (False, True):
+            times[labels].append(grid_step_time(EnvConfig(render=False, occupancy_labels=labels), args.steps,
+                                                args.seed))
+    off, on = (float(np.median(times[k])) for k in (False, True))
+    print(f"grid-only step: labels off {off * 1e6:.0f} µs, on {on * 1e6:.0f} µs ({(on - off) / on:.0%} of a step "
+          f"with them; the median of 4 alternating rounds)")
 
 
 if __name__ == "__main__":
