@@ -39,7 +39,7 @@ def occupancy_scores(agent, weather: str, world_seed: int, steps: int, seed: int
                          action_spec=agent.action_spec)
     with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
         rollout = env.rollout(steps, policy, break_when_any_done=False)
-        _, hidden = encoder.image_branch(rollout["image"], with_hidden=True)
+        _, hidden = encoder.image_branch(rollout["image"], with_hidden=True, hidden=encoder.camera_head)
         blocked = torch.sigmoid(encoder.ahead_head(hidden)).view(-1, *rollout["ahead_occupancy"].shape[1:])
     env.close()
     labels = rollout["ahead_occupancy"]

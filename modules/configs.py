@@ -55,6 +55,9 @@ class NetworkConfig:
     ``ahead_occupancy``), trained against the world beside the Q-loss (``learner.ahead_weight``), and the prediction
     enters m̂ as a plane branch M reads; with ``distance_plane`` the cells predicted blocked also count as blocked in
     the distances. A departure from the paper: the camera writes what it sees into the map. Unused without branch I."""
+    camera_head: str = "dense"
+    """What the camera's occupancy head reads: ``dense``, branch I's 256 features after its first dense layer, or
+    ``conv``, its last conv stage flattened (where in the frame things are, before the dense layer mixes it)."""
     camera_detour: int | None = 4
     """With ``camera_map`` and ``distance_plane``: the extra moves the distances charge for entering a cell the camera
     predicts blocked (p >= 0.5), so that a route goes round what the camera sees unless no other way is this much
@@ -86,6 +89,8 @@ class NetworkConfig:
             raise ValueError("algo.map_convs must be a non-empty list of positive channel counts; "
                              f"got {self.map_convs!r}")
         object.__setattr__(self, "map_convs", convs)  # a YAML list becomes the tuple the dataclass compares by
+        if self.camera_head not in ("dense", "conv"):
+            raise ValueError(f"algo.camera_head must be one of dense, conv; got {self.camera_head!r}")
         if self.camera_detour is not None and (isinstance(self.camera_detour, bool) or not isinstance(
                 self.camera_detour, int) or not 1 <= self.camera_detour <= 30):
             raise ValueError(f"algo.camera_detour must be an int in [1, 30] or null; got {self.camera_detour!r}")

@@ -79,17 +79,20 @@ class ImageBranch(nn.Sequential):
             nn.Linear(256, IMAGE_FEATURES),
             {"relu": nn.ReLU, "prelu": lambda: nn.PReLU(IMAGE_FEATURES), "none": nn.Identity}[activation](),
         )
-        self.hidden_index = len(convs) + 1  # the ReLU after the dense 256: what the occupancy head reads
+        # What the occupancy head can read (`NetworkConfig.camera_head`): the ReLU after the dense 256, or the last
+        # conv stage flattened (64 × 7 × 7 at 84 × 84: where in the frame things are, before the dense layer mixes it).
+        self.hidden_index = {"dense": len(convs) + 1, "conv": len(convs) - 1}
+        self.hidden_width = {"dense": 256, "conv": flat}
 
-    def forward(self, frames: torch.Tensor, with_hidden: bool = False):
-        """Branch I's 10 features; with ``with_hidden`` also the 256 features before the dropout (the occupancy
-        head's input, `DualBranchEncoder`). One pass either way."""
-        hidden = None
+    def forward(self, frames: torch.Tensor, with_hidden: bool = False, hidden: str = "dense"):
+        """Branch I's 10 features; with ``with_hidden`` also the layer the occupancy head reads (``hidden``: the 256
+        features before the dropout, or the flattened conv stage; `DualBranchEncoder`). One pass either way."""
+        at, kept = self.hidden_index[hidden], None
         for i, layer in enumerate(self):
             frames = layer(frames)
-            if i == self.hidden_index:
-                hidden = frames
-        return (frames, hidden) if with_hidden else frames
+            if i == at:
+                kept = frames
+        return (frames, kept) if with_hidden else frames
 
 
 def branch_features(output: torch.Tensor | tuple[torch.Tensor, torch.Tensor]) -> torch.Tensor:
@@ -330,7 +333,9 @@ class DualBranchEncoder(nn.Module):
                              else None)
         # The camera's occupancy head: logits of the wedge's cells being blocked, from branch I's 256 features.
         self.camera_map = network.camera_map and network.image_branch
-        self.ahead_head = nn.Linear(256, AHEAD * WEDGE_SHAPE[1]) if self.camera_map else None
+        self.camera_head = network.camera_head
+        self.ahead_head = (nn.Linear(self.image_branch.hidden_width[self.camera_head], AHEAD * WEDGE_SHAPE[1])
+                           if self.camera_map else None)
         if network.map_branch == "conv":
             self.map_branch = ConvMapBranch(network)
         else:
@@ -353,7 +358,7 @@ class DualBranchEncoder(nn.Module):
         if not self.camera_map:
             features = [self.image_branch(frames), self.map_branch(*maps)]
         else:
-            seen, hidden = self.image_branch(frames, with_hidden=True)
+            seen, hidden = self.image_branch(frames, with_hidden=True, hidden=self.camera_head)
             # The prediction is a sensor reading for branch M (detached: only the occupancy loss trains the head).
             ahead = torch.sigmoid(self.ahead_head(hidden).float()).view(-1, *WEDGE_SHAPE).detach()
             if len(maps) == 1:  # no visit plane

@@ -168,3 +168,16 @@ def test_a_cell_the_camera_calls_blocked_costs_a_detour_not_a_wall():
     assert free_space_distances(passable, target, wall)[0, 0, 9] == 9 + 4 < DISTANCE_CAP
     with pytest.raises(ValueError, match=r"algo.camera_detour must be an int in \[1, 30\] or null; got 0"):
         NetworkConfig(camera_detour=0)
+
+
+def test_the_conv_head_reads_the_last_conv_stage_and_trains_it():
+    q = make_q_network("ddqn", network=NetworkConfig(camera_map=True, camera_head="conv"))
+    head, branch = q.module.encoder.ahead_head, q.module.encoder.image_branch
+    assert head.in_features == 64 * 7 * 7  # 84 → conv 8 → 77 → pool 38 → conv 4 → 35 → 17 → conv 3 → 15 → 7
+    labels = torch.full((2, 5, 11), -1.0)
+    labels[:, 1, 5] = 1.0
+    out = make_loss("ddqn", q, config=LearnerConfig(clutter_weight=0.0, ahead_weight=1.0)).eval()(_batch(2, labels))
+    out["loss_ahead"].backward()
+    assert head.weight.grad.abs().sum() > 0 and branch[0].weight.grad.abs().sum() > 0  # through to the first conv
+    with pytest.raises(ValueError, match=r"algo.camera_head must be one of dense, conv; got 'cnn'"):
+        NetworkConfig(camera_head="cnn")
