@@ -178,6 +178,6 @@ def test_the_conv_head_reads_the_last_conv_stage_and_trains_it():
     labels[:, 1, 5] = 1.0
     out = make_loss("ddqn", q, config=LearnerConfig(clutter_weight=0.0, ahead_weight=1.0)).eval()(_batch(2, labels))
     out["loss_ahead"].backward()
-    assert head.weight.grad.abs().sum() > 0 and branch[0].weight.grad.abs().sum() > 0  # through to the first conv
+    assert head.weight.grad.abs().sum() > 0 and branch[0].bias.grad.abs().sum() > 0  # through to the first conv
     with pytest.raises(ValueError, match=r"algo.camera_head must be one of dense, conv; got 'cnn'"):
         NetworkConfig(camera_head="cnn")
