@@ -106,7 +106,7 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
     summary = {k: _cell("summary", k, record="standard-v2", Approach="DDQN*")
                for k in ("seeds", "tests completed per seed (ours / paper, of 10)", "SPL (mean of the tests flown)")}
     seeds, completed, mean = summary.values()
-    rows.append((f"Tests I–X at today's defaults (DDQN*, {seeds} of 3 seeds so far, the 50-minute flight budget): "
+    rows.append((f"Tests I–X at today's defaults (DDQN*, {seeds} seeds, the 50-minute flight budget): "
                  "tests completed per seed, of 10; SPL, mean of the ten", f"{completed.split(' / ')[0]}; {mean}",
                  f"{today}summary.csv ({MAIN_JOB_CPU})", "DDQN* 7"))
     for test, table in (("F100", "test_sizes"), ("F400", "test_sizes"), ("S400", "test_domains")):
