@@ -13,9 +13,9 @@ bodies carry a dummy visual shape far underground, because TinyRenderer draws th
 has no visual shape; the drone carries one too, so the on-board camera never sees its own airframe.
 
 Moving obstacles (the savanna's animals) are kinematic: their pose is a function of the world clock, so they are
-not pybullet bodies to collide with. Each physics step also asks the world whether an animal's occupancy cylinder
-(`World.moving_obstacle_near`, the same one proximity sensing reads) comes within the airframe's half-width of the
-body's centre at that instant; touching one is a contact as touching scenery is.
+not pybullet bodies to collide with. Each physics step also asks whether an animal's occupancy cylinder (the one
+proximity sensing reads, `envs.worlds.base.obstacle_near`, over the animals the leg can meet) comes within the
+airframe's half-width of the body's centre at that instant; touching one is a contact as touching scenery is.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import numpy as np
 from envs.multirotor import Battery, CascadedPID, Leg, MultirotorConfig, Rotors, body_wrench
 from envs.sim import Camera, Sim
 from envs.worlds import World
-from envs.worlds.base import cylinder_distance
+from envs.worlds.base import obstacle_near
 from envs.worlds.colliders import BOX, CAPSULE, CYLINDER, SPHERE, TileColliders, max_overhang, tile_colliders
 
 _PROBE_RADIUS = 1e-3  # the sensing query is a point (a 1 mm sphere)
@@ -271,8 +271,8 @@ class QuadrotorSim(Sim):
                 trace.append(pb.getBasePositionAndOrientation(drone, physicsClientId=cid)[0])
             scenery, ground = self._contacts()
             if animals and not scenery:
-                scenery = _touches(animals, pb.getBasePositionAndOrientation(drone, physicsClientId=cid)[0],
-                                   clock + t, reach)
+                scenery = obstacle_near(animals, pb.getBasePositionAndOrientation(drone, physicsClientId=cid)[0],
+                                        clock + t, reach)
             if scenery and not self._touching:
                 self.contacts += 1
                 new_contacts += 1
@@ -314,15 +314,6 @@ class QuadrotorSim(Sim):
             self._place_movers(float(pos[0]), float(pos[1]), t)
         view = self._pb.computeViewMatrix(pos.tolist(), (pos + rot[:, 0]).tolist(), rot[:, 2].tolist())
         return self.capture(view)
-
-
-def _touches(groups, point, t: float, reach: float) -> bool:
-    """Does a moving obstacle of `groups` come closer than `reach` to `point` at world time `t`?"""
-    for group in groups:
-        x, y, r, z0, z1 = group.occupancy(t).T
-        if (cylinder_distance(point[0], point[1], point[2], x, y, r, z0, z1) < reach).any():
-            return True
-    return False
 
 
 def _angle(a: float) -> float:

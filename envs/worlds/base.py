@@ -101,13 +101,7 @@ class World:
 
     def moving_obstacle_near(self, point: np.ndarray, t: float, radius: float) -> bool:
         """True where a moving obstacle (an animal) lies closer than `radius` to `point` (x, y, z) at time `t`."""
-        for group in self.movers:
-            if group.obstacle:
-                occ = group.occupancy(t)  # (N, 5) cylinders x, y, r, z0, z1
-                x, y, r, z0, z1 = occ.T
-                if (cylinder_distance(point[0], point[1], point[2], x, y, r, z0, z1) < radius).any():
-                    return True
-        return False
+        return obstacle_near(self.movers, point, t, radius)
 
     # --- scenery ------------------------------------------------------------------------------------------
     @property
@@ -179,6 +173,17 @@ def _segment_distance(px, py, x0, y0, x1, y1):
     dx, dy = x1 - x0, y1 - y0
     t = np.clip(((px - x0) * dx + (py - y0) * dy) / np.maximum(dx * dx + dy * dy, 1e-12), 0.0, 1.0)
     return np.hypot(px - x0 - t * dx, py - y0 - t * dy)
+
+
+def obstacle_near(groups, point, t: float, radius: float) -> bool:
+    """True where a body of the obstacle groups among `groups` (movers) lies closer than `radius` to `point`
+    (x, y, z) at time `t`: `World.moving_obstacle_near` over all of a world's, a flight over the ones it can meet."""
+    for group in groups:
+        if group.obstacle:
+            x, y, r, z0, z1 = group.occupancy(t).T  # (N, 5) cylinders x, y, r, z0, z1
+            if (cylinder_distance(point[0], point[1], point[2], x, y, r, z0, z1) < radius).any():
+                return True
+    return False
 
 
 def cylinder_distance(px, py, pz, x, y, r, z0, z1):
