@@ -59,7 +59,8 @@ class EnvConfig:
     # mission's ("mission", the earlier literal reading); the same in training from random starts (envs.navigation)
     render: bool = True  # False: grid-only, no pybullet; pixels are a constant black frame (a map-only ablation)
     occupancy_labels: bool = False  # compute `ahead_occupancy` from the world each step (the labels of the camera's
-    # occupancy head: algo.camera_map turns it on); False: every cell -1, no label (29 % of a grid-only step saved)
+    # occupancy head: algo.camera_map turns it on); False: every cell -1, no label (a grid-only step 155 → 97 µs,
+    # benchmarks/env_throughput.py)
     width: int = 84  # native camera width (px)
     height: int = 84  # native camera height (px)
     fov: float = 90.0  # vertical field of view (degrees)

@@ -182,7 +182,7 @@ def free_space_distances(passable: torch.Tensor, target: torch.Tensor,
     cap = float(DISTANCE_CAP)
     dist = torch.where(target & passable, 0.0, cap).to(torch.float32)
     blocked = ~passable
-    for _ in range(MAP_SIZE * MAP_SIZE * (1 if extra is None else 2)):
+    for _ in range(MAP_SIZE * MAP_SIZE):  # a shortest route crosses each cell once: at most that many passes
         padded = nn.functional.pad(dist if extra is None else dist + extra, (1, 1, 1, 1), value=cap)
         neighbours = torch.minimum(torch.minimum(padded[:, :-2, 1:-1], padded[:, 2:, 1:-1]),
                                    torch.minimum(padded[:, 1:-1, :-2], padded[:, 1:-1, 2:]))
@@ -331,7 +331,8 @@ class DualBranchEncoder(nn.Module):
         self.network = network = NetworkConfig() if network is None else network
         self.image_branch = (ImageBranch(image_size, dropout, network.image_activation) if network.image_branch
                              else None)
-        # The camera's occupancy head: logits of the wedge's cells being blocked, from branch I's 256 features.
+        # The camera's occupancy head: logits of the wedge's cells being blocked, from the layer of branch I that
+        # `network.camera_head` names.
         self.camera_map = network.camera_map and network.image_branch
         self.camera_head = network.camera_head
         self.ahead_head = (nn.Linear(self.image_branch.hidden_width[self.camera_head], AHEAD * WEDGE_SHAPE[1])
