@@ -15,7 +15,7 @@ from envs.navigation import ROUTE_MEMORIES
 from modules import LearnerConfig, check_algo
 from pipeline.evaluation.jobs import MissionRules
 from pipeline.evaluation.launchers import LauncherConfig
-from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED, TEST_SEQUENCE, mission_spec
+from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED, TEST_SEQUENCE, check_flight_budget, mission_spec
 from pipeline.training.config_schema import register
 from pipeline.training.run_config import LoggerSettings
 
@@ -61,9 +61,7 @@ class MissionSettings:
         check_int("max_decision_maps", self.max_decision_maps, 1)
         check_int("max_steps", self.max_steps, 1, nullable=True)
         check_int("loop_limit", self.loop_limit, 1, nullable=True)
-        if self.max_flight_time_s is not None and not self.max_flight_time_s > 0:
-            raise ValueError(f"max_flight_time_s must be a positive number of seconds or null; "
-                             f"got {self.max_flight_time_s!r}")
+        check_flight_budget("max_flight_time_s", self.max_flight_time_s)
         if self.route_memory is not None and self.route_memory not in ROUTE_MEMORIES:
             raise ValueError(f"route_memory must be null or one of {', '.join(ROUTE_MEMORIES)}; "
                              f"got {self.route_memory!r}")
@@ -153,10 +151,7 @@ class PresetSettings:
             raise ValueError(f"preset must be one of {', '.join(PRESETS)}; got {self.name!r}")
         if self.mission.mode not in MODES:
             raise ValueError(f"preset.mission.mode must be multirotor or computer_vision; got {self.mission.mode!r}")
-        budget = self.mission.max_flight_time_s
-        if budget is not None and (isinstance(budget, bool) or not isinstance(budget, (int, float)) or not budget > 0):
-            raise ValueError(f"preset.mission.max_flight_time_s must be a positive number of seconds or null; "
-                             f"got {budget!r}")
+        check_flight_budget("preset.mission.max_flight_time_s", self.mission.max_flight_time_s)
         check_int("weather_draws", self.weather_draws, 0)
         if self.weather_mode not in MODES:
             raise ValueError(f"weather_mode must be multirotor or computer_vision; got {self.weather_mode!r}")

@@ -20,6 +20,7 @@ from torchrl.envs import ExplorationType, set_exploration_type
 from tqdm import tqdm
 
 from envs import Outcome
+from envs.checks import is_number
 from envs.config import LOOP_LIMIT, RETARGET_FAILED
 from envs.factory import EnvFactory
 from envs.metrics import flight_spl, path_length, shortest_path_length
@@ -127,6 +128,12 @@ class MissionReport:
         return out
 
 
+def check_flight_budget(key: str, value) -> None:
+    """A flight budget (`max_flight_time_s`) is a positive number of simulated seconds, or None for none."""
+    if value is not None and not (is_number(value) and value > 0):
+        raise ValueError(f"{key} must be a positive number of seconds or null; got {value!r}")
+
+
 def flight_time(step: TensorDictBase, steps: int) -> float:
     """Simulated seconds flown so far: the physics clock in multirotor mode, one second a move otherwise."""
     return float(step.get("sim_time", torch.tensor(float(steps))))
@@ -150,8 +157,7 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
     """
     if max_decision_maps < 1:
         raise ValueError(f"max_decision_maps must be a positive int; got {max_decision_maps!r}")
-    if max_flight_time_s is not None and not max_flight_time_s > 0:
-        raise ValueError(f"max_flight_time_s must be a positive number of seconds or null; got {max_flight_time_s!r}")
+    check_flight_budget("max_flight_time_s", max_flight_time_s)
     env = env_factory.with_env(random_start=False, mission_distance=float(distance), loop_limit=loop_limit,
                                retarget_failed=retarget_failed)()
     env.set_seed(seed)
