@@ -26,6 +26,7 @@ MAIN_JOB_CPU = "AMD EPYC 2.6 GHz"
 PROTOCOL_CPU = "AMD EPYC 2.0 GHz"
 PAPER_SHORTEST = {"F100": 141, "F400": 566}
 BEGIN, END = "<!-- headline: python -m pipeline.evaluation.headline -->", "<!-- /headline -->"
+COMPLETED, MEAN_SPL = "tests completed per seed (ours / paper, of 10)", "SPL (mean of the tests flown)"  # summary.csv
 
 
 def paper_spl(test: str, method: str) -> float:
@@ -75,7 +76,7 @@ def _span(values, digits: int = 3, scale: float = 1.0) -> str:
 def headline_rows() -> list[tuple[str, str, str, str]]:
     """(measure, canopy, from, the paper) rows."""
     runs, spl = _main_job()
-    seeds = "docs/protocol/planning/runs/img-P-{0,1,2}/summary.json"
+    summaries = "docs/protocol/planning/runs/img-P-{0,1,2}/summary.json"
     flights = "docs/protocol/planning/img{0,1,2}.json"
     steps = [r["env_steps_to_criterion"] for r in runs]
     minutes = [r["time_s"] / 60 for r in runs]
@@ -83,11 +84,11 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
         ("main job (`python recipes/eddqn_forest.py seed=<0,1,2>`, DDQN*): the criterion, 50 decision maps in a "
          "row", f"{sum(r['reached_criterion'] for r in runs)} of {len(runs)} seeds, after {_thousands(min(steps))}–"
          f"{_thousands(max(steps))} env steps; the whole job {_span(minutes, 0)} min",
-         f"{seeds} ({MAIN_JOB_CPU}, two jobs side by side)",
+         f"{summaries} ({MAIN_JOB_CPU}, two jobs side by side)",
          "its stop rule; Table training_forest gives times, not steps"),
         ("main job: greedy success on an unseen forest (200 decision maps, ε = 0), path ratio",
          f"{_span([r['evaluation']['success_rate'] for r in runs], 1, 100)} %, "
-         f"{_span([r['evaluation']['path_ratio'] for r in runs], 2)}", seeds, "not measured"),
+         f"{_span([r['evaluation']['path_ratio'] for r in runs], 2)}", summaries, "not measured"),
     ]
     for test in ("F100", "F400"):
         model = spl["model"][test]
@@ -103,9 +104,8 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
         roman = TEST_ROMAN[test]
         return _cell(table, column, record="standard-v2", Method="DDQN*", Test=f"{roman} {test}")
 
-    summary = {k: _cell("summary", k, record="standard-v2", Approach="DDQN*")
-               for k in ("seeds", "tests completed per seed (ours / paper, of 10)", "SPL (mean of the tests flown)")}
-    seeds, completed, mean = summary.values()
+    seeds, completed, mean = (_cell("summary", k, record="standard-v2", Approach="DDQN*")
+                              for k in ("seeds", COMPLETED, MEAN_SPL))
     rows.append((f"Tests I–X at today's defaults (DDQN*, {seeds} seeds, the 50-minute flight budget): "
                  "tests completed per seed, of 10; SPL, mean of the ten", f"{completed.split(' / ')[0]}; {mean}",
                  f"{today}summary.csv ({MAIN_JOB_CPU})", "DDQN* 7"))
@@ -117,18 +117,16 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
         rows.append((f"Test {TEST_ROMAN[test]} ({test}) at today's defaults, DDQN*: SPL", cell, f"{today}{table}.csv",
                      f"DDQN* {paper_spl(test, 'ddqn'):.2f}" if test in PAPER_SHORTEST else "–"))
     protocol = "docs/protocol/standard/tables/"
-    completed = "tests completed per seed (ours / paper, of 10)"
     rows.append(("Tests I–X, the earlier record (`recipes/paper_tables.py preset=standard`: multirotor, learning "
                  "online; models trained before issue 44's defaults, no flight budget): tests completed per seed, "
                  "of 10",
-                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', completed, Approach=METHOD_NAMES[m]).split(' / ')[0]}"
+                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', COMPLETED, Approach=METHOD_NAMES[m]).split(' / ')[0]}"
                            for m in METHOD_ORDER),
                  f"{protocol}summary.csv ({PROTOCOL_CPU})",
-                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', completed, Approach=METHOD_NAMES[m]).split(' / ')[1]}"
+                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', COMPLETED, Approach=METHOD_NAMES[m]).split(' / ')[1]}"
                            for m in METHOD_ORDER)))
-    mean_spl = "SPL (mean of the tests flown)"
     rows.append(("the earlier record: SPL, mean of the ten tests (by the moves flown)",
-                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', mean_spl, Approach=METHOD_NAMES[m])}"
+                 ", ".join(f"{METHOD_NAMES[m]} {_cell('summary', MEAN_SPL, Approach=METHOD_NAMES[m])}"
                            for m in METHOD_ORDER), f"{protocol}summary.csv", "–"))
     for test, roman in (("F100", "I"), ("F400", "II")):
         rows.append((f"the earlier record: Test {roman} ({test}), DDQN*: SPL over 3 seeds",
