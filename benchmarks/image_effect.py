@@ -25,7 +25,7 @@ import torch
 from tensordict import TensorDict
 
 from modules import make_policy
-from pipeline.evaluation.image_effect import image_effect
+from modules.image_effect import image_effect
 from pipeline.training.agent import load_agent
 
 STATE_KEYS = ("image", "decision_map", "visits", "action_mask", "is_init", "recurrent_state_h", "recurrent_state_c")

@@ -37,9 +37,9 @@ def main() -> None:
             i = next(k for k, r in enumerate(rows) if float(r["wall_time"]) >= share * total)
             row, recent = rows[i], [int(r["steps"]) for r in rows[max(0, i - settings.success_streak + 1):i + 1]]
             tracker = EpisodeTracker(settings.success_streak, episodes=int(row["episode"]), streak=int(row["streak"]))
-            state = LoopState(frames=int(row["frames"]))
+            state = LoopState(frames=int(row["frames"]), tracker=tracker)
             elapsed = float(row["wall_time"])
-            eta = frames_to_go(settings, state, tracker, sum(recent) / len(recent)) * elapsed / state.frames
+            eta = frames_to_go(settings, state, sum(recent) / len(recent)) * elapsed / state.frames
             left = total - elapsed
             cells.append(f"{share:.0%}: ETA {eta:.0f} s, left {left:.0f} s, ratio {eta / left:.2f}")
         print(f"{run} ({total:.0f} s of training): " + " | ".join(cells))

@@ -191,12 +191,12 @@ def test_a_resumed_run_keeps_the_target_network_update_schedule(tmp_path):
             "evaluation.episodes=0", "evaluation.max_decision_maps=1", "evaluation.video=false",
             "run.progress=false", f"run.dir={run_dir}"])
         first = start_training(cfg)
-        counter = int(first.learner.target_updater.counter)
+        counter = int(first.agent.learner.target_updater.counter)
         first.close()
         resumed = build(main_config(compose("eddqn_forest", overrides=[f"resume={run_dir}"])))
     try:
         assert 0 < counter < 7, "the run should end between two target copies"
-        assert int(resumed.learner.target_updater.counter) == counter
+        assert int(resumed.agent.learner.target_updater.counter) == counter
     finally:
         resumed.collector.shutdown()
         resumed.close()

@@ -6,7 +6,7 @@ import torch
 from tensordict import TensorDict
 
 from modules import LearnerConfig, NetworkConfig, make_learner, make_q_network
-from pipeline.evaluation.image_effect import image_effect
+from modules.image_effect import image_effect
 
 LEFT, RIGHT = 2, 3  # the moves of modules.q_network's action order (forward, backward, left, right)
 

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from hydra import compose, initialize_config_dir
 
+from pipeline.evaluation.greedy import evaluate_training
 from pipeline.training.run_config import main_config
 from pipeline.training.train import train
 
@@ -35,6 +36,7 @@ def test_grid_only_ddqn_reaches_the_criterion_and_generalises(tmp_path):
                                                  f"train.max_frames={FRAME_CAP}",
                                                  f"run.dir={tmp_path / 'run'}"])
     t = train(main_config(cfg))
+    evaluate_training(t)
     summary = t.run.read_summary()
     assert summary["algo"] == "ddqn"
     assert summary["reached_criterion"], f"best streak {summary['best_streak']} in {summary['env_steps']} frames"

@@ -88,13 +88,13 @@ def test_a_prioritized_run_learns_from_its_priorities_and_resumes_into_the_unint
         return t, [{k: v for k, v in r.items() if k != "wall_time"} for r in t.run.read_metrics()]
 
     whole, whole_metrics = run("whole", 128)
-    priorities = whole.replay.sampler._sum_tree.values[:len(whole.replay)]
+    priorities = whole.agent.replay.sampler._sum_tree.values[:len(whole.agent.replay)]
     assert len(set(priorities.tolist())) > len(priorities) // 2  # the updates set them; new ones start at the max
-    assert whole.replay.sampler.beta == pytest.approx(0.4 + 0.6 * 128 / 30_000, abs=0.01)
+    assert whole.agent.replay.sampler.beta == pytest.approx(0.4 + 0.6 * 128 / 30_000, abs=0.01)
     run("split", 64)
     resumed, resumed_metrics = run("split", 128, f"resume={tmp_path / 'split'}")
     assert resumed_metrics == whole_metrics
-    assert torch.equal(resumed.replay.sampler._sum_tree.values, whole.replay.sampler._sum_tree.values)
+    assert torch.equal(resumed.agent.replay.sampler._sum_tree.values, whole.agent.replay.sampler._sum_tree.values)
     run("uniform", 64, prioritized=False)
     with pytest.raises(CheckpointError, match=r"^the checkpoint's replay has no priorities \(it was saved with "
                                               r"learner.prioritized=false\); resume it with"):

@@ -75,10 +75,10 @@ def test_a_run_with_an_average_trains_the_same_and_ends_with_it(tmp_path):
     plain, plain_metrics = run("plain")
     ema, ema_metrics = run("ema", "learner.weight_average=ema", "learner.ema_decay=0.9")
     assert len(plain_metrics) >= 6 and ema_metrics == plain_metrics  # acting and updates never read the average
-    assert int(ema.weight_average.n_averaged) == ema.state.updates > 0
-    averaged = [p.detach() for p in ema.weight_average.module.parameters()]
-    assert all(torch.equal(a, p) for a, p in zip(averaged, ema.q_net.parameters(), strict=True))
-    assert not all(torch.equal(a, p) for a, p in zip(averaged, plain.q_net.parameters(), strict=True))
+    assert int(ema.agent.weight_average.n_averaged) == ema.state.updates > 0
+    averaged = [p.detach() for p in ema.agent.weight_average.module.parameters()]
+    assert all(torch.equal(a, p) for a, p in zip(averaged, ema.agent.q_net.parameters(), strict=True))
+    assert not all(torch.equal(a, p) for a, p in zip(averaged, plain.agent.q_net.parameters(), strict=True))
     _, agent = load_agent(ema.run.path)  # what a mission starts from
     assert all(torch.equal(a, p) for a, p in zip(averaged, agent.q_net.parameters(), strict=True))
     assert _target_is_online(agent.learner)

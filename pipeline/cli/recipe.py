@@ -5,11 +5,12 @@ from __future__ import annotations
 from omegaconf import DictConfig
 
 from modules import make_policy
+from pipeline.evaluation.greedy import evaluate_training
 from pipeline.evaluation.mission import run_mission
 from pipeline.evaluation.plots import route_map, training_curves, write_gif
 from pipeline.evaluation.protocol import write_mission_json
 from pipeline.training.run_config import MainConfig, main_config
-from pipeline.training.train import Training, train, update_step
+from pipeline.training.train import Training, train
 
 
 def command_line_overrides() -> list[str]:
@@ -36,13 +37,19 @@ def first_line(config: MainConfig) -> str:
 
 
 def start_training(cfg: DictConfig) -> Training:
-    """Say what this run trains, then train (pipeline/training/train.py); raises what `command_line.RUN_ERRORS`
-    names for a bad config, a collector worker that failed or training that diverged. The run directory stays
-    locked until `Training.close`, after `report_training`."""
+    """Say what this run trains, train (pipeline/training/train.py), then the greedy evaluation on an unseen forest;
+    raises what `command_line.RUN_ERRORS` names for a bad config, a collector worker that failed or training that
+    diverged. The run directory stays locked until `Training.close`, after `report_training`."""
     config = main_config(cfg)  # the composed config, typed once
     if not config.resume:
         print(first_line(config), flush=True)
-    return train(config, command_line_overrides())
+    t = train(config, command_line_overrides())
+    try:
+        evaluate_training(t)
+    except BaseException:
+        t.close()
+        raise
+    return t
 
 
 def report_training(t: Training) -> None:
@@ -54,19 +61,18 @@ def report_training(t: Training) -> None:
     # The same network acting as in the paper's missions: ε = 0.05 and the action-control correction. A network
     # trained with a masked greedy never fitted its invalid moves' Q-values, so it also acts masked here (and the
     # correction then never fires); the paper's unmasked argmax comes with settings=paper.
-    policy = make_policy(t.acting_net, epsilon=t.learner_cfg.epsilon_mission, correction=ev.correction,
-                         greedy_masked=t.learner_cfg.greedy_masked, action_spec=t.action_spec)
+    agent = t.agent
+    policy = make_policy(agent.actor, epsilon=agent.learner_cfg.epsilon_mission, correction=ev.correction,
+                         greedy_masked=agent.learner_cfg.greedy_masked, action_spec=agent.action_spec)
     frames: list | None = [] if ev.video else None
-    update = update_step(t) if ev.learn else None
-    if update is not None and t.acting_net is not t.q_net:
-        update.acting_net = t.acting_net  # the policy acts with a CPU copy of a learner that lives elsewhere
-    report = run_mission(t.env_factory, policy, distance=ev.mission_distance,
+    update = agent.update_step() if ev.learn else None
+    report = run_mission(agent.env_factory, policy, distance=ev.mission_distance,
                          max_decision_maps=ev.max_decision_maps, seed=t.config.seed, update=update,
                          frames_before=int(t.state.frames), frames=frames, progress=t.config.run.progress,
                          label=f"evaluation mission F{ev.mission_distance:.0f}", loop_limit=ev.loop_limit,
                          retarget_failed=ev.retarget_failed)
     route_map(report, report.truth, run.path / "mission_route.png")
-    write_mission_json(run.path / "mission.json", report, f"F{report.distance:.0f}", t.algo)
+    write_mission_json(run.path / "mission.json", report, f"F{report.distance:.0f}", agent.algo)
     if frames:
         gif = write_gif(frames[:600], run.path / "mission.gif")
         t.logger.log_video_file("mission/video", gif, t.state.frames)

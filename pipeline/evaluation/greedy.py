@@ -12,6 +12,7 @@ is 1.0 for a policy that always takes a shortest path (voided moves count as ste
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from typing import TYPE_CHECKING
 
 import torch
 from tensordict.nn import TensorDictModuleBase
@@ -21,6 +22,9 @@ from tqdm import tqdm
 from envs.checks import check_int
 from envs.factory import EnvFactory
 from modules import make_policy
+
+if TYPE_CHECKING:
+    from pipeline.training.train import Training
 
 
 @dataclass(frozen=True)
@@ -92,6 +96,20 @@ def evaluate_greedy(env_factory: EnvFactory, q_network: TensorDictModuleBase | N
         world_seed=int(world_seed), episodes=episodes, success_rate=successes / episodes,
         steps_mean=sum(steps) / len(steps), optimal_steps_mean=sum(optimal) / len(optimal) if optimal else None,
         path_ratio=success_steps / success_optimal if success_optimal else None, unreachable=unreachable)
+
+
+def evaluate_training(t: Training) -> Evaluation | None:
+    """The greedy evaluation after a training run (`evaluation.episodes` decision maps of the training world's seed
+    + 1000 unless `evaluation.world_seed` is set), added to its summary.json as "evaluation"; None if off."""
+    ev, agent = t.config.evaluation, t.agent
+    if ev.episodes <= 0:
+        return None
+    world = int(agent.env_factory.env.seed) + 1000 if ev.world_seed is None else ev.world_seed
+    evaluation = evaluate_greedy(agent.env_factory, agent.actor, world_seed=world, episodes=ev.episodes,
+                                 seed=t.config.seed, greedy_masked=agent.learner_cfg.greedy_masked,
+                                 progress=t.config.run.progress)
+    t.run.write_summary({**t.run.read_summary(), "evaluation": evaluation.to_dict()})
+    return evaluation
 
 
 def _detour_map(env, min_detour: int, world_seed: int):

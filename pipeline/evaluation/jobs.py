@@ -157,6 +157,7 @@ def main_config(overrides: list[str]):
 
 def _train(job: ProtocolJob) -> None:
     """Train `job`'s agent, or continue a killed training from its last checkpoint."""
+    from pipeline.evaluation.greedy import evaluate_training
     from pipeline.evaluation.plots import training_curves
     from pipeline.training.train import train
 
@@ -171,6 +172,7 @@ def _train(job: ProtocolJob) -> None:
                            "evaluation.video=false", *job.train_overrides])
     t = train(cfg)
     try:
+        evaluate_training(t)
         training_curves(t.run.read_metrics(), t.run.path / "training_curves.png")
         s = t.run.read_summary()
         print(f"[{job.name}] trained: {s['env_steps']} env steps, {s['episodes']} episodes, criterion "

@@ -16,7 +16,7 @@ import torch
 
 from envs import Action, Outcome
 from modules import make_policy
-from pipeline.evaluation.image_effect import per_state_effect
+from modules.image_effect import per_state_effect
 from pipeline.training.agent import Agent
 
 

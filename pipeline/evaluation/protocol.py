@@ -28,7 +28,6 @@ from pipeline.training.agent import Agent
 from pipeline.training.checkpoint import TrainCheckpoint
 from pipeline.training.run_config import to_yaml
 from pipeline.training.run_dir import atomic_write
-from pipeline.training.update_step import UpdateStep, learner_device
 
 
 def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
@@ -52,8 +51,7 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
     policy = make_policy(agent.q_net, epsilon=epsilon, correction=correction,
                          greedy_masked=agent.learner_cfg.greedy_masked, action_spec=agent.action_spec)
     torch.manual_seed(seed)
-    update = UpdateStep(agent.learner, agent.replay, agent.learner_cfg, agent.sequence_length,
-                        learner_device(agent.learner)) if learn else None
+    update = agent.update_step() if learn else None
     report = run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
                          update=update, frames_before=agent.frames, frames=frames, progress=progress,
                          label=f"mission {spec.name}", loop_limit=loop_limit, retarget_failed=retarget_failed,

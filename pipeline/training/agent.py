@@ -10,6 +10,7 @@ from pathlib import Path
 
 import torch
 from omegaconf import DictConfig, OmegaConf
+from torch.optim.swa_utils import AveragedModel
 
 from envs import EnvConfig
 from envs.factory import EnvFactory
@@ -18,6 +19,7 @@ from pipeline.training.checkpoint import ReplayState, TrainCheckpoint
 from pipeline.training.replay import NOT_REPLAYED, bf16_stored_keys, make_replay_buffer
 from pipeline.training.run_config import MainConfig, main_config, merged
 from pipeline.training.run_dir import RunDirectory
+from pipeline.training.update_step import UpdateStep, learner_device
 
 AGENT_COMPONENTS = ("loss", "optimizer", "replay")
 
@@ -88,6 +90,19 @@ class Agent:
     sequence_length: int | None  # DRQN*: replayed slice length; None for feed-forward networks
     action_spec: object  # the env's action spec
     frames: int = 0  # env steps learned from so far (training, then missions): the schedules' clock
+    acting_net: torch.nn.Module | None = None  # a CPU copy the policy acts with while the learner lives on a GPU
+    weight_average: AveragedModel | None = None  # learner.weight_average (pipeline/training/weight_average.py)
+
+    @property
+    def actor(self) -> torch.nn.Module:
+        """The network a policy acts with: the CPU copy where there is one, else the learner's own."""
+        return self.q_net if self.acting_net is None else self.acting_net
+
+    def update_step(self) -> UpdateStep:
+        """A learning round on this agent's learner and replay (training's and an online mission's), which also
+        feeds the weight average and the acting copy."""
+        return UpdateStep(self.learner, self.replay, self.learner_cfg, self.sequence_length,
+                          learner_device(self.learner), self.q_net, self.weight_average, self.acting_net)
 
     def checkpoint(self, path: Path, **extra) -> TrainCheckpoint:
         """A checkpoint of this agent (network, target, optimiser, replay) plus `extra` components at `path`."""
@@ -95,9 +110,10 @@ class Agent:
                                replay=ReplayState(self.replay), **extra)
 
 
-def build_agent(main: MainConfig, device: torch.device | str = "cpu") -> Agent:
-    """A fresh agent for `main` (its algo, env and learner; see `agent_config`); the learner lives on `device`."""
-    config = agent_config(main)
+def build_agent(main: MainConfig, device: torch.device | str = "cpu", config: AgentConfig | None = None) -> Agent:
+    """A fresh agent for `main` (its algo, env and learner; see `agent_config`, or `config` where the caller has
+    already parsed it); the learner lives on `device`."""
+    config = agent_config(main) if config is None else config
     algo, lcfg, recurrent = config.algo, config.learner, config.recurrent
     q_net = make_q_network(algo, network=config.network)
     factory = env_factory(config, (q_net.make_tensordict_primer(),) if recurrent else ())

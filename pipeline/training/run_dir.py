@@ -25,7 +25,7 @@ from pathlib import Path
 METRIC_FIELDS = ("episode", "frames", "updates", "steps", "reward", "success", "streak", "loss", "q_mean",
                  "epsilon", "image_zero", "image_dq", "image_flip", "wall_time")
 """Columns of metrics.csv. Everything but `wall_time` is a function of the seed (see the determinism test).
-``image_*`` are the latest probe of branch I (pipeline/evaluation/image_effect.py; empty without it): the share of
+``image_*`` are the latest probe of branch I (modules/image_effect.py; empty without it): the share of
 its outputs that are zero, mean |ΔQ| ÷ the Q spread and the share of greedy moves changed when each replayed state's
 frame is swapped for another's."""
 

@@ -23,33 +23,25 @@ from functools import partial
 import torch
 from omegaconf import OmegaConf
 from tensordict import TensorDict
+from tensordict.nn import TensorDictSequential
 from torchrl.checkpoint import GlobalRNGState
+from torchrl.collectors import BaseCollector
 from tqdm import tqdm
 
-from envs.factory import EnvFactory
 from envs.navigation import Outcome
-from modules import LearnerConfig, make_policy
+from modules import make_policy
+from modules.image_effect import REPLACEMENTS, image_effect
 from pipeline.collection.collectors import check_collector, make_collector
-from pipeline.evaluation.greedy import evaluate_greedy
-from pipeline.evaluation.image_effect import REPLACEMENTS, image_effect
-from pipeline.training.agent import AgentConfig, agent_config, build_agent, not_replayed, saved_config
+from pipeline.training.agent import Agent, AgentConfig, agent_config, build_agent, not_replayed, saved_config
 from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
 from pipeline.training.env_replay import CollectorState
 from pipeline.training.episodes import EpisodeTracker, finished_episodes
 from pipeline.training.loggers import RunLogger
 from pipeline.training.loop_state import LoopState
 from pipeline.training.replay import as_sequences
-from pipeline.training.run_config import (
-    EvaluationSettings,
-    MainConfig,
-    RunSettings,
-    TrainSettings,
-    main_config,
-    merged,
-    to_yaml,
-)
+from pipeline.training.run_config import MainConfig, RunSettings, TrainSettings, main_config, merged, to_yaml
 from pipeline.training.run_dir import RunDirectory
-from pipeline.training.update_step import UpdateStep
+from pipeline.training.update_step import UpdateStep, learner_device
 from pipeline.training.weight_average import finish_with_average, make_weight_average
 
 
@@ -68,30 +60,20 @@ def resolve_device(name: str) -> torch.device:
 
 @dataclass
 class Training:
-    """Everything the loop touches, built from one config (see `build`)."""
+    """What the loop touches, built from one config (see `build`)."""
 
     config: MainConfig
     run: RunDirectory
-    algo: str
-    settings: TrainSettings
-    learner_cfg: LearnerConfig
-    env_factory: EnvFactory
-    q_net: torch.nn.Module
-    acting_net: torch.nn.Module  # the network the collector acts with: q_net itself on CPU, a CPU copy otherwise
-    action_spec: object
-    policy: torch.nn.Module
-    learner: object
-    collector: object
-    replay: object
+    agent: Agent  # network, learner, replay, env factory, the acting copy and the weight average
+    policy: TensorDictSequential  # the collector's ε-greedy policy over valid moves (modules.make_policy)
+    collector: BaseCollector  # any of pipeline/collection/collectors.py's kinds
     logger: RunLogger
     checkpoint: TrainCheckpoint
-    state: LoopState  # the loop's counters (pipeline/training/loop_state.py)
-    tracker: EpisodeTracker
-    device: torch.device
-    sequence_length: int | None
-    not_replayed: tuple = ()  # keys the replay leaves out (pipeline.training.agent.not_replayed)
-    evaluation: object = None  # the greedy evaluation after training (pipeline.evaluation.greedy.Evaluation)
-    weight_average: object = None  # learner.weight_average's AveragedModel (pipeline/training/weight_average.py)
+    state: LoopState  # the loop's counters and episode tracker (pipeline/training/loop_state.py)
+
+    @property
+    def device(self) -> torch.device:
+        return learner_device(self.agent.learner)
 
     def close(self) -> None:
         """Give up the run directory's lock once nothing more is written into it."""
@@ -149,7 +131,6 @@ def build(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
     if resume:
         config = resumed_config(RunDirectory.existing(resume), overrides)
     agent_cfg = validate(config)
-    device = resolve_device(config.device)
     if resume:
         run = RunDirectory.existing(resume, lock=True)
     else:
@@ -157,7 +138,7 @@ def build(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
     try:
         if not resume:
             run.write_config(to_yaml(config))
-        return _build(config, run, agent_cfg, device, bool(resume))
+        return _build(config, run, agent_cfg, bool(resume))
     except BaseException:
         run.release()
         if not resume:
@@ -165,30 +146,28 @@ def build(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
         raise
 
 
-def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, device: torch.device,
-           resume: bool) -> Training:
-    algo, learner_cfg, settings, col = agent_cfg.algo, agent_cfg.learner, config.train, config.collector
+def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, resume: bool) -> Training:
+    learner_cfg, col = agent_cfg.learner, config.collector
     torch.manual_seed(config.seed)
-    agent = build_agent(config, device)
-    q_net, learner, replay, env_factory = agent.q_net, agent.learner, agent.replay, agent.env_factory
-    sequence_length, action_spec = agent.sequence_length, agent.action_spec
+    device = resolve_device(config.device)
+    agent = build_agent(config, device, agent_cfg)
     # Collection stays on the CPU; on a GPU box the policy is a CPU copy that receives the learner's weights.
-    acting_net = q_net if device.type == "cpu" else copy.deepcopy(q_net).cpu()
+    agent.acting_net = None if device.type == "cpu" else copy.deepcopy(agent.q_net).cpu()
     workers = col["workers"]
     # ε anneals in each worker over its share of the frames (modules/exploration.py).
-    policy = make_policy(acting_net, epsilon=learner_cfg.epsilon_train, correction=False, action_spec=action_spec,
-                         greedy_masked=learner_cfg.greedy_masked, epsilon_start=learner_cfg.epsilon_start,
+    policy = make_policy(agent.actor, epsilon=learner_cfg.epsilon_train, correction=False,
+                         action_spec=agent.action_spec, greedy_masked=learner_cfg.greedy_masked,
+                         epsilon_start=learner_cfg.epsilon_start,
                          anneal_frames=-(-learner_cfg.epsilon_anneal_frames // max(workers, 1)),
                          epsilon_revisit=learner_cfg.epsilon_revisit, revisit_code=int(Outcome.REVISIT))
-    collector = make_collector(col["kind"], env_factory, policy, frames_per_batch=col["frames_per_batch"],
+    collector = make_collector(col["kind"], agent.env_factory, policy, frames_per_batch=col["frames_per_batch"],
                                workers=workers, seed=config.seed, options=col)
-    tracker = EpisodeTracker(settings.success_streak)
-    state = LoopState(tracker=tracker.state_dict(), logger_run_id=uuid.uuid4().hex[:16])
+    state = LoopState(tracker=EpisodeTracker(config.train.success_streak), logger_run_id=uuid.uuid4().hex[:16])
     single = col["kind"] == "single"
     extra = dict(trainer_state=state.to_dict(), rng=GlobalRNGState())  # the checkpoint's JSON carrier
-    average = make_weight_average(q_net, learner_cfg)
-    if average is not None:
-        extra["weight_average"] = average
+    agent.weight_average = make_weight_average(agent.q_net, learner_cfg)
+    if agent.weight_average is not None:
+        extra["weight_average"] = agent.weight_average
     if single:  # the env, the episode in progress and the ε schedule: an exact resume (pipeline/training/env_replay.py)
         extra.update(collector=CollectorState(collector), explorer=explorer(policy))
     checkpoint = agent.checkpoint(run.checkpoint_dir, **extra)
@@ -199,23 +178,20 @@ def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, device
         except BaseException:
             collector.shutdown()
             raise
-        state = LoopState.from_dict(extra["trainer_state"])
-        tracker.load_state_dict(state.tracker)
-        learner.target_updater.counter = int(state.target_counter)
+        state = LoopState.from_dict(extra["trainer_state"], config.train.success_streak)
+        agent.learner.target_updater.counter = int(state.target_counter)
         if not single:
             explorer(policy).step(int(state.frames) // max(workers, 1))  # ε where the killed run left it
         if state.batches > 0:
             policy.eval()  # as the loop leaves it after every batch
-        run.truncate_metrics(tracker.episodes)
+        run.truncate_metrics(state.tracker.episodes)
     log = config.logger
     logger = RunLogger(log.backend, run.path, exp_name=run.path.name,
                        config=OmegaConf.to_container(OmegaConf.structured(config)), project=log.project,
                        mode=log.mode, run_id=state.logger_run_id, resume_step=int(state.frames) if resume else None)
-    training = Training(config, run, algo, settings, learner_cfg, env_factory, q_net, acting_net, action_spec, policy,
-                        learner, collector, replay, logger, checkpoint, state, tracker, device, sequence_length,
-                        not_replayed(q_net), weight_average=average)
+    training = Training(config, run, agent, policy, collector, logger, checkpoint, state)
     if resume:
-        _sync_weights(collector, q_net, _shares_network(device, col["kind"]))
+        _sync_weights(collector, agent.q_net, _shares_network(device, col["kind"]))
     return training
 
 
@@ -226,11 +202,6 @@ def explorer(policy: torch.nn.Module):
 
 def epsilon(policy: torch.nn.Module) -> float:
     return round(float(explorer(policy).eps), 6)
-
-
-def update_step(t: Training) -> UpdateStep:
-    """The learning round shared with missions (pipeline/training/update_step.py), on this run's learner."""
-    return UpdateStep(t.learner, t.replay, t.learner_cfg, t.sequence_length, t.device, t.q_net, t.weight_average)
 
 
 def _shares_network(device: torch.device, collector_kind: str) -> bool:
@@ -244,8 +215,7 @@ def _sync_weights(collector, q_net: torch.nn.Module, shared: bool) -> None:
     collector.update_policy_weights_(TensorDict.from_module(q_net).to("cpu"))
 
 
-def _save(checkpoint: TrainCheckpoint, state: LoopState, tracker: EpisodeTracker, learner) -> None:
-    state.tracker = tracker.state_dict()
+def _save(checkpoint: TrainCheckpoint, state: LoopState, learner) -> None:
     state.target_counter = int(learner.target_updater.counter)
     carrier = checkpoint.components["trainer_state"]  # the dict the checkpoint writes as JSON
     carrier.clear()
@@ -254,15 +224,16 @@ def _save(checkpoint: TrainCheckpoint, state: LoopState, tracker: EpisodeTracker
 
 
 def train(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
-    """Run the loop until the success streak, the episode cap or the frame cap; then the greedy evaluation and
-    summary.json.
+    """Run the loop until the success streak, the episode cap or the frame cap; then summary.json (the greedy
+    evaluation on an unseen forest comes after, from pipeline.evaluation.greedy.evaluate_training).
 
     The run directory stays locked by this process until `Training.close` (or the process's end): the recipe
-    still writes its plots and mission into it. On an error the collector is shut down and the lock released."""
+    still writes its evaluation, plots and mission into it. On an error the collector is shut down and the lock
+    released."""
     t = build(config, overrides)
     try:
         _loop(t)
-        _evaluate_and_summarize(t)
+        _summarize(t)
     except BaseException:
         try:
             t.collector.shutdown()
@@ -272,19 +243,19 @@ def train(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
     return t
 
 
-def _finished(settings: TrainSettings, state: LoopState, tracker: EpisodeTracker) -> bool:
+def _finished(settings: TrainSettings, state: LoopState) -> bool:
     """The paper's criterion (once `train.min_frames` have been collected), or a cap."""
-    s = settings
+    s, tracker = settings, state.tracker
     return ((tracker.solved and state.frames >= s.min_frames) or tracker.episodes >= s.max_episodes
             or (s.max_frames is not None and state.frames >= s.max_frames)
             or (s.max_minutes is not None and state.wall_time >= 60 * s.max_minutes))
 
 
-def frames_to_go(settings: TrainSettings, state: LoopState, tracker: EpisodeTracker, steps_per_episode: float) -> int:
+def frames_to_go(settings: TrainSettings, state: LoopState, steps_per_episode: float) -> int:
     """The env steps the loop is expected to collect still: on to `train.min_frames`, then the rest of a streak of
     `success_streak` at the recent episode length (a streak under way is taken to go on), never past the episode or
     frame cap. The progress bar's total, so that its ETA is the run's, not the 1 500-episode cap's."""
-    s = settings
+    s, tracker = settings, state.tracker
     streak_left = max(s.success_streak - tracker.streak, 0) * steps_per_episode
     to_go = max(s.min_frames - state.frames, 0) + streak_left
     caps = [max(s.max_episodes - tracker.episodes, 0) * steps_per_episode]
@@ -297,23 +268,23 @@ def _loop(t: Training) -> None:
     """Collect a batch, extend the replay, learn, record the finished episodes, log, checkpoint; until `_finished`.
 
     The one place that sees the whole `Training`: each step below is handed only the pieces it uses."""
-    s, state, tracker = t.settings, t.state, t.tracker
+    s, state, agent = t.config.train, t.state, t.agent
     if t.config.run.progress:
-        print(f"learner: {t.algo} updates in {t.learner.precision} on {t.device.type} "
-              f"(learner.precision={t.learner_cfg.precision}); network {t.config.algo.network()}", flush=True)
+        print(f"learner: {agent.algo} updates in {agent.learner.precision} on {t.device.type} "
+              f"(learner.precision={agent.learner_cfg.precision}); network {t.config.algo.network()}", flush=True)
     # The last episodes' lengths, for the bar's estimate of what is left (a fresh run starts at the step limit).
-    recent_steps: deque[int] = deque([t.env_factory.env.max_steps], maxlen=s.success_streak)
-    progress = tqdm(total=state.frames + frames_to_go(s, state, tracker, recent_steps[0]), initial=state.frames,
-                    desc=f"train {t.algo}", unit="frame", disable=not t.config.run.progress, dynamic_ncols=True)
+    recent_steps: deque[int] = deque([agent.env_factory.env.max_steps], maxlen=s.success_streak)
+    progress = tqdm(total=state.frames + frames_to_go(s, state, recent_steps[0]), initial=state.frames,
+                    desc=f"train {agent.algo}", unit="frame", disable=not t.config.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state.wall_time
-    update = update_step(t)
-    shared = _shares_network(t.device, t.config.collector["kind"])
-    sync = partial(_sync_weights, t.collector, t.q_net, shared)
+    update = agent.update_step()
+    sync = partial(_sync_weights, t.collector, agent.q_net, _shares_network(t.device, t.config.collector["kind"]))
+    skipped = not_replayed(agent.q_net)
     # Branch I's probe needs the replayed frames; without them there is nothing to probe.
-    probe = None if "image" in t.not_replayed else partial(_probe_image, t.q_net)
+    probe = None if "image" in skipped else partial(_probe_image, agent.q_net)
     tick = time.perf_counter()
     # A resume of a finished run collects nothing.
-    iterator = iter(t.collector) if not _finished(s, state, tracker) else iter(())
+    iterator = iter(t.collector) if not _finished(s, state) else iter(())
     for batch in iterator:
         # collect
         state.collect_time += time.perf_counter() - tick
@@ -321,7 +292,7 @@ def _loop(t: Training) -> None:
         state.frames += batch.numel()
         state.batches += 1
         # extend
-        t.replay.extend(batch.exclude(*t.not_replayed).reshape(-1))
+        agent.replay.extend(batch.exclude(*skipped).reshape(-1))
         # update
         tick = time.perf_counter()
         learned = _learn(update, s, state, t.policy, sync=sync, probe=probe, checkpoint_path=t.checkpoint.path)
@@ -329,22 +300,23 @@ def _loop(t: Training) -> None:
         state.q_mean = float(batch["chosen_action_value"].float().mean())
         # log (one ε for the rows, the bar and the logger: it anneals only as the collector acts)
         eps = epsilon(t.policy)
-        rows = _record_episodes(batch, frames_before, learned, started, state, tracker, eps)
+        rows = _record_episodes(batch, frames_before, learned, started, state, eps)
         t.run.append_metrics(rows)
         recent_steps.extend(int(r["steps"]) for r in rows)
-        progress.total = state.frames + frames_to_go(s, state, tracker, sum(recent_steps) / len(recent_steps))
+        progress.total = state.frames + frames_to_go(s, state, sum(recent_steps) / len(recent_steps))
         progress.update(state.frames - progress.n)
-        progress.set_postfix(ep=tracker.episodes, streak=tracker.streak, eps=f"{eps:.2f}",
+        progress.set_postfix(ep=state.tracker.episodes, streak=state.tracker.streak, eps=f"{eps:.2f}",
                              loss=f"{state.loss:.4f}" if state.loss is not None else "-")
-        _log_batch(t.logger, batch, rows, state, tracker, eps=eps, lr=t.learner_cfg.lr_at(state.frames),
+        _log_batch(t.logger, batch, rows, state, eps=eps, lr=agent.learner_cfg.lr_at(state.frames),
                    log_images_every=s.log_images_every)
         state.wall_time = time.perf_counter() - started
         # checkpoint
-        finished = _finished(s, state, tracker)
-        if finished and t.weight_average is not None and finish_with_average(t.weight_average, t.q_net, t.learner):
+        finished = _finished(s, state)
+        if (finished and agent.weight_average is not None
+                and finish_with_average(agent.weight_average, agent.q_net, agent.learner)):
             sync()  # the evaluation acts with the average too
         if finished or state.batches % s.checkpoint_every == 0:
-            _save(t.checkpoint, state, tracker, t.learner)
+            _save(t.checkpoint, state, agent.learner)
         if finished:
             break
         tick = time.perf_counter()
@@ -377,9 +349,9 @@ def _learn(update: UpdateStep, settings: TrainSettings, state: LoopState, policy
 
 
 def _record_episodes(batch, frames_before: int, learned: int, started: float, state: LoopState,
-                     tracker: EpisodeTracker, eps: float) -> list[dict]:
+                     eps: float) -> list[dict]:
     """The batch's finished decision-map episodes into the tracker (the 50-streak criterion): metrics.csv's rows."""
-    rows = []
+    rows, tracker = [], state.tracker
     probe = state.image_effect or {}
     width = batch.shape[0] if batch.ndim > 1 else 1
     for ep in finished_episodes(batch):
@@ -396,31 +368,18 @@ def _record_episodes(batch, frames_before: int, learned: int, started: float, st
     return rows
 
 
-def _evaluate_and_summarize(t: Training) -> None:
-    """After the loop, as steps of their own: the last checkpoint, the summary (Table training_forest's columns,
-    branch I's effect), the greedy evaluation on an unseen forest; summary.json. The final probe samples the
-    replay before the evaluation runs, as it always has, so that summary.json stays comparable with earlier runs'."""
+def _summarize(t: Training) -> None:
+    """After the loop: the last checkpoint, then summary.json (Table training_forest's columns, branch I's effect).
+    The final probe samples the replay before the greedy evaluation runs, as it always has, so that summary.json
+    stays comparable with earlier runs'."""
+    agent = t.agent
     if not t.checkpoint.exists():
-        _save(t.checkpoint, t.state, t.tracker, t.learner)
-    summary = summarize(t.run.read_metrics(), t.state, t.tracker, t.settings, algo=t.algo,
-                        setting=t.config.setting, precision=t.learner.precision, seed=t.config.seed,
-                        env_config=asdict(t.env_factory.env))
-    summary["image_effect"] = final_image_effect(t.q_net, t.replay, t.not_replayed, t.sequence_length, t.device)
-    t.evaluation = _evaluate(t.env_factory, t.acting_net, t.config.evaluation, seed=t.config.seed,
-                             greedy_masked=t.learner_cfg.greedy_masked, progress=t.config.run.progress)
-    if t.evaluation is not None:
-        summary["evaluation"] = t.evaluation.to_dict()
+        _save(t.checkpoint, t.state, agent.learner)
+    summary = summarize(t.run.read_metrics(), t.state, t.config.train, algo=agent.algo, setting=t.config.setting,
+                        precision=agent.learner.precision, seed=t.config.seed, env_config=asdict(agent.env_factory.env))
+    summary["image_effect"] = final_image_effect(agent.q_net, agent.replay, not_replayed(agent.q_net),
+                                                 agent.sequence_length, t.device)
     t.run.write_summary(summary)
-
-
-def _evaluate(env_factory: EnvFactory, acting_net: torch.nn.Module, ev: EvaluationSettings, *, seed: int,
-              greedy_masked: bool, progress: bool):
-    """The greedy evaluation on an unseen forest (the training world's seed + 1000 unless set); None if off."""
-    if ev.episodes <= 0:
-        return None
-    world = int(env_factory.env.seed) + 1000 if ev.world_seed is None else ev.world_seed
-    return evaluate_greedy(env_factory, acting_net, world_seed=world, episodes=ev.episodes, seed=seed,
-                           greedy_masked=greedy_masked, progress=progress)
 
 
 def _probe_image(q_net: torch.nn.Module, samples: list) -> dict:
@@ -445,9 +404,9 @@ def final_image_effect(q_net: torch.nn.Module, replay, not_replayed: tuple, sequ
     return {r: e.to_dict() for r, e in effects.items() if e is not None} or None
 
 
-def _log_batch(logger: RunLogger, batch, rows: list[dict], state: LoopState, tracker: EpisodeTracker, *,
-               eps: float, lr: float, log_images_every: int) -> None:
-    step = state.frames
+def _log_batch(logger: RunLogger, batch, rows: list[dict], state: LoopState, *, eps: float, lr: float,
+               log_images_every: int) -> None:
+    step, tracker = state.frames, state.tracker
     scalars = {"train/loss": state.loss, "train/q_mean": state.q_mean,
                "train/epsilon": eps, "train/streak": tracker.streak,
                "train/episodes": tracker.episodes, "train/updates": state.updates,
@@ -469,10 +428,11 @@ def _log_batch(logger: RunLogger, batch, rows: list[dict], state: LoopState, tra
         logger.log_image("train/camera", last["image"][0].numpy(), step)
 
 
-def summarize(rows: list[dict], state: LoopState, tracker: EpisodeTracker, settings: TrainSettings, *, algo: str,
-              setting: str, precision: str, seed: int, env_config: dict) -> dict:
+def summarize(rows: list[dict], state: LoopState, settings: TrainSettings, *, algo: str, setting: str,
+              precision: str, seed: int, env_config: dict) -> dict:
     """The paper's training-table columns (Table training_forest) over metrics.csv's `rows`, and what it took to
     get there."""
+    tracker = state.tracker
     steps = [int(r["steps"]) for r in rows]
     rewards = [float(r["reward"]) for r in rows]
     return {
@@ -498,5 +458,5 @@ def summarize(rows: list[dict], state: LoopState, tracker: EpisodeTracker, setti
     }
 
 
-__all__ = ["EvaluationSettings", "RunSettings", "Training", "TrainSettings", "TrainingDiverged", "build",
-           "resolve_device", "summarize", "train", "validate"]
+__all__ = ["RunSettings", "Training", "TrainSettings", "TrainingDiverged", "build", "resolve_device", "summarize",
+           "train", "validate"]
