@@ -178,8 +178,8 @@ def test_a_resumed_run_keeps_the_target_network_update_schedule(tmp_path):
     from hydra import compose, initialize_config_dir
 
     from pipeline.cli.recipe import start_training
+    from pipeline.training.build import build
     from pipeline.training.run_config import main_config
-    from pipeline.training.train import build
 
     root = Path(__file__).resolve().parents[1]
     run_dir = tmp_path / "run"

@@ -106,7 +106,7 @@ def main_config(*overrides: str):
     ("+foo=1", "unknown option(s) foo; allowed:"),
 ])
 def test_a_bad_value_of_any_type_is_one_line_naming_the_key(override, message):
-    from pipeline.training.train import validate
+    from pipeline.training.build import validate
 
     with pytest.raises(ValueError) as err:
         validate(main_config(*override.split()))

@@ -148,7 +148,7 @@ def compose_config(*overrides: str):
     ("train.min_frames=-1", "train.min_frames must be an int >= 0; got -1"),
 ])
 def test_bad_values_are_named_before_anything_is_built(override, message):
-    from pipeline.training.train import validate
+    from pipeline.training.build import validate
 
     with pytest.raises(ValueError) as err:
         validate(compose_config(*override.split()))

@@ -9,8 +9,9 @@ from pipeline.evaluation.greedy import evaluate_training
 from pipeline.evaluation.mission import run_mission
 from pipeline.evaluation.plots import route_map, training_curves, write_gif
 from pipeline.evaluation.protocol import write_mission_json
+from pipeline.training.build import Training
 from pipeline.training.run_config import MainConfig, main_config
-from pipeline.training.train import Training, train
+from pipeline.training.train import train
 
 
 def command_line_overrides() -> list[str]:

@@ -24,7 +24,7 @@ from envs.factory import EnvFactory
 from modules import make_policy
 
 if TYPE_CHECKING:
-    from pipeline.training.train import Training
+    from pipeline.training.build import Training
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,10 @@
 """Training in computer-vision mode (Algorithm 1) and everything the loop owns.
 
-- `train`: the explicit loop and `validate`, which checks what no single node can before anything is written.
+- `train`: the explicit loop (collect, extend, update, record, log, checkpoint) and the stopping rule.
+- `build`: everything a run needs from one config (`Training`), after `validate` has checked what no single node
+  can before anything is written; a resumed run's state read back.
+- `update_step`: one learning round, shared by training and missions that learn online. `loop_state`: the loop's
+  counters and episode tracker. `summary`: summary.json (the paper's training-table columns, branch I's effect).
 - `agent`: network + learner + replay + env factory as a config describes them, fresh or read from a run directory.
 - `replay`: the replay buffer (uniform, or slices for DRQN*). `episodes`: the success-streak criterion.
 - `checkpoint`: sealed, verified torchrl.checkpoint directories; `TrainingDiverged`.

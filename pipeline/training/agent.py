@@ -140,7 +140,7 @@ defaults then): a saved run reads back as the agent it was, not as today's defau
 
 def saved_config(run: RunDirectory, typed: bool = True) -> MainConfig | DictConfig:
     """`run`'s config.yaml, with `SAVED_BEFORE`'s values for the keys it predates, as a `MainConfig` (`typed`) or
-    as the node read (to merge overrides into, see `pipeline.training.train.resumed_config`)."""
+    as the node read (to merge overrides into, see `pipeline.training.build.resumed_config`)."""
     cfg = OmegaConf.load(run.path / "config.yaml")
     for (node, key), value in SAVED_BEFORE.items():
         if node in cfg and key not in cfg[node]:

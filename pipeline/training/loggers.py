@@ -17,8 +17,12 @@ import csv
 import os
 from collections.abc import Mapping
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from pipeline.training.loop_state import LoopState
 
 LOGGER_BACKENDS = ("wandb", "csv", "tensorboard", "none")
 LOGGER_MODES = ("offline", "online")
@@ -102,6 +106,30 @@ class RunLogger:
     def finish(self) -> None:
         if self.backend == "wandb":
             self.logger.experiment.finish()
+
+
+def log_batch(logger: RunLogger, batch, rows: list[dict], state: LoopState, *, eps: float, lr: float,
+               log_images_every: int) -> None:
+    step, tracker = state.frames, state.tracker
+    scalars = {"train/loss": state.loss, "train/q_mean": state.q_mean,
+               "train/epsilon": eps, "train/streak": tracker.streak,
+               "train/episodes": tracker.episodes, "train/updates": state.updates,
+               "train/lr": lr}
+    probe = state.image_effect
+    if probe:
+        scalars.update({"train/image_zero_share": probe["zero_share"], "train/image_dead_units": probe["dead_units"],
+                        "train/image_dq_over_spread": probe["dq_over_spread"],
+                        "train/image_action_changed": probe["action_changed"]})
+    if rows:
+        scalars.update({"train/episode_reward": sum(r["reward"] for r in rows) / len(rows),
+                        "train/episode_steps": sum(r["steps"] for r in rows) / len(rows),
+                        "train/success_rate": sum(r["success"] for r in rows) / len(rows)})
+    logger.log_scalars(scalars, step)
+    if (state.batches - 1) % log_images_every == 0:  # the first batch, then every N
+        last = batch.reshape(-1)[-1]
+        logger.log_image("train/decision_map", last["decision_map"].repeat_interleave(8, 0)
+                         .repeat_interleave(8, 1).numpy(), step)
+        logger.log_image("train/camera", last["image"][0].numpy(), step)
 
 
 def _cut_csv_logs(scalars: Path, step: int) -> None:

@@ -10,209 +10,25 @@ more plainly as ten lines of loop than as hooks registered at five points of a t
 
 from __future__ import annotations
 
-import copy
 import math
 import time
-import uuid
-import warnings
 from collections import deque
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
 from functools import partial
 
 import torch
-from omegaconf import OmegaConf
-from tensordict import TensorDict
-from tensordict.nn import TensorDictSequential
-from torchrl.checkpoint import GlobalRNGState
-from torchrl.collectors import BaseCollector
 from tqdm import tqdm
 
-from envs.navigation import Outcome
-from modules import make_policy
-from modules.image_effect import REPLACEMENTS, image_effect
-from pipeline.collection.collectors import check_collector, make_collector
-from pipeline.training.agent import Agent, AgentConfig, agent_config, build_agent, not_replayed, saved_config
+from pipeline.training.agent import not_replayed
+from pipeline.training.build import Training, build, epsilon, shares_network, sync_weights
 from pipeline.training.checkpoint import TrainCheckpoint, TrainingDiverged
-from pipeline.training.env_replay import CollectorState
-from pipeline.training.episodes import EpisodeTracker, finished_episodes
-from pipeline.training.loggers import RunLogger
+from pipeline.training.episodes import finished_episodes
+from pipeline.training.loggers import log_batch
 from pipeline.training.loop_state import LoopState
-from pipeline.training.replay import as_sequences
-from pipeline.training.run_config import MainConfig, RunSettings, TrainSettings, main_config, merged, to_yaml
-from pipeline.training.run_dir import RunDirectory
-from pipeline.training.update_step import UpdateStep, learner_device
-from pipeline.training.weight_average import finish_with_average, make_weight_average
-
-
-def resolve_device(name: str) -> torch.device:
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    try:
-        device = torch.device(name)
-    except (RuntimeError, TypeError) as err:
-        raise ValueError(f"device must be auto, cpu, cuda or cuda:N; got {name!r}") from err
-    if device.type == "cuda" and not torch.cuda.is_available():
-        raise ValueError(f"device={name!r} but no CUDA device is available; use device=auto or cpu")
-    return device
-
-
-
-@dataclass
-class Training:
-    """What the loop touches, built from one config (see `build`)."""
-
-    config: MainConfig
-    run: RunDirectory
-    agent: Agent  # network, learner, replay, env factory, the acting copy and the weight average
-    policy: TensorDictSequential  # the collector's ε-greedy policy over valid moves (modules.make_policy)
-    collector: BaseCollector  # any of pipeline/collection/collectors.py's kinds
-    logger: RunLogger
-    checkpoint: TrainCheckpoint
-    state: LoopState  # the loop's counters and episode tracker (pipeline/training/loop_state.py)
-
-    @property
-    def device(self) -> torch.device:
-        return learner_device(self.agent.learner)
-
-    def close(self) -> None:
-        """Give up the run directory's lock once nothing more is written into it."""
-        self.run.release()
-
-
-def validate(config: MainConfig) -> AgentConfig:
-    """Check what no single node can before anything is built or written (each node checked its fields when
-    `main_config` built it): the device, the agent's nodes together, the collector, n-step replay against both."""
-    resolve_device(config.device)
-    agent = agent_config(config)
-    col = config.collector
-    if "kind" not in col:
-        raise ValueError("collector.kind has no value: pick a collector (collector=single)")
-    check_collector(col["kind"], col.get("workers"), col.get("frames_per_batch"), col)
-    _check_n_steps(agent, col)
-    return agent
-
-
-def _check_n_steps(agent: AgentConfig, col: dict) -> None:
-    """n-step transitions are summed over consecutive steps of one env: each replayed batch must be one."""
-    n = agent.learner.n_steps
-    if n == 1:
-        return
-    if agent.recurrent:
-        raise ValueError(f"learner.n_steps={n} needs a feed-forward algo; {agent.algo} replays sequences (use 1)")
-    if col["kind"] != "single":
-        raise ValueError(f"learner.n_steps={n} needs collector=single (one env's consecutive steps per batch); "
-                         f"got collector.kind={col['kind']}")
-    if n >= col["frames_per_batch"]:
-        raise ValueError(f"learner.n_steps={n} must be below collector.frames_per_batch ({col['frames_per_batch']})")
-
-
-RESUMABLE_GROUPS = ("algo", "env", "collector", "logger")
-
-
-def resumed_config(run: RunDirectory, overrides: Sequence[str] = ()) -> MainConfig:
-    """The saved config of `run`, with dotted command-line overrides (e.g. `train.max_frames=500`) on top."""
-    dotted = [o.lstrip("+") for o in overrides if not o.split("=", 1)[0].lstrip("+~").startswith("resume")]
-    for item in dotted:
-        key = item.split("=", 1)[0].lstrip("~")
-        if key in RESUMABLE_GROUPS:
-            raise ValueError(f"resume continues the saved config; {item!r} would switch a config group "
-                             f"(only dotted overrides such as train.max_frames=500 may change on resume)")
-    return main_config(merged(saved_config(run, typed=False), OmegaConf.from_dotlist(dotted),
-                              {"resume": str(run.path)}))
-
-
-def build(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
-    """Everything from one config; with `resume`, the run's saved config plus the dotted `overrides`.
-
-    Nothing is written before the whole config has been checked; a new run directory, or the resumed one, is
-    then locked by this process (pipeline/training/run_dir.py) until `Training.close` or the process ends."""
-    resume = config.resume
-    if resume:
-        config = resumed_config(RunDirectory.existing(resume), overrides)
-    agent_cfg = validate(config)
-    if resume:
-        run = RunDirectory.existing(resume, lock=True)
-    else:
-        run = RunDirectory.create(config.run.root, agent_cfg.algo, config.seed, config.run.dir)
-    try:
-        if not resume:
-            run.write_config(to_yaml(config))
-        return _build(config, run, agent_cfg, bool(resume))
-    except BaseException:
-        run.release()
-        if not resume:
-            run.discard_if_unused()
-        raise
-
-
-def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, resume: bool) -> Training:
-    learner_cfg, col = agent_cfg.learner, config.collector
-    torch.manual_seed(config.seed)
-    device = resolve_device(config.device)
-    agent = build_agent(config, device, agent_cfg)
-    # Collection stays on the CPU; on a GPU box the policy is a CPU copy that receives the learner's weights.
-    agent.acting_net = None if device.type == "cpu" else copy.deepcopy(agent.q_net).cpu()
-    workers = col["workers"]
-    # ε anneals in each worker over its share of the frames (modules/exploration.py).
-    policy = make_policy(agent.actor, epsilon=learner_cfg.epsilon_train, correction=False,
-                         action_spec=agent.action_spec, greedy_masked=learner_cfg.greedy_masked,
-                         epsilon_start=learner_cfg.epsilon_start,
-                         anneal_frames=-(-learner_cfg.epsilon_anneal_frames // max(workers, 1)),
-                         epsilon_revisit=learner_cfg.epsilon_revisit, revisit_code=int(Outcome.REVISIT))
-    collector = make_collector(col["kind"], agent.env_factory, policy, frames_per_batch=col["frames_per_batch"],
-                               workers=workers, seed=config.seed, options=col)
-    state = LoopState(tracker=EpisodeTracker(config.train.success_streak), logger_run_id=uuid.uuid4().hex[:16])
-    single = col["kind"] == "single"
-    extra = dict(trainer_state=state.to_dict(), rng=GlobalRNGState())  # the checkpoint's JSON carrier
-    agent.weight_average = make_weight_average(agent.q_net, learner_cfg)
-    if agent.weight_average is not None:
-        extra["weight_average"] = agent.weight_average
-    if single:  # the env, the episode in progress and the ε schedule: an exact resume (pipeline/training/env_replay.py)
-        extra.update(collector=CollectorState(collector), explorer=explorer(policy))
-    checkpoint = agent.checkpoint(run.checkpoint_dir, **extra)
-    if resume:
-        checkpoint.repair()
-        try:
-            checkpoint.load()
-        except BaseException:
-            collector.shutdown()
-            raise
-        state = LoopState.from_dict(extra["trainer_state"], config.train.success_streak)
-        agent.learner.target_updater.counter = int(state.target_counter)
-        if not single:
-            explorer(policy).step(int(state.frames) // max(workers, 1))  # ε where the killed run left it
-        if state.batches > 0:
-            policy.eval()  # as the loop leaves it after every batch
-        run.truncate_metrics(state.tracker.episodes)
-    log = config.logger
-    logger = RunLogger(log.backend, run.path, exp_name=run.path.name,
-                       config=OmegaConf.to_container(OmegaConf.structured(config)), project=log.project,
-                       mode=log.mode, run_id=state.logger_run_id, resume_step=int(state.frames) if resume else None)
-    training = Training(config, run, agent, policy, collector, logger, checkpoint, state)
-    if resume:
-        _sync_weights(collector, agent.q_net, _shares_network(device, col["kind"]))
-    return training
-
-
-def explorer(policy: torch.nn.Module):
-    """The policy's ε-greedy module (modules.make_policy puts it second)."""
-    return policy[1]
-
-
-def epsilon(policy: torch.nn.Module) -> float:
-    return round(float(explorer(policy).eps), 6)
-
-
-def _shares_network(device: torch.device, collector_kind: str) -> bool:
-    """Whether the collector acts with the learner's own network, so that no weights need sending."""
-    return device.type == "cpu" and collector_kind == "single"
-
-
-def _sync_weights(collector, q_net: torch.nn.Module, shared: bool) -> None:
-    if shared:
-        return  # the policy shares the learner's network
-    collector.update_policy_weights_(TensorDict.from_module(q_net).to("cpu"))
+from pipeline.training.run_config import MainConfig, TrainSettings
+from pipeline.training.summary import probe_image, write_summary
+from pipeline.training.update_step import UpdateStep
+from pipeline.training.weight_average import finish_with_average
 
 
 def _save(checkpoint: TrainCheckpoint, state: LoopState, learner) -> None:
@@ -233,7 +49,9 @@ def train(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
     t = build(config, overrides)
     try:
         _loop(t)
-        _summarize(t)
+        if not t.checkpoint.exists():
+            _save(t.checkpoint, t.state, t.agent.learner)
+        write_summary(t)
     except BaseException:
         try:
             t.collector.shutdown()
@@ -278,10 +96,10 @@ def _loop(t: Training) -> None:
                     desc=f"train {agent.algo}", unit="frame", disable=not t.config.run.progress, dynamic_ncols=True)
     started = time.perf_counter() - state.wall_time
     update = agent.update_step()
-    sync = partial(_sync_weights, t.collector, agent.q_net, _shares_network(t.device, t.config.collector["kind"]))
+    sync = partial(sync_weights, t.collector, agent.q_net, shares_network(t.device, t.config.collector["kind"]))
     skipped = not_replayed(agent.q_net)
     # Branch I's probe needs the replayed frames; without them there is nothing to probe.
-    probe = None if "image" in skipped else partial(_probe_image, agent.q_net)
+    probe = None if "image" in skipped else partial(probe_image, agent.q_net)
     tick = time.perf_counter()
     # A resume of a finished run collects nothing.
     iterator = iter(t.collector) if not _finished(s, state) else iter(())
@@ -307,7 +125,7 @@ def _loop(t: Training) -> None:
         progress.update(state.frames - progress.n)
         progress.set_postfix(ep=state.tracker.episodes, streak=state.tracker.streak, eps=f"{eps:.2f}",
                              loss=f"{state.loss:.4f}" if state.loss is not None else "-")
-        _log_batch(t.logger, batch, rows, state, eps=eps, lr=agent.learner_cfg.lr_at(state.frames),
+        log_batch(t.logger, batch, rows, state, eps=eps, lr=agent.learner_cfg.lr_at(state.frames),
                    log_images_every=s.log_images_every)
         state.wall_time = time.perf_counter() - started
         # checkpoint
@@ -368,95 +186,4 @@ def _record_episodes(batch, frames_before: int, learned: int, started: float, st
     return rows
 
 
-def _summarize(t: Training) -> None:
-    """After the loop: the last checkpoint, then summary.json (Table training_forest's columns, branch I's effect).
-    The final probe samples the replay before the greedy evaluation runs, as it always has, so that summary.json
-    stays comparable with earlier runs'."""
-    agent = t.agent
-    if not t.checkpoint.exists():
-        _save(t.checkpoint, t.state, agent.learner)
-    summary = summarize(t.run.read_metrics(), t.state, t.config.train, algo=agent.algo, setting=t.config.setting,
-                        precision=agent.learner.precision, seed=t.config.seed, env_config=asdict(agent.env_factory.env))
-    summary["image_effect"] = final_image_effect(agent.q_net, agent.replay, not_replayed(agent.q_net),
-                                                 agent.sequence_length, t.device)
-    t.run.write_summary(summary)
-
-
-def _probe_image(q_net: torch.nn.Module, samples: list) -> dict:
-    """Branch I's zeros and effect on the decision over this batch's replayed states (no draw of its own, so the
-    run's numbers stay those of a run without the probe): metrics.csv's image_* columns and the logger."""
-    return image_effect(q_net, torch.cat(samples)).to_dict()
-
-
-FINAL_PROBE_STATES = 1024
-
-
-def final_image_effect(q_net: torch.nn.Module, replay, not_replayed: tuple, sequence_length: int | None,
-                       device: torch.device) -> dict | None:
-    """summary.json "image_effect": the trained network over `FINAL_PROBE_STATES` replayed states, each frame
-    replaced by another state's (``foreign``) and by a blank one; None without branch I."""
-    if "image" in not_replayed or len(replay) == 0:
-        return None
-    with warnings.catch_warnings():  # the replay's "conflicting batch_sizes" warning: the larger sample is meant
-        warnings.simplefilter("ignore", UserWarning)
-        states = as_sequences(replay.sample(FINAL_PROBE_STATES), sequence_length)
-    effects = {r: image_effect(q_net, states.to(device), r) for r in REPLACEMENTS}
-    return {r: e.to_dict() for r, e in effects.items() if e is not None} or None
-
-
-def _log_batch(logger: RunLogger, batch, rows: list[dict], state: LoopState, *, eps: float, lr: float,
-               log_images_every: int) -> None:
-    step, tracker = state.frames, state.tracker
-    scalars = {"train/loss": state.loss, "train/q_mean": state.q_mean,
-               "train/epsilon": eps, "train/streak": tracker.streak,
-               "train/episodes": tracker.episodes, "train/updates": state.updates,
-               "train/lr": lr}
-    probe = state.image_effect
-    if probe:
-        scalars.update({"train/image_zero_share": probe["zero_share"], "train/image_dead_units": probe["dead_units"],
-                        "train/image_dq_over_spread": probe["dq_over_spread"],
-                        "train/image_action_changed": probe["action_changed"]})
-    if rows:
-        scalars.update({"train/episode_reward": sum(r["reward"] for r in rows) / len(rows),
-                        "train/episode_steps": sum(r["steps"] for r in rows) / len(rows),
-                        "train/success_rate": sum(r["success"] for r in rows) / len(rows)})
-    logger.log_scalars(scalars, step)
-    if (state.batches - 1) % log_images_every == 0:  # the first batch, then every N
-        last = batch.reshape(-1)[-1]
-        logger.log_image("train/decision_map", last["decision_map"].repeat_interleave(8, 0)
-                         .repeat_interleave(8, 1).numpy(), step)
-        logger.log_image("train/camera", last["image"][0].numpy(), step)
-
-
-def summarize(rows: list[dict], state: LoopState, settings: TrainSettings, *, algo: str, setting: str,
-              precision: str, seed: int, env_config: dict) -> dict:
-    """The paper's training-table columns (Table training_forest) over metrics.csv's `rows`, and what it took to
-    get there."""
-    tracker = state.tracker
-    steps = [int(r["steps"]) for r in rows]
-    rewards = [float(r["reward"]) for r in rows]
-    return {
-        "algo": algo,
-        "setting": setting,
-        "precision": precision,
-        "seed": seed,
-        "episodes": len(rows),
-        "steps_avg": sum(steps) / len(steps) if steps else None,
-        "completed": sum(int(r["success"]) for r in rows),
-        "reward_avg": sum(rewards) / len(rewards) if rewards else None,
-        "time_s": round(state.wall_time, 3),
-        "env_steps": state.frames,
-        "updates": state.updates,
-        "reached_criterion": state.solved_at_frames is not None,  # at any point (train.min_frames goes on)
-        "success_streak_target": settings.success_streak,
-        "best_streak": tracker.best_streak,
-        "env_steps_to_criterion": state.solved_at_frames,
-        "updates_to_criterion": state.solved_at_updates,
-        "collect_time_s": round(state.collect_time, 3),
-        "learn_time_s": round(state.learn_time, 3),
-        "env_config": env_config,
-    }
-
-
-__all__ = ["RunSettings", "Training", "TrainSettings", "TrainingDiverged", "build", "resolve_device", "summarize",
-           "train", "validate"]
+__all__ = ["TrainingDiverged", "frames_to_go", "train"]
