@@ -7,6 +7,14 @@ distance ahead).
 
 Recipes: the run's own head as trained; afresh at the run's rates (branch I at `learner.image_lr_scale` × lr, the
 head at lr); afresh at lr for both; the same with the blocked class weighted 3× (`pos_weight`). Counts, not times.
+
+    python benchmarks/camera_head.py runs/<run> --ceiling --updates 20000 --every 2500
+
+`--ceiling` asks what the frame can tell at all: branch I and the head trained afresh at lr on 90 % of the replay,
+as long as `--updates` says, and scored every `--every` updates on the held-out 10 % of the training forest and on
+the unseen forest, at p >= 0.5 and at the threshold that maximises F1 per distance (so that a head's calibration is
+not mistaken for what it sees). Held-out high and unseen low: the frames of one forest are too few to generalise;
+both low: the 84×84 grey frame, or branch I, does not carry the wedge's occupancy.
 """
 
 from __future__ import annotations
@@ -35,10 +43,32 @@ def scores(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: t
     return " ".join(cells)
 
 
+def best_f1(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torch.Tensor) -> str:
+    """Per distance ahead: the threshold with the best F1 over the labelled cells, and its precision / recall."""
+    with torch.no_grad():
+        _, hidden = branch.eval()(frames, with_hidden=True)
+        blocked = torch.sigmoid(head(hidden)).view(labels.shape)
+    cells = []
+    for k in range(AHEAD):
+        known = labels[:, k] >= 0
+        truth, p = labels[:, k][known] > 0.5, blocked[:, k][known]
+        best = (0.0, 0.5, 0.0, 0.0)
+        for threshold in torch.linspace(0.05, 0.95, 19).tolist():
+            said = p >= threshold
+            tp = int((truth & said).sum())
+            precision, recall = tp / max(int(said.sum()), 1), tp / max(int(truth.sum()), 1)
+            f1 = 2 * precision * recall / max(precision + recall, 1e-9)
+            best = max(best, (f1, threshold, precision, recall))
+        cells.append(f"{best[2]:.2f}/{best[3]:.2f}@{best[1]:.2f}")
+    return " ".join(cells)
+
+
 def fit(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torch.Tensor, *, lr_branch: float,
-        lr_head: float, updates: int, pos_weight: float = 1.0, batch: int = 32) -> None:
-    optimizer = torch.optim.Adam([{"params": branch.parameters(), "lr": lr_branch},
-                                  {"params": head.parameters(), "lr": lr_head}])
+        lr_head: float, updates: int, pos_weight: float = 1.0, batch: int = 32,
+        optimizer: torch.optim.Optimizer | None = None) -> torch.optim.Optimizer:
+    """`updates` mini-batches of the masked BCE on (frames, labels); returns the optimiser, to go on with it."""
+    optimizer = optimizer or torch.optim.Adam([{"params": branch.parameters(), "lr": lr_branch},
+                                               {"params": head.parameters(), "lr": lr_head}])
     branch.train()
     weight = torch.tensor(pos_weight)
     for _ in range(updates):
@@ -52,6 +82,7 @@ def fit(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torc
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
+    return optimizer
 
 
 def main() -> None:
@@ -60,6 +91,8 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=2000, help="mini-batches of 32 per recipe")
     parser.add_argument("--world-seed", type=int, default=1000, help="the unseen forest the heads are scored on")
     parser.add_argument("--states", type=int, default=1500)
+    parser.add_argument("--ceiling", action="store_true", help="one long fit, scored as it goes (see above)")
+    parser.add_argument("--every", type=int, default=2500, help="with --ceiling: updates between scores")
     args = parser.parse_args()
     torch.manual_seed(0)
     _, agent = load_agent(args.run)
@@ -81,6 +114,10 @@ def main() -> None:
     print(f"  the run's head: {scores(encoder.image_branch, encoder.ahead_head, test_frames, test_labels)}", flush=True)
     lr, scale = agent.learner_cfg.lr, agent.learner_cfg.image_lr_scale
     activation = agent.config.algo.image_activation
+    if args.ceiling:
+        ceiling(frames, labels, test_frames, test_labels, lr=lr, activation=activation, updates=args.updates,
+                every=args.every, outputs=encoder.ahead_head.out_features)
+        return
     for name, lr_branch, pos_weight in ((f"afresh, branch I at {lr * scale:g}, head at {lr:g}", lr * scale, 1.0),
                                         (f"afresh, both at {lr:g}", lr, 1.0),
                                         (f"afresh, both at {lr:g}, blocked weighted 3x", lr, 3.0)):
@@ -88,6 +125,24 @@ def main() -> None:
         fit(branch, head, frames, labels, lr_branch=lr_branch, lr_head=lr, updates=args.updates,
             pos_weight=pos_weight)
         print(f"  {name}: {scores(branch, head, test_frames, test_labels)}", flush=True)
+
+
+def ceiling(frames, labels, test_frames, test_labels, *, lr: float, activation: str, updates: int, every: int,
+            outputs: int) -> None:
+    """One fit afresh at `lr` on 90 % of the replay, scored every `every` updates (held-out 10 %, unseen forest)."""
+    order = torch.randperm(len(frames))
+    held, fitted = order[:len(frames) // 10], order[len(frames) // 10:]
+    branch, head = ImageBranch(activation=activation), nn.Linear(256, outputs)
+    optimizer, done = None, 0
+    while done < updates:
+        step = min(every, updates - done)
+        optimizer = fit(branch, head, frames[fitted], labels[fitted], lr_branch=lr, lr_head=lr, updates=step,
+                        optimizer=optimizer)
+        done += step
+        print(f"  {done} updates: held-out {scores(branch, head, frames[held], labels[held])} | best F1 "
+              f"{best_f1(branch, head, frames[held], labels[held])}", flush=True)
+        print(f"  {' ' * len(str(done))}          unseen {scores(branch, head, test_frames, test_labels)} | best F1 "
+              f"{best_f1(branch, head, test_frames, test_labels)}", flush=True)
 
 
 if __name__ == "__main__":

@@ -2,12 +2,13 @@
 exit status: 2 for a bad config, checkpoint or run directory, 3 for a run that stopped (a collector worker failed,
 training diverged). Library code raises; a recipe catches what `exit_status` knows and ends with `end_process`.
 
-Command-line overrides are checked before hydra runs a recipe, so that hydra's own refusals (a key that is not in
-the config, a group option that does not exist, an override it cannot parse) are one line and exit 2 like every
-other config error, instead of a paragraph with a pointer to HYDRA_FULL_ERROR.
+`run_recipe` composes a recipe's config once, through hydra's compose API, so that hydra's own refusals (a key that
+is not in the config, a group option that does not exist, an override it cannot parse) are one line and exit 2
+like every other config error, instead of a paragraph with a pointer to HYDRA_FULL_ERROR; the recipe's function
+then runs on that config, without `@hydra.main` composing it a second time.
 
-Only plain `key=value` overrides are checked: with hydra's flags (`--help`, `--cfg job`, `-m`, ...) or `hydra.*`
-overrides the command line goes to hydra untouched.
+Only plain `key=value` overrides are composed here: with hydra's flags (`--help`, `--cfg job`, `-m`, ...) or
+`hydra.*` overrides the command line goes to `@hydra.main` untouched.
 """
 
 from __future__ import annotations
@@ -60,29 +61,36 @@ def compose(config_dir: str | Path, config_name: str, overrides: Sequence[str] =
     return compose_config(config_dir, config_name, overrides)
 
 
-def check_command_line(config_dir: str | Path, config_name: str, argv: Sequence[str] | None = None) -> None:
-    """Compose `config_name` from `config_dir` with the command line's overrides (`argv`, default `sys.argv[1:]`,
-    which then loses the `+` of keys the schema has, see `config_schema.typed_overrides`); hydra's refusal is a
-    ValueError of one line."""
+def check_command_line(config_dir: str | Path, config_name: str, argv: Sequence[str] | None = None):
+    """`config_name` composed from `config_dir` with the command line's overrides (`argv`, default
+    `sys.argv[1:]`); hydra's refusal is a ValueError of one line. None where hydra's own flags (`--help`,
+    `--cfg job`, `-m`, `hydra.*`) leave the command line to hydra, or inside a running hydra app."""
     args = list(sys.argv[1:] if argv is None else argv)
     if any(a.startswith("-") or a.lstrip("+~").startswith("hydra") for a in args):
-        return
+        return None
     from hydra.core.global_hydra import GlobalHydra
 
     if GlobalHydra.instance().is_initialized():
-        return
-    compose(config_dir, config_name, args)
-    if argv is None:
-        from pipeline.training.config_schema import typed_overrides
+        return None
+    return compose(config_dir, config_name, args)
 
-        sys.argv[1:] = typed_overrides(config_name, args)
+
+RECIPE_OVERRIDES: list[str] = []
+"""The overrides `run_recipe` composed this process's config with (as the schema reads them, see
+`config_schema.typed_overrides`); a resumed run puts them on top of its saved config. Empty in-process."""
 
 
 def run_recipe(main: Callable[[], None], config_dir: str | Path, config_name: str) -> None:
-    """A recipe's `__main__`: hydra's own refusals of the command line as one line (exit 2), then `main` (the
-    `@hydra.main` function, which checks the values and runs)."""
+    """A recipe's `__main__`: the config composed once, every refusal one line (exit 2), then `main` (the
+    `@hydra.main` function) run on it. With hydra's own flags, hydra composes and runs `main` itself."""
+    from pipeline.training.config_schema import typed_overrides
+
     try:
-        check_command_line(config_dir, config_name)
+        cfg = check_command_line(config_dir, config_name)
     except ValueError as err:
         end_process(exit_status(err))
-    main()
+    if cfg is None:
+        main()
+        return
+    RECIPE_OVERRIDES[:] = typed_overrides(config_name, sys.argv[1:])
+    main.__wrapped__(cfg)  # the function under @hydra.main, which would compose the same config again

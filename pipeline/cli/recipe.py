@@ -15,10 +15,13 @@ from pipeline.training.train import train
 
 
 def command_line_overrides() -> list[str]:
-    """The overrides hydra received (applied on top of a resumed run's saved config)."""
+    """The command line's overrides (applied on top of a resumed run's saved config): `run_recipe`'s, or hydra's
+    where `@hydra.main` composed the config (a command line with hydra's flags)."""
     from hydra.core.hydra_config import HydraConfig
 
-    return list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else []
+    from pipeline.cli.command_line import RECIPE_OVERRIDES
+
+    return list(HydraConfig.get().overrides.task) if HydraConfig.initialized() else list(RECIPE_OVERRIDES)
 
 
 WHY_DEFAULT = ("DDQN* is the default: EDDQN's negated bootstrap (Eq. eddqn) values every next state as an "

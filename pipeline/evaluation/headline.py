@@ -104,11 +104,12 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
         roman = TEST_ROMAN[test]
         return _cell(table, column, record="standard-v2", Method="DDQN*", Test=f"{roman} {test}")
 
-    seeds, completed, mean = (_cell("summary", k, record="standard-v2", Approach="DDQN*")
-                              for k in ("seeds", COMPLETED, MEAN_SPL))
-    rows.append((f"Tests I–X at today's defaults (DDQN*, {seeds} seeds, the 50-minute flight budget): "
-                 "tests completed per seed, of 10; SPL, mean of the ten", f"{completed.split(' / ')[0]}; {mean}",
-                 f"{today}summary.csv ({MAIN_JOB_CPU})", "DDQN* 7"))
+    for row in _table("summary", "standard-v2"):  # each approach whose jobs have finished, in the table's order
+        approach, completed = row["Approach"], row[COMPLETED].split(" / ")
+        rows.append((f"Tests I–X at today's defaults ({approach}, {row['seeds']} seeds, the 50-minute flight "
+                     "budget): tests completed per seed, of 10; SPL, mean of the ten",
+                     f"{completed[0]}; {row[MEAN_SPL]}", f"{today}summary.csv ({MAIN_JOB_CPU})",
+                     f"{approach} {completed[1]}"))
     for test, table in (("F100", "test_sizes"), ("F400", "test_sizes"), ("S400", "test_domains")):
         cell = now(table, "SPL", test)
         if test == "S400":

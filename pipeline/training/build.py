@@ -66,17 +66,18 @@ class Training:
         self.run.release()
 
 
-def validate(config: MainConfig) -> AgentConfig:
+def validate(config: MainConfig) -> tuple[AgentConfig, torch.device]:
     """Check what no single node can before anything is built or written (each node checked its fields when
-    `main_config` built it): the device, the agent's nodes together, the collector, n-step replay against both."""
-    resolve_device(config.device)
+    `main_config` built it): the device, the agent's nodes together, the collector, n-step replay against both.
+    Returns what `build` goes on with: the agent's config and the learner's device."""
+    device = resolve_device(config.device)
     agent = agent_config(config)
     col = config.collector
     if "kind" not in col:
         raise ValueError("collector.kind has no value: pick a collector (collector=single)")
     check_collector(col["kind"], col.get("workers"), col.get("frames_per_batch"), col)
     _check_n_steps(agent, col)
-    return agent
+    return agent, device
 
 
 def _check_n_steps(agent: AgentConfig, col: dict) -> None:
@@ -116,7 +117,7 @@ def build(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
     resume = config.resume
     if resume:
         config = resumed_config(RunDirectory.existing(resume), overrides)
-    agent_cfg = validate(config)
+    agent_cfg, device = validate(config)
     if resume:
         run = RunDirectory.existing(resume, lock=True)
     else:
@@ -124,7 +125,7 @@ def build(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
     try:
         if not resume:
             run.write_config(to_yaml(config))
-        return _build(config, run, agent_cfg, bool(resume))
+        return _build(config, run, agent_cfg, device, bool(resume))
     except BaseException:
         run.release()
         if not resume:
@@ -132,10 +133,10 @@ def build(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
         raise
 
 
-def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, resume: bool) -> Training:
+def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, device: torch.device,
+           resume: bool) -> Training:
     learner_cfg, col = agent_cfg.learner, config.collector
     torch.manual_seed(config.seed)
-    device = resolve_device(config.device)
     agent = build_agent(config, device, agent_cfg)
     # Collection stays on the CPU; on a GPU box the policy is a CPU copy that receives the learner's weights.
     agent.acting_net = None if device.type == "cpu" else copy.deepcopy(agent.q_net).cpu()
