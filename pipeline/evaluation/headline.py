@@ -106,7 +106,8 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
 
     for row in _table("summary", "standard-v2"):  # each approach whose jobs have finished, in the table's order
         approach, completed = row["Approach"], row[COMPLETED].split(" / ")
-        rows.append((f"Tests I–X at today's defaults ({approach}, {row['seeds']} seeds, the 50-minute flight "
+        seeds = f"{row['seeds']} seed{'' if row['seeds'] == '1' else 's'}"
+        rows.append((f"Tests I–X at today's defaults ({approach}, {seeds}, the 50-minute flight "
                      "budget): tests completed per seed, of 10; SPL, mean of the ten",
                      f"{completed[0]}; {row[MEAN_SPL]}", f"{today}summary.csv ({MAIN_JOB_CPU})",
                      f"{approach} {completed[1]}"))
