@@ -10,6 +10,8 @@ head at lr); afresh at lr for both; the same with the blocked class weighted 3×
 
     python benchmarks/camera_head.py runs/<run> --ceiling --updates 20000 --every 2500
 
+`--forests K` adds the frames of K other forests to the training set (does the head generalise from more worlds?).
+
 `--ceiling` asks what the frame can tell at all: branch I and the head trained afresh at lr on 90 % of the replay,
 as long as `--updates` says, and scored every `--every` updates on the held-out 10 % of the training forest and on
 the unseen forest, at p >= 0.5 and at the threshold that maximises F1 per distance (so that a head's calibration is
@@ -28,6 +30,16 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from modules import make_policy
 from modules.q_network import AHEAD, PREDICTED_BLOCKED, ImageBranch, encoder_of
 from pipeline.training.agent import load_agent
+
+
+def rollout(agent, policy, world_seed: int, states: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """Frames and wedge labels of `states` steps of `policy` in forest `world_seed` (random starts, as in training)."""
+    env = agent.env_factory.with_env(seed=world_seed)()
+    env.set_seed(0)
+    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
+        visited = env.rollout(states, policy, break_when_any_done=False)
+    env.close()
+    return visited["image"].float(), visited["ahead_occupancy"]
 
 
 def scores(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torch.Tensor) -> str:
@@ -93,6 +105,9 @@ def main() -> None:
     parser.add_argument("--states", type=int, default=1500)
     parser.add_argument("--ceiling", action="store_true", help="one long fit, scored as it goes (see above)")
     parser.add_argument("--every", type=int, default=2500, help="with --ceiling: updates between scores")
+    parser.add_argument("--forests", type=int, default=0,
+                        help="add the frames of K other forests (world seeds 1..K, the run's policy at ε 0.05)")
+    parser.add_argument("--states-per-forest", type=int, default=4000)
     args = parser.parse_args()
     torch.manual_seed(0)
     _, agent = load_agent(args.run)
@@ -101,13 +116,12 @@ def main() -> None:
         raise SystemExit("error: this run's network has no occupancy head (trained without algo.camera_map)")
     stored = agent.replay[:len(agent.replay)]
     frames, labels = stored["image"].float(), stored["ahead_occupancy"]
-    env = agent.env_factory.with_env(seed=args.world_seed)()
-    env.set_seed(0)
     policy = make_policy(agent.q_net, epsilon=0.05, action_spec=agent.action_spec)
-    with torch.no_grad(), set_exploration_type(ExplorationType.RANDOM):
-        test = env.rollout(args.states, policy, break_when_any_done=False)
-    env.close()
-    test_frames, test_labels = test["image"].float(), test["ahead_occupancy"]
+    test_frames, test_labels = rollout(agent, policy, args.world_seed, args.states)
+    if args.forests:  # frames of other forests (world seeds 1..K, none of them the test's) join the training set
+        more = [rollout(agent, policy, seed, args.states_per_forest) for seed in range(1, args.forests + 1)]
+        frames = torch.cat([frames, *(f for f, _ in more)])
+        labels = torch.cat([labels, *(lab for _, lab in more)])
     share = float((labels > 0.5).sum() / (labels >= 0).sum())
     print(f"{args.run}: {len(frames)} replayed frames ({share:.0%} of labelled cells blocked), scored on "
           f"{len(test_frames)} states of forest {args.world_seed}; precision/recall, 1..{AHEAD} cells ahead")

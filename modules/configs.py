@@ -21,6 +21,17 @@ MAP_BRANCHES = ("conv", "dense")
 (the text, ``conv``: the default, it generalises) and a dense layer of 100 units (the table, ``dense``)."""
 
 
+PAPER_NETWORK = dict(map_branch="dense", image_activation="relu", visit_plane=False, uav_readout=False,
+                     distance_plane=False)
+"""Table network_structure as written, where the defaults differ: the dense map branch, branch I ending in ReLU,
+no visit plane, no readout at the UAV's cell, no in-network distances (no camera map either: off by default)."""
+
+PAPER_LEARNER = dict(buffer_size=800, target_update_interval=10, epsilon_start=0.1, epsilon_anneal_frames=0,
+                     greedy_masked=False, image_lr_scale=1.0, clutter_weight=0.0)
+"""Table hyper-parameters as written, where the defaults differ: N = 800, C = 10, a constant ε = 0.1, an argmax
+over all four moves, one learning rate for the whole network, no auxiliary loss."""
+
+
 @dataclass(frozen=True)
 class NetworkConfig:
     """The Q-network's shape. The defaults are the main job's (`recipes/config/eddqn_forest.yaml`, checked equal in
@@ -69,11 +80,8 @@ class NetworkConfig:
 
     @classmethod
     def paper(cls, **changes) -> NetworkConfig:
-        """Table network_structure as written: the dense map branch, branch I ending in ReLU, no extra planes, no
-        readout, no camera map (`settings=paper`'s `algo:` node)."""
-        values = dict(map_branch="dense", image_activation="relu", visit_plane=False, uav_readout=False,
-                      distance_plane=False)
-        return cls(**{**values, **changes})
+        """Table network_structure as written (`PAPER_NETWORK`, `settings=paper`'s `algo:` node)."""
+        return cls(**{**PAPER_NETWORK, **changes})
 
     def __post_init__(self) -> None:
         if self.map_branch not in MAP_BRANCHES:
@@ -203,11 +211,8 @@ class LearnerConfig:
 
     @classmethod
     def paper(cls, **changes) -> LearnerConfig:
-        """Table hyper-parameters as written: N = 800, C = 10, a constant ε = 0.1, an argmax over all four moves,
-        one learning rate for the whole network, no auxiliary loss."""
-        values = dict(buffer_size=800, target_update_interval=10, epsilon_start=0.1, epsilon_anneal_frames=0,
-                      greedy_masked=False, image_lr_scale=1.0, clutter_weight=0.0)
-        return cls(**{**values, **changes})
+        """Table hyper-parameters as written (`PAPER_LEARNER`, `settings=paper`'s `learner:` node)."""
+        return cls(**{**PAPER_LEARNER, **changes})
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.gamma <= 1.0:

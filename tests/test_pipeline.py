@@ -209,18 +209,27 @@ def test_a_run_capped_before_any_episode_ends_still_writes_its_summary(tmp_path)
     assert "steps avg -, reward avg -" in proc.stdout
 
 
-def test_settings_paper_is_the_paper_constructors():
-    # The paper's values are written twice (hydra's settings/paper.yaml, the delta a user reads and overrides,
-    # and the .paper() constructors of the Python API); this keeps the two the same.
+def test_settings_paper_is_the_papers_tables_and_the_constructors():
+    # settings=paper is written once (pipeline.training.run_config.PAPER_SETTINGS, hydra's `settings` group); the
+    # numbers below are the paper's, read from its Table hyper-parameters and Table network_structure.
     from envs import EnvConfig
     from modules import LearnerConfig, NetworkConfig
 
     config = compose_config("settings=paper")
-    assert config.learner == LearnerConfig.paper()
-    assert config.algo.network() == NetworkConfig.paper()  # the table, nothing added
-    assert config.setting == "paper" and config.env.reachable_target is False
-    assert config.env.route_memory == "mission"  # m̂ draws the whole way flown (the earlier literal reading)
+    learner = config.learner
+    assert (learner.buffer_size, learner.target_update_interval, learner.batch_size) == (800, 10, 32)
+    assert (learner.epsilon_start, learner.epsilon_train, learner.epsilon_anneal_frames) == (0.1, 0.1, 0)
+    assert learner.greedy_masked is False and learner.image_lr_scale == 1.0 and learner.clutter_weight == 0.0
+    assert learner == LearnerConfig.paper()
+    network = config.algo.network()
+    assert network.map_branch == "dense" and network.image_activation == "relu"
+    assert not (network.visit_plane or network.uav_readout or network.distance_plane or network.camera_map)
+    assert network == NetworkConfig.paper()  # the table, nothing added
+    assert config.setting == "paper" and config.train.min_frames == 0  # the first 50 in a row stops it
+    assert config.evaluation.loop_limit is None and config.evaluation.retarget_failed is False
     assert config.env.env() == EnvConfig(reachable_target=False, sense_neighbours=False, route_memory="mission")
+    # an override after it wins, as on any command line
+    assert compose_config("settings=paper", "learner.buffer_size=5000").learner.buffer_size == 5000
 
 
 def _yaml_values(node, prefix=""):
@@ -234,7 +243,7 @@ def _yaml_values(node, prefix=""):
 
 def test_each_default_is_written_once_in_its_dataclass():
     # Every recipe's defaults live in its dataclasses (the schemas registered in hydra's ConfigStore); the YAML
-    # tree holds the config groups, their choices and the settings=paper delta, and repeats no default.
+    # tree holds the config groups and their choices, and repeats no default (settings=paper is run_config.py's).
     import yaml
     from omegaconf import OmegaConf
 
@@ -258,7 +267,7 @@ def test_each_default_is_written_once_in_its_dataclass():
         defaults = dict(_yaml_values(OmegaConf.to_container(OmegaConf.structured(root))))
         tree = yaml.safe_load(path.read_text()) or {}
         tree.pop("defaults", None), tree.pop("hydra", None)
-        if group not in (None, "settings"):  # settings/ is `@package _global_`
+        if group is not None:
             tree = {group: tree}
         for key, value in _yaml_values(tree):
             if defaults.get(key, MISSING_MARK) == value:

@@ -24,6 +24,7 @@ from envs import EnvConfig
 from envs.checks import check_int, check_number
 from envs.config import LOOP_LIMIT, RETARGET_FAILED
 from modules import LearnerConfig, NetworkConfig
+from modules.configs import PAPER_LEARNER, PAPER_NETWORK
 from pipeline.training.config_schema import compose as compose_config
 from pipeline.training.config_schema import construct, register
 from pipeline.training.config_schema import merged as merged_onto
@@ -179,6 +180,36 @@ class MainConfig:
 
 
 register(CONFIG_NAME, MainConfig)
+
+
+PAPER_SETTINGS = {
+    "setting": "paper",
+    "algo": PAPER_NETWORK,  # Table network_structure as written
+    "learner": PAPER_LEARNER,  # Table hyper-parameters as written
+    # T_cell the cell of m̂ ∩ T_sa closest to ĝ whether or not it can be reached; only bumped-into obstacles recorded;
+    # m̂ shows every cell flown since the mission began (the earlier literal reading)
+    "env": {"reachable_target": False, "sense_neighbours": False, "route_memory": "mission"},
+    "train": {"min_frames": 0},  # stop at the first 50 in a row
+    # a looping decision map runs to its step limit, and the next one may aim at the same T_cell
+    "evaluation": {"loop_limit": None, "retarget_failed": False},
+}
+"""`settings=paper`: the paper's literal settings, where they differ from the defaults (which learn; docs/results.md
+says why each differs). Agents do not reach the criterion with them. `python recipes/eddqn_forest.py settings=paper
+algo=eddqn` is the paper's main job as written. The one place these values are written: hydra's `settings` group
+holds this node (`register_settings`), and `NetworkConfig.paper()` / `LearnerConfig.paper()` read its parts."""
+
+
+def register_settings() -> None:
+    """hydra's `settings` group: `tuned` (the dataclasses' defaults, nothing to change) and `paper`, merged at the
+    top level after the recipe's own values (the defaults list puts `settings` after `_self_`)."""
+    from hydra.core.config_store import ConfigStore
+
+    store = ConfigStore.instance()
+    store.store(group="settings", name="tuned", node={}, package="_global_")
+    store.store(group="settings", name="paper", node=PAPER_SETTINGS, package="_global_")
+
+
+register_settings()
 
 
 CHOICES = {"algo.name": "algo=ddqn", "logger.backend": "logger=csv"}

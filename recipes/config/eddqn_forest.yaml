@@ -10,7 +10,8 @@
 #   seed, device, resume, setting            pipeline.training.run_config.MainConfig
 #   algo.*                                   modules.NetworkConfig (+ name, AlgoSettings)
 #   env.*                                    envs.EnvConfig (+ weather, EnvSettings)
-#   learner.*                                modules.LearnerConfig (LearnerConfig.paper(): settings=paper's values)
+#   learner.*                                modules.LearnerConfig
+#   settings=paper                           pipeline.training.run_config.PAPER_SETTINGS (the paper's values, once)
 #   train.*, evaluation.*, run.*, logger.*   pipeline.training.run_config (TrainSettings, EvaluationSettings, ...)
 #   collector.*                              recipes/config/collector/<kind>.yaml (options: collectors.OPTIONS)
 defaults:
@@ -20,7 +21,8 @@ defaults:
   - collector: single
   - logger: wandb
   - _self_
-  - settings: tuned          # after _self_, so that settings=paper overrides the defaults
+  - settings: tuned          # after _self_, so that settings=paper overrides the defaults (registered in Python:
+                             # pipeline.training.run_config.PAPER_SETTINGS)
   - override hydra/job_logging: disabled
   - override hydra/hydra_logging: disabled
 
