@@ -4,6 +4,7 @@ stopped ("second phase", section "Learning Setting")."""
 
 from __future__ import annotations
 
+import copy
 import json
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -20,6 +21,7 @@ from pipeline.training.replay import NOT_REPLAYED, bf16_stored_keys, make_replay
 from pipeline.training.run_config import MainConfig, main_config, merged
 from pipeline.training.run_dir import RunDirectory
 from pipeline.training.update_step import UpdateStep, learner_device
+from pipeline.training.weight_average import make_weight_average
 
 AGENT_COMPONENTS = ("loss", "optimizer", "replay")
 
@@ -110,9 +112,11 @@ class Agent:
                                replay=ReplayState(self.replay), **extra)
 
 
-def build_agent(main: MainConfig, device: torch.device | str = "cpu", config: AgentConfig | None = None) -> Agent:
+def build_agent(main: MainConfig, device: torch.device | str = "cpu", config: AgentConfig | None = None, *,
+                training: bool = False) -> Agent:
     """A fresh agent for `main` (its algo, env and learner; see `agent_config`, or `config` where the caller has
-    already parsed it); the learner lives on `device`."""
+    already parsed it); the learner lives on `device`. A `training` agent also has what only training uses: the
+    acting copy on the CPU where the learner lives elsewhere, and `learner.weight_average`'s average."""
     config = agent_config(main) if config is None else config
     algo, lcfg, recurrent = config.algo, config.learner, config.recurrent
     q_net = make_q_network(algo, network=config.network)
@@ -127,7 +131,12 @@ def build_agent(main: MainConfig, device: torch.device | str = "cpu", config: Ag
                                 n_steps=lcfg.n_steps, gamma=lcfg.gamma,
                                 priority=(lcfg.priority_alpha, lcfg.priority_beta) if lcfg.prioritized else None,
                                 seed=config.seed)
-    return Agent(main, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
+    agent = Agent(main, algo, q_net, learner, replay, lcfg, factory, sequence_length, action_spec)
+    if training:
+        # Collection stays on the CPU; on a GPU box the policy is a CPU copy that receives the learner's weights.
+        agent.acting_net = None if torch.device(device).type == "cpu" else copy.deepcopy(q_net).cpu()
+        agent.weight_average = make_weight_average(q_net, lcfg)
+    return agent
 
 
 SAVED_BEFORE = {("algo", "image_activation"): "relu", ("learner", "image_lr_scale"): 1.0,

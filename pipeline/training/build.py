@@ -4,7 +4,6 @@ checkpoint (a resumed run's state read back), the logger. `train` (pipeline/trai
 
 from __future__ import annotations
 
-import copy
 import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -28,7 +27,6 @@ from pipeline.training.loop_state import LoopState
 from pipeline.training.run_config import MainConfig, main_config, merged, to_yaml
 from pipeline.training.run_dir import RunDirectory
 from pipeline.training.update_step import learner_device
-from pipeline.training.weight_average import make_weight_average
 
 
 def resolve_device(name: str) -> torch.device:
@@ -137,9 +135,7 @@ def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, device
            resume: bool) -> Training:
     learner_cfg, col = agent_cfg.learner, config.collector
     torch.manual_seed(config.seed)
-    agent = build_agent(config, device, agent_cfg)
-    # Collection stays on the CPU; on a GPU box the policy is a CPU copy that receives the learner's weights.
-    agent.acting_net = None if device.type == "cpu" else copy.deepcopy(agent.q_net).cpu()
+    agent = build_agent(config, device, agent_cfg, training=True)
     workers = col["workers"]
     # ε anneals in each worker over its share of the frames (modules/exploration.py).
     policy = make_policy(agent.actor, epsilon=learner_cfg.epsilon_train, correction=False,
@@ -152,7 +148,6 @@ def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, device
     state = LoopState(tracker=EpisodeTracker(config.train.success_streak), logger_run_id=uuid.uuid4().hex[:16])
     single = col["kind"] == "single"
     extra = dict(trainer_state=state.to_dict(), rng=GlobalRNGState())  # the checkpoint's JSON carrier
-    agent.weight_average = make_weight_average(agent.q_net, learner_cfg)
     if agent.weight_average is not None:
         extra["weight_average"] = agent.weight_average
     if single:  # the env, the episode in progress and the ε schedule: an exact resume (pipeline/training/env_replay.py)
