@@ -92,5 +92,5 @@ def run_recipe(main: Callable[[], None], config_dir: str | Path, config_name: st
     if cfg is None:
         main()
         return
-    RECIPE_OVERRIDES[:] = typed_overrides(config_name, sys.argv[1:])
+    RECIPE_OVERRIDES[:] = typed_overrides(config_name, sys.argv[1:], config_dir)
     main.__wrapped__(cfg)  # the function under @hydra.main, which would compose the same config again

@@ -13,6 +13,6 @@
   for an exact resume.
 - `run_config`: the main job's config as one typed record (`MainConfig`, hydra's schema), `main_config` the one
   place a composed config becomes it.
-- `config_schema`: the recipes' schemas in hydra's ConfigStore, overrides checked against them, hydra's refusals
-  reworded; `config_check`: config values against their annotations, one line naming the key.
+- `config_schema`: the recipes' schemas in hydra's ConfigStore, overrides and group choices checked against them
+  before hydra composes; `config_check`: config values against their annotations, one line naming the key.
 """

@@ -4,16 +4,16 @@ keys, their types and their defaults, written once, and the YAML only the groups
 
 What hydra and OmegaConf would do with a value is looser than what the dataclasses accept (`yes` and `2` become
 true, `3` becomes "3"), and their refusals are paragraphs: `check_overrides` checks each command-line override
-against its field first, and `hydra_error_line` is the one place their wording is replaced by one line naming the
-key (`pipeline.training.config_check.check_value`'s wording). Keys inside an untyped mapping (the collector's
-options, whose defaults are `pipeline.collection.collectors.OPTIONS`) are set or added (`++`) and checked by the
-mapping's own code.
+against its field, and each config-group choice against the group's options, before hydra composes, so that every
+refusal is one line naming the key (`pipeline.training.config_check.check_value`'s wording). OmegaConf's own
+refusals (a saved config.yaml merged onto the schema) are read by their type and fields, not their wording
+(`reworded`). Keys inside an untyped mapping (the collector's options, whose defaults are
+`pipeline.collection.collectors.OPTIONS`) are set or added (`++`) and checked by the mapping's own code.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import re
 import typing
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -77,19 +77,45 @@ def node_fields(key: str, root: type) -> list[str] | None:
     return [f.name for f in dataclasses.fields(annotation)] if is_node(annotation) else None
 
 
-def check_overrides(overrides: Sequence[str], root: type) -> list[str]:
+def config_groups(config_dir: str | Path, config_name: str) -> dict[str, list[str]]:
+    """The config groups `config_name`'s defaults list chooses from, each with its options (sorted): the YAML files of
+    the group's folder in `config_dir`, and the entries registered in hydra's ConfigStore from Python (`settings`)."""
+    import yaml
+    from hydra.core.config_store import ConfigStore
+
+    defaults = yaml.safe_load((Path(config_dir) / f"{config_name}.yaml").read_text()).get("defaults", [])
+    names = [next(iter(d)) for d in defaults if isinstance(d, dict) and not next(iter(d)).startswith("override")]
+    repo = ConfigStore.instance().repo
+    groups = {}
+    for name in names:
+        options = {f.stem for f in (Path(config_dir) / name).glob("*.yaml")}
+        options |= {k.removesuffix(".yaml") for k in repo.get(name, {})} if isinstance(repo.get(name), dict) else set()
+        groups[name] = sorted(options)
+    return groups
+
+
+def check_overrides(overrides: Sequence[str], root: type, groups: Mapping[str, Sequence[str]] | None = None
+                    ) -> list[str]:
     """Command-line overrides against `root`'s annotations, before hydra applies them: one line naming the key for
     a value of the wrong type or a key its node does not have. Returns them with `+` dropped where the key is the
     schema's already (hydra refuses to add a key that exists; `+env.rewards.visited=-0.04` means to set it), and as
     `++` inside an untyped mapping (`collector.timeout_s=60` sets an option its kind's YAML leaves at its
-    default)."""
+    default). `groups` (`config_groups`): a choice that is not one of its group's options, or a top-level key
+    that is neither a field nor a group, is refused here too."""
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
     parsed = OverridesParser.create().parse_overrides(list(overrides))
+    groups = groups or {}
     out = []
     for text, override in zip(overrides, parsed):
         key = override.key_or_group
         if override.package is not None or override.is_delete() or override.is_sweep_override():
+            out.append(text)
+            continue
+        if key in groups:
+            choice = _plain(override.value())
+            if choice not in groups[key]:
+                raise ValueError(f"{key}={choice} is not an option of {key}; allowed: {', '.join(groups[key])}")
             out.append(text)
             continue
         parent, _, leaf = key.rpartition(".")
@@ -99,8 +125,8 @@ def check_overrides(overrides: Sequence[str], root: type) -> list[str]:
                 raise ValueError(f"unknown {parent} option(s) {leaf}; allowed: {', '.join(sorted(names))}")
             raise ValueError(f"{key} is not a key of the config; {parent}'s keys: {', '.join(sorted(names))}")
         top = node_fields("", root)
-        if not parent and override.is_add() and key not in top:
-            raise ValueError(f"unknown option(s) {key}; allowed: {', '.join(sorted(top))}")
+        if not parent and key not in top:
+            raise ValueError(f"unknown option(s) {key}; allowed: {', '.join(sorted({*top, *groups}))}")
         annotation = hint(key, root)
         if annotation is not None and not is_node(annotation) and typing.get_origin(annotation) is not dict:
             check_value(key, _plain(override.value()), annotation)
@@ -128,63 +154,52 @@ def _plain(value: Any) -> Any:
 
 
 def reworded(err: BaseException, root: type | None) -> str:
-    """One line for OmegaConf's refusal of a key or a value of `root` (a wrong type, a key no node has)."""
-    text = str(err)
+    """One line for OmegaConf's refusal of a key or a value of `root`, read from the exception's type and fields: a
+    key no node has (`ConfigKeyError`), a value its field cannot hold (`ValidationError`, checked again against the
+    field's annotation for canopy's wording)."""
+    from omegaconf.errors import ConfigKeyError, ValidationError
+
     key = getattr(err, "full_key", None) or ""
-    first = text.splitlines()[0] if text else type(err).__name__
-    if root is not None and "not in" in first:
+    first = (str(err).splitlines() or [type(err).__name__])[0]
+    if root is not None and isinstance(err, ConfigKeyError):
         parent, _, leaf = key.rpartition(".")
         names = node_fields(parent, root)
         if names is not None:
             where = f"{parent} option(s)" if parent else "option(s)"
             return f"unknown {where} {leaf}; allowed: {', '.join(sorted(names))}"
     annotation = hint(key, root) if key and root is not None else None
-    quoted = first.split("'", 2)
-    if annotation is not None and first.startswith("Value '") and len(quoted) == 3:
+    if annotation is not None and isinstance(err, ValidationError) and getattr(err, "value", None) is not None:
         try:
-            check_value(key, quoted[1], annotation)
+            check_value(key, err.value, annotation)
         except ValueError as bad:
             return str(bad)
     return f"{key}: {first}" if key and not first.startswith(key) else first
 
 
 def hydra_error_line(err: BaseException, root: type | None = None) -> str:
-    """One line for an error hydra raises while composing a config of schema `root`."""
+    """One line for an error hydra raises while composing a config of schema `root`: OmegaConf's refusal under it
+    (`reworded`), else hydra's own first lines. The command line's keys, values and group choices were checked
+    before (`check_overrides`), so this is what is left: a YAML file's own mistakes, an override hydra cannot parse."""
     from omegaconf.errors import OmegaConfBaseException
 
-    text = str(err)
     cause = err.__cause__
     if isinstance(cause, OmegaConfBaseException) and getattr(cause, "full_key", None):
         return reworded(cause, root)
-    override = re.match(r"Could not (?:override|append to config)[^']*'([^']+)'", text)
-    if override:
-        key = override.group(1)
-        if "already at" in text:
-            return f"{key} is a key of the config already: give {key}=... without the +"
-        if "not in struct" in str(cause or ""):
-            add = re.search(r"use (\+\S+)", text)
-            hint_ = f"; a new key is added with {add.group(1)}" if add else ""
-            return f"{key} is not a key of the config{hint_}"
-        return f"cannot override {key}: {str(cause).splitlines()[0] if cause else text.splitlines()[0]}"
-    missing = re.search(r"Could not find '([^'/]+)/([^']+)'", text)
-    if missing:
-        group, option = missing.groups()
-        options = re.findall(r"^\t(\S+)$", text.split("Config search path")[0], flags=re.MULTILINE)
-        allowed = f"; allowed: {', '.join(options)}" if options else ""
-        return f"{group}={option} is not an option of {group}{allowed}"
-    lines = [line.strip() for line in text.splitlines() if line.strip() and "HYDRA_FULL_ERROR" not in line]
+    lines = [line.strip() for line in str(err).splitlines() if line.strip() and "HYDRA_FULL_ERROR" not in line]
     return "; ".join(lines[:2]) if lines else type(err).__name__
 
 
-def typed_overrides(config_name: str, overrides: Sequence[str]) -> list[str]:
-    """`overrides` checked against `config_name`'s registered schema, `+` dropped from the keys it has."""
+def typed_overrides(config_name: str, overrides: Sequence[str], config_dir: str | Path | None = None) -> list[str]:
+    """`overrides` checked against `config_name`'s registered schema (and, given `config_dir`, its config groups'
+    options), `+` dropped from the keys it has."""
     from hydra.errors import HydraException
 
     root = SCHEMAS.get(config_name)
     if root is None:
         return list(overrides)
     try:
-        return check_overrides(overrides, root)
+        groups = config_groups(config_dir, config_name) if config_dir is not None else None
+        return check_overrides(overrides, root, groups)
     except HydraException as err:  # an override hydra cannot parse
         raise ValueError(hydra_error_line(err, root)) from None
 
@@ -197,7 +212,7 @@ def compose(config_dir: str | Path, config_name: str, overrides: Sequence[str] =
     from hydra.core.global_hydra import GlobalHydra
     from hydra.errors import HydraException
 
-    args = typed_overrides(config_name, overrides)
+    args = typed_overrides(config_name, overrides, config_dir)
     try:
         if GlobalHydra.instance().is_initialized():
             return hydra_compose(config_name, overrides=args)

@@ -4,10 +4,11 @@
 into it.
 
 Each default is written once, in its dataclass (`NetworkConfig`, `LearnerConfig`, `EnvConfig` and the settings
-below); the YAML files hold the config groups, the comments and the `settings=paper` delta. Each range check lives
-with its field (`__post_init__`); the types are checked by `pipeline.training.config_check` against these
-annotations, and hydra's refusals are reworded in `pipeline.training.config_schema`, so a bad value is one line
-naming its key.
+below); the YAML files hold the config groups and the comments, `PAPER_SETTINGS` the `settings=paper` delta. Each
+range check lives with its field (`__post_init__`); the types are checked by `pipeline.training.config_check`
+against these annotations, and each command-line override against its field and each group choice against the
+group's options before hydra composes (`pipeline.training.config_schema`), so a bad value is one line naming its
+key.
 """
 
 from __future__ import annotations
