@@ -13,6 +13,7 @@ Only plain `key=value` overrides are composed here: with hydra's flags (`--help`
 
 from __future__ import annotations
 
+import logging.config
 import os
 import sys
 from collections.abc import Callable, Sequence
@@ -93,4 +94,10 @@ def run_recipe(main: Callable[[], None], config_dir: str | Path, config_name: st
         main()
         return
     RECIPE_OVERRIDES[:] = typed_overrides(config_name, sys.argv[1:], config_dir)
+    logging.config.dictConfig(QUIET_LOGGING)  # what @hydra.main does with the recipes' hydra/job_logging: disabled
     main.__wrapped__(cfg)  # the function under @hydra.main, which would compose the same config again
+
+
+QUIET_LOGGING = {"version": 1, "root": {"level": "ERROR"}, "disable_existing_loggers": True}
+"""hydra's `job_logging: disabled` (hydra/conf/hydra/job_logging/disabled.yaml), which every recipe's YAML picks: no
+library's INFO lines (torchrl's storage messages) on the recipe's stdout."""
