@@ -42,33 +42,34 @@ def rollout(agent, policy, world_seed: int, states: int) -> tuple[torch.Tensor, 
     return visited["image"].float(), visited["ahead_occupancy"]
 
 
-def scores(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torch.Tensor) -> str:
+def per_distance(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torch.Tensor):
+    """For each distance ahead, the labelled cells' truth (blocked) and the head's probability that they are."""
     with torch.no_grad():
         _, hidden = branch.eval()(frames, with_hidden=True)
         blocked = torch.sigmoid(head(hidden)).view(labels.shape)
-    cells = []
     for k in range(AHEAD):
         known = labels[:, k] >= 0
-        truth, said = labels[:, k][known] > 0.5, blocked[:, k][known] >= PREDICTED_BLOCKED
-        tp = int((truth & said).sum())
-        cells.append(f"{tp / max(int(said.sum()), 1):.2f}/{tp / max(int(truth.sum()), 1):.2f}")
-    return " ".join(cells)
+        yield labels[:, k][known] > 0.5, blocked[:, k][known]
+
+
+def precision_recall(truth: torch.Tensor, said: torch.Tensor) -> tuple[float, float]:
+    tp = int((truth & said).sum())
+    return tp / max(int(said.sum()), 1), tp / max(int(truth.sum()), 1)
+
+
+def scores(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torch.Tensor) -> str:
+    """Precision / recall per distance ahead at the head's own threshold (p >= PREDICTED_BLOCKED)."""
+    cells = (precision_recall(truth, p >= PREDICTED_BLOCKED) for truth, p in per_distance(branch, head, frames, labels))
+    return " ".join(f"{precision:.2f}/{recall:.2f}" for precision, recall in cells)
 
 
 def best_f1(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torch.Tensor) -> str:
     """Per distance ahead: the threshold with the best F1 over the labelled cells, and its precision / recall."""
-    with torch.no_grad():
-        _, hidden = branch.eval()(frames, with_hidden=True)
-        blocked = torch.sigmoid(head(hidden)).view(labels.shape)
     cells = []
-    for k in range(AHEAD):
-        known = labels[:, k] >= 0
-        truth, p = labels[:, k][known] > 0.5, blocked[:, k][known]
+    for truth, p in per_distance(branch, head, frames, labels):
         best = (0.0, 0.5, 0.0, 0.0)
         for threshold in torch.linspace(0.05, 0.95, 19).tolist():
-            said = p >= threshold
-            tp = int((truth & said).sum())
-            precision, recall = tp / max(int(said.sum()), 1), tp / max(int(truth.sum()), 1)
+            precision, recall = precision_recall(truth, p >= threshold)
             f1 = 2 * precision * recall / max(precision + recall, 1e-9)
             best = max(best, (f1, threshold, precision, recall))
         cells.append(f"{best[2]:.2f}/{best[3]:.2f}@{best[1]:.2f}")
