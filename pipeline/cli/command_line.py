@@ -55,17 +55,22 @@ def end_process(status: int) -> NoReturn:
 def compose(config_dir: str | Path, config_name: str, overrides: Sequence[str] = ()):
     """`config_name` composed with `overrides`, every refusal one line (`pipeline.training.config_schema`), with
     the recipes' schemas registered."""
+    return _compose_checked(config_dir, config_name, overrides)[0]
+
+
+def _compose_checked(config_dir: str | Path, config_name: str, overrides: Sequence[str]):
     import pipeline.cli.schemas  # noqa: F401  (registers the recipes' schemas)
     import pipeline.training.run_config  # noqa: F401  (registers the main job's)
-    from pipeline.training.config_schema import compose as compose_config
+    from pipeline.training.config_schema import compose_checked
 
-    return compose_config(config_dir, config_name, overrides)
+    return compose_checked(config_dir, config_name, overrides)
 
 
 def check_command_line(config_dir: str | Path, config_name: str, argv: Sequence[str] | None = None):
     """`config_name` composed from `config_dir` with the command line's overrides (`argv`, default
-    `sys.argv[1:]`); hydra's refusal is a ValueError of one line. None where hydra's own flags (`--help`,
-    `--cfg job`, `-m`, `hydra.*`) leave the command line to hydra, or inside a running hydra app."""
+    `sys.argv[1:]`), and those overrides as the schema reads them (`config_schema.typed_overrides`); hydra's
+    refusal is a ValueError of one line. None where hydra's own flags (`--help`, `--cfg job`, `-m`, `hydra.*`)
+    leave the command line to hydra, or inside a running hydra app."""
     args = list(sys.argv[1:] if argv is None else argv)
     if any(a.startswith("-") or a.lstrip("+~").startswith("hydra") for a in args):
         return None
@@ -73,7 +78,7 @@ def check_command_line(config_dir: str | Path, config_name: str, argv: Sequence[
 
     if GlobalHydra.instance().is_initialized():
         return None
-    return compose(config_dir, config_name, args)
+    return _compose_checked(config_dir, config_name, args)
 
 
 RECIPE_OVERRIDES: list[str] = []
@@ -84,16 +89,14 @@ RECIPE_OVERRIDES: list[str] = []
 def run_recipe(main: Callable[[], None], config_dir: str | Path, config_name: str) -> None:
     """A recipe's `__main__`: the config composed once, every refusal one line (exit 2), then `main` (the
     `@hydra.main` function) run on it. With hydra's own flags, hydra composes and runs `main` itself."""
-    from pipeline.training.config_schema import typed_overrides
-
     try:
-        cfg = check_command_line(config_dir, config_name)
+        composed = check_command_line(config_dir, config_name)
     except ValueError as err:
         end_process(exit_status(err))
-    if cfg is None:
+    if composed is None:
         main()
         return
-    RECIPE_OVERRIDES[:] = typed_overrides(config_name, sys.argv[1:], config_dir)
+    cfg, RECIPE_OVERRIDES[:] = composed
     logging.config.dictConfig(QUIET_LOGGING)  # what @hydra.main does with the recipes' hydra/job_logging: disabled
     main.__wrapped__(cfg)  # the function under @hydra.main, which would compose the same config again
 

@@ -88,8 +88,9 @@ def config_groups(config_dir: str | Path, config_name: str) -> dict[str, list[st
     repo = ConfigStore.instance().repo
     groups = {}
     for name in names:
+        stored = repo.get(name)  # a dict of entries for a group registered from Python
         options = {f.stem for f in (Path(config_dir) / name).glob("*.yaml")}
-        options |= {k.removesuffix(".yaml") for k in repo.get(name, {})} if isinstance(repo.get(name), dict) else set()
+        options |= {k.removesuffix(".yaml") for k in stored} if isinstance(stored, dict) else set()
         groups[name] = sorted(options)
     return groups
 
@@ -106,6 +107,7 @@ def check_overrides(overrides: Sequence[str], root: type, groups: Mapping[str, S
 
     parsed = OverridesParser.create().parse_overrides(list(overrides))
     groups = groups or {}
+    top = node_fields("", root)
     out = []
     for text, override in zip(overrides, parsed):
         key = override.key_or_group
@@ -124,7 +126,6 @@ def check_overrides(overrides: Sequence[str], root: type, groups: Mapping[str, S
             if override.is_add():
                 raise ValueError(f"unknown {parent} option(s) {leaf}; allowed: {', '.join(sorted(names))}")
             raise ValueError(f"{key} is not a key of the config; {parent}'s keys: {', '.join(sorted(names))}")
-        top = node_fields("", root)
         if not parent and key not in top:
             raise ValueError(f"unknown option(s) {key}; allowed: {', '.join(sorted({*top, *groups}))}")
         annotation = hint(key, root)
@@ -207,6 +208,12 @@ def typed_overrides(config_name: str, overrides: Sequence[str], config_dir: str 
 def compose(config_dir: str | Path, config_name: str, overrides: Sequence[str] = ()) -> DictConfig:
     """`config_name` from `config_dir` with `overrides`, composed by hydra (inside a running hydra app on the
     same tree too); every refusal a ValueError of one line naming the key. Its schema must be registered."""
+    return compose_checked(config_dir, config_name, overrides)[0]
+
+
+def compose_checked(config_dir: str | Path, config_name: str, overrides: Sequence[str] = ()
+                    ) -> tuple[DictConfig, list[str]]:
+    """`compose`'s config, and the overrides as hydra took them (`typed_overrides`: what a resume applies again)."""
     from hydra import compose as hydra_compose
     from hydra import initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
@@ -215,9 +222,9 @@ def compose(config_dir: str | Path, config_name: str, overrides: Sequence[str] =
     args = typed_overrides(config_name, overrides, config_dir)
     try:
         if GlobalHydra.instance().is_initialized():
-            return hydra_compose(config_name, overrides=args)
+            return hydra_compose(config_name, overrides=args), args
         with initialize_config_dir(str(Path(config_dir).resolve()), version_base="1.3"):
-            return hydra_compose(config_name, overrides=args)
+            return hydra_compose(config_name, overrides=args), args
     except HydraException as err:
         raise ValueError(hydra_error_line(err, SCHEMAS.get(config_name))) from None
 
