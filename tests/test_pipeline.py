@@ -155,6 +155,33 @@ def test_bad_values_are_named_before_anything_is_built(override, message):
     assert str(err.value).startswith(message) and "\n" not in str(err.value)
 
 
+def test_a_run_checks_its_device_agent_and_collector_once(tmp_path, monkeypatch):
+    """`validate` checks each node once; `build` goes on with what it returned (issue 45: nothing checked twice)."""
+    import pipeline.collection.collectors as collectors
+    import pipeline.training.build as build_module
+
+    calls = {"resolve_device": 0, "agent_config": 0, "check_collector": 0}
+
+    def counted(module, name):
+        original = getattr(module, name)
+
+        def wrapper(*args, **kwargs):
+            calls[name] += 1
+            return original(*args, **kwargs)
+        monkeypatch.setattr(module, name, wrapper)
+
+    for name in calls:
+        counted(build_module, name)
+    monkeypatch.setattr(collectors, "check_collector", build_module.check_collector)  # make_collector's own check
+    t = build_module.build(compose_config(*TINY, *GRID_ONLY, "logger=none", f"run.dir={tmp_path / 'run'}"))
+    try:
+        assert t.collector is not None and t.config.collector["kind"] == "single"
+    finally:
+        t.collector.shutdown()
+        t.close()
+    assert calls == {"resolve_device": 1, "agent_config": 1, "check_collector": 1}
+
+
 @pytest.mark.parametrize("override, message", [
     ("collector.workers=0", "error: collector.workers must be an int >= 1; got 0"),
     ("device=tpu", "error: device must be auto, cpu, cuda or cuda:N; got 'tpu'"),

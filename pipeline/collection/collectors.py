@@ -8,6 +8,7 @@ Every kind with workers comes wrapped in `GuardedCollector` (collector_guard.py)
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from tensordict.nn import TensorDictModuleBase
@@ -66,9 +67,19 @@ def collector_options(kind: str, options: Mapping[str, Any] | None) -> dict[str,
     return out
 
 
+@dataclass(frozen=True)
+class CollectorSettings:
+    """A collector node checked by `check_collector`: what `collector_from` builds without checking again."""
+
+    kind: str
+    workers: int
+    frames_per_batch: int
+    options: dict[str, Any]  # the kind's options, defaults filled in (`OPTIONS`)
+
+
 def check_collector(kind: str, workers: int, frames_per_batch: int, options: Mapping[str, Any] | None = None,
-                    ) -> dict[str, Any]:
-    """Every collector setting checked (before a run directory is made); returns the kind's options."""
+                    ) -> CollectorSettings:
+    """Every collector setting checked (before a run directory is made)."""
     if kind not in COLLECTOR_KINDS:
         raise ValueError(f"collector.kind must be one of {', '.join(COLLECTOR_KINDS)}; got {kind!r}")
     check_int("collector.workers", workers, 1)
@@ -80,7 +91,7 @@ def check_collector(kind: str, workers: int, frames_per_batch: int, options: Map
     if (kind in SYNC_KINDS or opts.get("sync")) and frames_per_batch % workers:
         raise ValueError(f"collector.frames_per_batch ({frames_per_batch}) must be a multiple of collector.workers "
                          f"({workers}) when every batch stacks all workers")
-    return opts
+    return CollectorSettings(kind, workers, frames_per_batch, opts)
 
 
 def make_collector(kind: str, env_factory: Callable[[], EnvBase], policy: TensorDictModuleBase, *,
@@ -98,7 +109,13 @@ def make_collector(kind: str, env_factory: Callable[[], EnvBase], policy: Tensor
     afresh from the run's seed, so the learner continues exactly but the episodes in progress are dropped and
     the data collected afterwards differs from an uninterrupted run's.
     """
-    opts = check_collector(kind, workers, frames_per_batch, options)
+    return collector_from(check_collector(kind, workers, frames_per_batch, options), env_factory, policy, seed=seed)
+
+
+def collector_from(settings: CollectorSettings, env_factory: Callable[[], EnvBase], policy: TensorDictModuleBase, *,
+                   seed: int):
+    """`make_collector` for settings already checked (the training build checks them before the run directory)."""
+    kind, workers, frames_per_batch, opts = settings.kind, settings.workers, settings.frames_per_batch, settings.options
     if kind == "single":
         collector = Collector(env_factory, policy, frames_per_batch=frames_per_batch, total_frames=-1, device="cpu",
                               storing_device="cpu")
@@ -118,4 +135,5 @@ def make_collector(kind: str, env_factory: Callable[[], EnvBase], policy: Tensor
     return GuardedCollector(backend, policy, sync_every=opts["sync_every"], timeout_s=float(opts["timeout_s"]))
 
 
-__all__ = ["COLLECTOR_KINDS", "OPTIONS", "CollectorError", "check_collector", "collector_options", "make_collector"]
+__all__ = ["COLLECTOR_KINDS", "OPTIONS", "CollectorError", "CollectorSettings", "check_collector", "collector_from",
+           "collector_options", "make_collector"]

@@ -7,6 +7,7 @@ from __future__ import annotations
 import uuid
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import torch
 from omegaconf import OmegaConf
@@ -17,7 +18,7 @@ from torchrl.collectors import BaseCollector
 
 from envs.navigation import Outcome
 from modules import make_policy
-from pipeline.collection.collectors import check_collector, make_collector
+from pipeline.collection.collectors import CollectorSettings, check_collector, collector_from
 from pipeline.training.agent import Agent, AgentConfig, agent_config, build_agent, saved_config
 from pipeline.training.checkpoint import TrainCheckpoint
 from pipeline.training.env_replay import CollectorState
@@ -64,18 +65,25 @@ class Training:
         self.run.release()
 
 
-def validate(config: MainConfig) -> tuple[AgentConfig, torch.device]:
+class Checked(NamedTuple):
+    """What `validate` checked, each once per run, for `build` to go on with."""
+
+    agent: AgentConfig
+    device: torch.device  # the learner's
+    collector: CollectorSettings
+
+
+def validate(config: MainConfig) -> Checked:
     """Check what no single node can before anything is built or written (each node checked its fields when
-    `main_config` built it): the device, the agent's nodes together, the collector, n-step replay against both.
-    Returns what `build` goes on with: the agent's config and the learner's device."""
+    `main_config` built it): the device, the agent's nodes together, the collector, n-step replay against both."""
     device = resolve_device(config.device)
     agent = agent_config(config)
     col = config.collector
     if "kind" not in col:
         raise ValueError("collector.kind has no value: pick a collector (collector=single)")
-    check_collector(col["kind"], col.get("workers"), col.get("frames_per_batch"), col)
+    collector = check_collector(col["kind"], col.get("workers"), col.get("frames_per_batch"), col)
     _check_n_steps(agent, col)
-    return agent, device
+    return Checked(agent, device, collector)
 
 
 def _check_n_steps(agent: AgentConfig, col: dict) -> None:
@@ -115,15 +123,15 @@ def build(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
     resume = config.resume
     if resume:
         config = resumed_config(RunDirectory.existing(resume), overrides)
-    agent_cfg, device = validate(config)
+    checked = validate(config)
     if resume:
         run = RunDirectory.existing(resume, lock=True)
     else:
-        run = RunDirectory.create(config.run.root, agent_cfg.algo, config.seed, config.run.dir)
+        run = RunDirectory.create(config.run.root, checked.agent.algo, config.seed, config.run.dir)
     try:
         if not resume:
             run.write_config(to_yaml(config))
-        return _build(config, run, agent_cfg, device, bool(resume))
+        return _build(config, run, checked, bool(resume))
     except BaseException:
         run.release()
         if not resume:
@@ -131,22 +139,20 @@ def build(config: MainConfig, overrides: Sequence[str] = ()) -> Training:
         raise
 
 
-def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, device: torch.device,
-           resume: bool) -> Training:
-    learner_cfg, col = agent_cfg.learner, config.collector
+def _build(config: MainConfig, run: RunDirectory, checked: Checked, resume: bool) -> Training:
+    learner_cfg, col = checked.agent.learner, checked.collector
     torch.manual_seed(config.seed)
-    agent = build_agent(config, device, agent_cfg, training=True)
-    workers = col["workers"]
+    agent = build_agent(config, checked.device, checked.agent, training=True)
+    workers = col.workers
     # ε anneals in each worker over its share of the frames (modules/exploration.py).
     policy = make_policy(agent.actor, epsilon=learner_cfg.epsilon_train, correction=False,
                          action_spec=agent.action_spec, greedy_masked=learner_cfg.greedy_masked,
                          epsilon_start=learner_cfg.epsilon_start,
                          anneal_frames=-(-learner_cfg.epsilon_anneal_frames // max(workers, 1)),
                          epsilon_revisit=learner_cfg.epsilon_revisit, revisit_code=int(Outcome.REVISIT))
-    collector = make_collector(col["kind"], agent.env_factory, policy, frames_per_batch=col["frames_per_batch"],
-                               workers=workers, seed=config.seed, options=col)
+    collector = collector_from(col, agent.env_factory, policy, seed=config.seed)
     state = LoopState(tracker=EpisodeTracker(config.train.success_streak), logger_run_id=uuid.uuid4().hex[:16])
-    single = col["kind"] == "single"
+    single = col.kind == "single"
     extra = dict(trainer_state=state.to_dict(), rng=GlobalRNGState())  # the checkpoint's JSON carrier
     if agent.weight_average is not None:
         extra["weight_average"] = agent.weight_average
@@ -173,7 +179,7 @@ def _build(config: MainConfig, run: RunDirectory, agent_cfg: AgentConfig, device
                        mode=log.mode, run_id=state.logger_run_id, resume_step=int(state.frames) if resume else None)
     training = Training(config, run, agent, policy, collector, logger, checkpoint, state)
     if resume:
-        sync_weights(collector, agent.q_net, shares_network(device, col["kind"]))
+        sync_weights(collector, agent.q_net, shares_network(checked.device, col.kind))
     return training
 
 
@@ -197,5 +203,5 @@ def sync_weights(collector, q_net: torch.nn.Module, shared: bool) -> None:
     collector.update_policy_weights_(TensorDict.from_module(q_net).to("cpu"))
 
 
-__all__ = ["Training", "build", "explorer", "resolve_device", "resumed_config", "shares_network", "sync_weights",
-           "validate"]
+__all__ = ["Checked", "Training", "build", "explorer", "resolve_device", "resumed_config", "shares_network",
+           "sync_weights", "validate"]
