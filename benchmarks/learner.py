@@ -22,8 +22,14 @@ The replay part times one mini-batch of the replay memory, uniform (``RandomSamp
 (``learner.prioritized``: ``pipeline.training.prioritized_replay``), on a full 20 000-transition memory of grid-only
 transitions: ``sample()`` then ``update_tensordict_priority`` with a TD error per transition, as the train loop does.
 
+The roofline part (issue 45) times the main job's own update (DDQN*, today's default network and learner, fp32)
+against this machine's matmul rate: the update's FLOPs counted by torch's ``FlopCounterMode`` (convolutions and
+matrix products, forward and backward), the rate the best of three square fp32 GEMMs (512, 1024, 2048) reaches on
+the same threads, alternating rounds with the updates. It prints ms/update, the phases of the update (the loss's
+forward passes, backward, Adam, the target copy), the roofline time (FLOPs ÷ that rate) and their ratio.
+
     python benchmarks/learner.py [--batch-size 32] [--rounds 4] [--updates 5] [--frames 50] [--threads N]
-        [--part all|torchrl|precision|order|replay]
+        [--part all|torchrl|precision|order|replay|roofline]
 """
 
 from __future__ import annotations
@@ -36,7 +42,7 @@ from collections.abc import Callable
 import torch
 from tensordict import TensorDict
 
-from modules import LearnerConfig, make_learner, make_q_network
+from modules import LearnerConfig, NetworkConfig, make_learner, make_q_network
 from modules.precision import autocast, use_channels_last
 from modules.q_network import table_order
 from modules.reference_update import ReferenceUpdate
@@ -252,6 +258,77 @@ def compare_replays(args: argparse.Namespace, size: int = 20_000) -> None:
           f"{ms['prioritized'] - ms['uniform']:.2f} ms more per mini-batch")
 
 
+def gemm_rate(sizes: tuple[int, ...] = (512, 1024, 2048), repeats: int = 3) -> float:
+    """Best fp32 GFLOP/s of a square matrix product over `sizes` on torch's current threads."""
+    best = 0.0
+    for n in sizes:
+        a, b = torch.randn(n, n), torch.randn(n, n)
+        a @ b  # warm-up
+        start = time.perf_counter()
+        for _ in range(repeats):
+            a @ b
+        best = max(best, 2 * n**3 * repeats / (time.perf_counter() - start) / 1e9)
+    return best
+
+
+class _GlobalOnly:
+    """FlopCounterMode's module tracker reduced to its "Global" total."""
+
+    parents = {"Global"}
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        return None
+
+
+def compare_roofline(args: argparse.Namespace) -> None:
+    """The main job's fp32 update against FLOPs ÷ the machine's GEMM rate, with the time of each phase."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    learner = make_learner("ddqn", make_q_network("ddqn", network=NetworkConfig()),
+                           config=LearnerConfig(batch_size=args.batch_size, precision="fp32"))
+    batch = synthetic_batch(args.batch_size, args.seed)
+    counter = FlopCounterMode(display=False)
+    counter.mod_tracker = _GlobalOnly()  # torch's module tracker calls bool() on TensorDictParams, which refuse it
+    with counter:
+        learner.update(batch.clone(False))
+    gflop = counter.get_total_flops() / 1e9
+    phases = dict.fromkeys(("loss forward", "backward", "adam", "target copy"), 0.0)
+
+    def update_by_phase(b: TensorDict) -> None:  # Learner.update's four lines, each timed
+        marks = [time.perf_counter()]
+        loss = learner.loss(b)["loss"]
+        marks.append(time.perf_counter())
+        learner.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        marks.append(time.perf_counter())
+        learner.optimizer.step()
+        marks.append(time.perf_counter())
+        learner.target_updater.step()
+        marks.append(time.perf_counter())
+        for name, t0, t1 in zip(phases, marks, marks[1:]):
+            phases[name] += t1 - t0
+
+    timed(lambda b: update_by_phase(b.clone(False)), batch, 2)  # warm-up
+    phases.update(dict.fromkeys(phases, 0.0))
+    rates, updates = [], 0.0
+    print(f"\nroofline: main job's update (ddqn, default network, fp32), batch {args.batch_size}, "
+          f"{torch.get_num_threads()} threads, {gflop:.2f} GFLOP per update")
+    for r in range(args.rounds):
+        seconds = timed(lambda b: update_by_phase(b.clone(False)), batch, args.updates)
+        updates += seconds
+        rates.append(gemm_rate())
+        print(f"  round {r}: {1e3 * seconds / args.updates:6.1f} ms/update, GEMM {rates[-1]:6.1f} GFLOP/s")
+    n = args.rounds * args.updates
+    ms, rate = 1e3 * updates / n, max(rates)
+    roof = gflop / rate * 1e3
+    print("  phases: " + ", ".join(f"{k} {1e3 * v / n:.1f} ms" for k, v in phases.items()))
+    print(f"update {ms:.1f} ms, roofline {roof:.1f} ms ({gflop:.2f} GFLOP at {rate:.1f} GFLOP/s): "
+          f"ratio {ms / roof:.2f} (goal <= 1.3)")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--batch-size", type=int, default=32)
@@ -259,7 +336,7 @@ def main() -> None:
     parser.add_argument("--updates", type=int, default=5, help="updates per path per round")
     parser.add_argument("--threads", type=int, default=None, help="torch intra-op threads (default: torch's)")
     parser.add_argument("--frames", type=int, default=50, help="acting forwards per variant per round")
-    parser.add_argument("--part", choices=("all", "torchrl", "precision", "order", "replay"), default="all")
+    parser.add_argument("--part", choices=("all", "torchrl", "precision", "order", "replay", "roofline"), default="all")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     if args.threads:
@@ -278,6 +355,8 @@ def main() -> None:
         compare_stage_order(net, batch, args)
     if args.part in ("all", "replay"):
         compare_replays(args)
+    if args.part in ("all", "roofline"):
+        compare_roofline(args)
 
 
 if __name__ == "__main__":
