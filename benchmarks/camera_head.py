@@ -8,7 +8,7 @@ distance ahead).
 Recipes: the run's own head as trained; afresh at the run's rates (branch I at `learner.image_lr_scale` × lr, the
 head at lr); afresh at lr for both; the same with the blocked class weighted 3× (`pos_weight`). Counts, not times.
 
-    python benchmarks/camera_head.py runs/<run> --ceiling --updates 20000 --every 2500
+    python benchmarks/camera_head.py runs/<run> --ceiling --updates 20000 --every 2500 [--forests K] [--head conv]
 
 `--forests K` adds the frames of K other forests to the training set (does the head generalise from more worlds?).
 
@@ -16,7 +16,8 @@ head at lr); afresh at lr for both; the same with the blocked class weighted 3×
 as long as `--updates` says, and scored every `--every` updates on the held-out 10 % of the training forest and on
 the unseen forest, at p >= 0.5 and at the threshold that maximises F1 per distance (so that a head's calibration is
 not mistaken for what it sees). Held-out high and unseen low: the frames of one forest are too few to generalise;
-both low: the 84×84 grey frame, or branch I, does not carry the wedge's occupancy.
+both low: the 84×84 grey frame, or branch I, does not carry the wedge's occupancy. `--head conv` makes the fresh
+head read branch I's last conv stage flattened (where in the frame things are) instead of its dense 256.
 """
 
 from __future__ import annotations
@@ -45,11 +46,16 @@ def rollout(agent, policy, world_seed: int, states: int) -> tuple[torch.Tensor, 
 def per_distance(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torch.Tensor):
     """For each distance ahead, the labelled cells' truth (blocked) and the head's probability that they are."""
     with torch.no_grad():
-        _, hidden = branch.eval()(frames, with_hidden=True)
+        _, hidden = branch.eval()(frames, with_hidden=True, hidden=reads(branch, head))
         blocked = torch.sigmoid(head(hidden)).view(labels.shape)
     for k in range(AHEAD):
         known = labels[:, k] >= 0
         yield labels[:, k][known] > 0.5, blocked[:, k][known]
+
+
+def reads(branch: ImageBranch, head: nn.Linear) -> str:
+    """The layer of branch I a head of this width reads (`NetworkConfig.camera_head`: dense or conv)."""
+    return next(kind for kind, width in branch.hidden_width.items() if width == head.in_features)
 
 
 def precision_recall(truth: torch.Tensor, said: torch.Tensor) -> tuple[float, float]:
@@ -86,7 +92,7 @@ def fit(branch: ImageBranch, head: nn.Linear, frames: torch.Tensor, labels: torc
     weight = torch.tensor(pos_weight)
     for _ in range(updates):
         index = torch.randint(0, len(frames), (batch,))
-        _, hidden = branch(frames[index], with_hidden=True)
+        _, hidden = branch(frames[index], with_hidden=True, hidden=reads(branch, head))
         target = labels[index].reshape(batch, -1)
         known = target >= 0
         bce = nn.functional.binary_cross_entropy_with_logits(head(hidden), target.clamp(min=0), reduction="none",
@@ -109,6 +115,8 @@ def main() -> None:
     parser.add_argument("--forests", type=int, default=0,
                         help="add the frames of K other forests (world seeds 1..K, the run's policy at ε 0.05)")
     parser.add_argument("--states-per-forest", type=int, default=4000)
+    parser.add_argument("--head", choices=("dense", "conv"), default=None,
+                        help="with --ceiling: what the fresh head reads (default: the run's algo.camera_head)")
     args = parser.parse_args()
     torch.manual_seed(0)
     _, agent = load_agent(args.run)
@@ -131,7 +139,8 @@ def main() -> None:
     activation = agent.config.algo.image_activation
     if args.ceiling:
         ceiling(frames, labels, test_frames, test_labels, lr=lr, activation=activation, updates=args.updates,
-                every=args.every, outputs=encoder.ahead_head.out_features)
+                every=args.every, outputs=encoder.ahead_head.out_features,
+                head=args.head or agent.config.algo.camera_head)
         return
     for name, lr_branch, pos_weight in ((f"afresh, branch I at {lr * scale:g}, head at {lr:g}", lr * scale, 1.0),
                                         (f"afresh, both at {lr:g}", lr, 1.0),
@@ -143,11 +152,14 @@ def main() -> None:
 
 
 def ceiling(frames, labels, test_frames, test_labels, *, lr: float, activation: str, updates: int, every: int,
-            outputs: int) -> None:
-    """One fit afresh at `lr` on 90 % of the replay, scored every `every` updates (held-out 10 %, unseen forest)."""
+            outputs: int, head: str = "dense") -> None:
+    """One fit afresh at `lr` on 90 % of the replay, scored every `every` updates (held-out 10 %, unseen forest);
+    the head reads branch I's `head` layer."""
     order = torch.randperm(len(frames))
     held, fitted = order[:len(frames) // 10], order[len(frames) // 10:]
-    branch, head = ImageBranch(activation=activation), nn.Linear(256, outputs)
+    branch = ImageBranch(activation=activation)
+    head = nn.Linear(branch.hidden_width[head], outputs)
+    print(f"  a fresh head on branch I's {reads(branch, head)} layer ({head.in_features} features)", flush=True)
     optimizer, done = None, 0
     while done < updates:
         step = min(every, updates - done)
