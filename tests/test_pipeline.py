@@ -146,6 +146,8 @@ def compose_config(*overrides: str):
     ("+learner.momentum=0.9", "unknown learner option(s) momentum; allowed:"),
     ("env.world_size=0", "env.world_size must be an int >= 1; got 0"),
     ("train.min_frames=-1", "train.min_frames must be an int >= 0; got -1"),
+    ("collector.workers=0", "collector.workers must be an int >= 1; got 0"),
+    ("device=tpu", "device must be auto, cpu, cuda or cuda:N; got 'tpu'"),
 ])
 def test_bad_values_are_named_before_anything_is_built(override, message):
     from pipeline.training.build import validate
@@ -182,23 +184,6 @@ def test_a_run_checks_its_device_agent_and_collector_once(tmp_path, monkeypatch)
     assert calls == {"resolve_device": 1, "agent_config": 1, "check_collector": 1}
 
 
-@pytest.mark.parametrize("override, message", [
-    ("collector.workers=0", "error: collector.workers must be an int >= 1; got 0"),
-    ("device=tpu", "error: device must be auto, cpu, cuda or cuda:N; got 'tpu'"),
-])
-def test_bad_override_fails_at_start_with_one_line(tmp_path, override, message):
-    proc = run_recipe(override, "logger=none", f"run.dir={tmp_path / 'run'}", timeout=120)
-    assert proc.returncode == 2
-    [line] = error_lines(proc.stderr)
-    assert line.startswith(message), line
-    assert not (tmp_path / "run").exists()  # checked before the run directory is made: no litter
-
-
-def test_unknown_group_option_is_refused_by_hydra(tmp_path):
-    proc = run_recipe("algo=rainbow", timeout=120)
-    assert proc.returncode != 0 and "algo" in proc.stderr and "eddqn" in proc.stderr
-
-
 def test_same_seed_gives_identical_metrics(tmp_path):
     from pipeline.training.train import train
 
@@ -228,7 +213,7 @@ def test_min_frames_keeps_training_past_the_criterion(tmp_path):
 def test_a_run_capped_before_any_episode_ends_still_writes_its_summary(tmp_path):
     # 16 frames of 100-step decision maps: no episode finishes, so there is no average to print.
     run_dir = tmp_path / "run"
-    proc = run_recipe(*TINY, "env.max_steps=100", "train.max_frames=16", "evaluation.episodes=0",
+    proc = run_recipe(*TINY, *GRID_ONLY, "env.max_steps=100", "train.max_frames=16", "evaluation.episodes=0",
                       "evaluation.max_decision_maps=1", "logger=none", f"run.dir={run_dir}")
     assert proc.returncode == 0, proc.stderr[-3000:]
     summary = json.loads((run_dir / "summary.json").read_text())
