@@ -291,7 +291,7 @@ def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 # --- rotors, drag, battery ----------------------------------------------------------------------------------------
-class Rotors:
+class RotorThrusts:
     """Delivered rotor thrusts: a first-order lag behind the command, clipped to [0, max_thrust]."""
 
     def __init__(self, params: QuadrotorParams, dt: float) -> None:

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from envs.multirotor import Battery, CascadedPID, Leg, MultirotorConfig, Rotors, body_wrench
+from envs.multirotor import Battery, CascadedPID, Leg, MultirotorConfig, RotorThrusts, body_wrench
 from envs.sim import Camera, Sim
 from envs.worlds import World
 from envs.worlds.base import obstacle_near
@@ -53,7 +53,7 @@ class QuadrotorSim(Sim):
         self.config = config or MultirotorConfig()
         self.params = self.config.quadrotor
         self.controller = CascadedPID(self.params, self.config.gains)
-        self.rotors = Rotors(self.params, self.config.dt)
+        self.rotors = RotorThrusts(self.params, self.config.dt)
         self.contacts = 0  # contact events with scenery and moving obstacles over the client's life
         self.clock = 0.0  # simulated seconds flown over the sim's life
         self.landed = True

@@ -56,9 +56,9 @@ def env():
 @pytest.fixture(scope="session")
 def trained_run(tmp_path_factory) -> Path:
     """A run directory of the main recipe after a tiny training (config.yaml, checkpoint/, metrics)."""
-    from pipeline.evaluation.jobs import main_config
+    from pipeline.training.run_config import compose_main
     from pipeline.training.train import train
 
     run_dir = tmp_path_factory.mktemp("trained") / "run"
-    train(main_config([*TINY_TRAINING, f"run.dir={run_dir}"])).close()  # the lock: other processes may use it now
+    train(compose_main([*TINY_TRAINING, f"run.dir={run_dir}"])).close()  # the lock: other processes may use it now
     return run_dir

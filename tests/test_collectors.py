@@ -114,8 +114,8 @@ def queue_threads_left(before: set) -> list[str]:
 
 def test_a_worker_that_dies_while_the_workers_start_is_named_and_leaves_no_queue_open():
     # torchrl 0.15's collector constructors wait for their workers (MultiSyncCollector: for each worker's
-    # "instantiated"); `collector_guard.construct` builds the object apart from its __init__, so the guard sees the
-    # worker processes while that wait goes on and names the one that died (without it: "starting the workers
+    # "instantiated"); `collector_guard.construct_apart` builds the object apart from its __init__, so the guard sees
+    # the worker processes while that wait goes on and names the one that died (without it: "starting the workers
     # failed: RuntimeError: Worker 1 failed to initialize ..."; for DistributedCollector, whose rendezvous waits
     # unbounded, only the deadline).
     _, policy = q_policy()
@@ -229,7 +229,7 @@ def test_failing_worker_ends_the_process_with_one_line_and_no_hang(kind, options
 
 def test_collector_failure_ends_training_with_one_line_and_keeps_the_last_checkpoint(tmp_path, monkeypatch, capsys):
     import pipeline.training.agent
-    from pipeline.cli.command_line import compose, exit_status
+    from pipeline.cli.command_line import compose_recipe, exit_status
     from pipeline.cli.recipe import start_training
     from pipeline.training.agent import load_agent
 
@@ -238,7 +238,7 @@ def test_collector_failure_ends_training_with_one_line_and_keeps_the_last_checkp
                         lambda cfg, extra=(): FailingFactory(real(cfg, extra), steps=120, worker=1, seed=0))
     run_dir = tmp_path / "run"
     # the command line's composition: collector.timeout_s is multi_async's option, set though its YAML omits it
-    cfg = compose(ROOT / "recipes" / "config", "eddqn_forest", [
+    cfg = compose_recipe(ROOT / "recipes" / "config", "eddqn_forest", [
         "collector=multi_async", "collector.frames_per_batch=16", "collector.timeout_s=60",
         "env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "train.updates_per_batch=1",
         "train.warmup_frames=32", "train.checkpoint_every=1", "train.max_frames=100000", "logger=none",

@@ -15,9 +15,9 @@ CONFIG_DIR = ROOT / "recipes" / "config"
 def compose_config(name: str, *overrides: str):
     """What a recipe's command line gives: hydra's composition, its refusals as one line (the main job's
     overrides checked against its typed schema first)."""
-    from pipeline.cli.command_line import compose
+    from pipeline.cli.command_line import compose_recipe
 
-    return compose(CONFIG_DIR, name, overrides)
+    return compose_recipe(CONFIG_DIR, name, overrides)
 
 
 def main_config(*overrides: str):

@@ -134,9 +134,9 @@ def test_resume_refuses_a_foreign_checkpoint_and_changes_nothing(tmp_path):
 
 def compose_config(*overrides: str):
     """The main job's config with `overrides`, typed (pipeline.training.run_config.MainConfig)."""
-    from pipeline.evaluation.jobs import main_config
+    from pipeline.training.run_config import compose_main
 
-    return main_config(list(overrides))
+    return compose_main(list(overrides))
 
 
 @pytest.mark.parametrize("override, message", [

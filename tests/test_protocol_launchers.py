@@ -68,12 +68,12 @@ def test_an_unknown_preset_is_one_line_and_writes_nothing(tmp_path):
     ("launcher.workers=0", "launcher.workers must be a positive int or null; got 0"),
 ])
 def test_bad_protocol_values_are_one_line_before_anything_is_written(tmp_path, override, line):
-    from pipeline.cli.command_line import compose
+    from pipeline.cli.command_line import compose_recipe
     from pipeline.cli.tables_recipe import plan_protocol, tables_settings
 
     with pytest.raises(ValueError) as err:
-        plan_protocol(tables_settings(compose(REPO / "recipes" / "config", "paper_tables",
-                                              [override, f"root={tmp_path / 'root'}"])))
+        plan_protocol(tables_settings(compose_recipe(REPO / "recipes" / "config", "paper_tables",
+                                                     [override, f"root={tmp_path / 'root'}"])))
     assert str(err.value) == line
     assert not (tmp_path / "root").exists()
 

@@ -8,10 +8,10 @@ import copy
 import pytest
 import torch
 
-from pipeline.evaluation.jobs import main_config
 from pipeline.evaluation.mission import mission_spec
 from pipeline.evaluation.protocol import fly
 from pipeline.training.agent import build_agent
+from pipeline.training.run_config import compose_main
 from pipeline.training.update_step import UpdateStep, learner_device
 
 GRID_ONLY = ["env.render=false", "algo.image_branch=false", "learner.lr=0.001", "learner.lr_final=0.0001",
@@ -20,7 +20,7 @@ GRID_ONLY = ["env.render=false", "algo.image_branch=false", "learner.lr=0.001", 
 
 @pytest.fixture(scope="module")
 def agent():
-    cfg = main_config(GRID_ONLY)
+    cfg = compose_main(GRID_ONLY)
     agent = build_agent(cfg)
     fly(agent, mission_spec("F100"), mode="computer_vision", max_decision_maps=3, max_steps=20, learn=False)
     return agent

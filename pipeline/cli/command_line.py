@@ -52,7 +52,7 @@ def end_process(status: int) -> NoReturn:
     sys.exit(status)
 
 
-def compose(config_dir: str | Path, config_name: str, overrides: Sequence[str] = ()):
+def compose_recipe(config_dir: str | Path, config_name: str, overrides: Sequence[str] = ()):
     """`config_name` composed with `overrides`, every refusal one line (`pipeline.training.config_schema`), with
     the recipes' schemas registered."""
     return _compose_checked(config_dir, config_name, overrides)[0]

@@ -9,7 +9,7 @@ TorchRL behaviours worked around for collection, checked against torchrl 0.15.0 
 - Collectors with workers wait on them without a bound: their constructors rendezvous with the workers, a
   torch.distributed `update_policy_weights_` whose weights do not match waits for an acknowledgement forever, the
   async distributed loop polls a dead rank's status forever. `collector_guard` runs each such call in a helper
-  thread with a deadline (`construct` splits `__new__` from `__init__`, so that a worker dying while the
+  thread with a deadline (`construct_apart` splits `__new__` from `__init__`, so that a worker dying while the
   constructor waits for it is seen and named).
 - `MultiCollector.shutdown` leaves its weight-sync schemes' multiprocessing queues (a feeder thread each) open:
   `collector_guard.shutdown_schemes` shuts the schemes (the collector's private `_weight_sync_schemes`) down.

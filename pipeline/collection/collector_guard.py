@@ -97,7 +97,7 @@ def worker_factories(env_factory: Callable, workers: int, seed: int, report_dir:
     return [WorkerEnvFactory(env_factory, i, worker_seed(seed, i), report_dir, threads) for i in range(workers)]
 
 
-def construct(cls: type, *args, **kwargs) -> Any:
+def construct_apart(cls: type, *args, **kwargs) -> Any:
     """An instance of `cls` whose `__init__` has not run yet, and the `__init__` call to run (in a guarded thread).
 
     Lets the guard look at the worker processes a collector has started while its constructor is still waiting for
@@ -322,7 +322,7 @@ class MultiProcessBackend(Backend):
 
         cls = MultiSyncCollector if self.kind == "multi_sync" else MultiAsyncCollector
         # atomic: workers keep their own copy and see new weights only when they are sent (every sync_every)
-        self.collector, init = construct(
+        self.collector, init = construct_apart(
             cls, *self._args, frames_per_batch=self._frames_per_batch, total_frames=-1, device="cpu",
             storing_device="cpu", weight_sync_schemes={"policy": SharedMemWeightSyncScheme(atomic=True)})
         init()

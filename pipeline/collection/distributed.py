@@ -28,7 +28,7 @@ from torchrl.collectors import Collector
 
 from pipeline.collection.collector_guard import (
     Backend,
-    construct,
+    construct_apart,
     shutdown_schemes,
     worker_factories,
     worker_failure,
@@ -97,7 +97,7 @@ class DistributedBackend(Backend):
         from torchrl.collectors.distributed import DistributedCollector
 
         port = self.tcp_port if self.tcp_port is not None else free_port()
-        self.collector, init = construct(DistributedCollector, self.factories, self.policy, tcp_port=port,
+        self.collector, init = construct_apart(DistributedCollector, self.factories, self.policy, tcp_port=port,
                                          **self.kwargs)
         init()
         if not self.kwargs["sync"]:
@@ -269,7 +269,7 @@ class RayBackend(Backend):
     def start(self) -> None:
         from torchrl.collectors.distributed import RayCollector
 
-        self.collector, init = construct(
+        self.collector, init = construct_apart(
             RayCollector, self.factories, self.policy, frames_per_batch=self.frames_per_batch, total_frames=ENDLESS,
             sync=self.sync, ray_init_config=self.ray_init, remote_configs={"num_cpus": self.cpus_per_worker},
             collector_class=RayWorkerCollector, collector_kwargs=dict(device="cpu", storing_device="cpu"))

@@ -39,7 +39,6 @@ from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED, TEST_SEQUEN
 from pipeline.evaluation.protocol import fly, write_report
 from pipeline.training.run_dir import RunDirectoryBusy, RunLock, atomic_write
 
-CONFIG_DIR = Path(__file__).resolve().parents[2] / "recipes" / "config"
 WEATHER_PAIR_TESTS = ("F400", "s15", "d15", "f15", "s30", "d30", "f30")
 WEATHER_PAIR_SEED = 10_000  # draw D flies with seed 10 000 + D, apart from the sequence's seeds
 BUSY = 75  # the worker's exit status when another process holds its job (EX_TEMPFAIL): not a failure
@@ -148,28 +147,22 @@ def mark_failed(job: ProtocolJob, why: str) -> None:
 
 
 # --- running ---------------------------------------------------------------------------------------------------
-def main_config(overrides: list[str]):
-    """The main job's config (recipes/config/eddqn_forest.yaml) with `overrides`, composed by hydra, typed."""
-    from pipeline.training.run_config import compose
-
-    return compose(CONFIG_DIR, overrides)
-
-
 def _train(job: ProtocolJob) -> None:
     """Train `job`'s agent, or continue a killed training from its last checkpoint."""
     from pipeline.evaluation.greedy import evaluate_training
     from pipeline.evaluation.plots import training_curves
+    from pipeline.training.run_config import compose_main
     from pipeline.training.train import train
 
     if (job.run_dir / "checkpoint").exists() or (job.run_dir / ".checkpoint.previous").exists():
         print(f"[{job.name}] resuming training from {job.run_dir}", flush=True)
-        cfg = main_config([f"resume={job.run_dir}"])
+        cfg = compose_main([f"resume={job.run_dir}"])
     else:
         if job.run_dir.exists():  # killed before its first checkpoint: nothing to keep
             shutil.rmtree(job.run_dir)
         print(f"[{job.name}] training", flush=True)
-        cfg = main_config([f"algo={job.algo}", f"seed={job.seed}", f"run.dir={job.run_dir}", "run.progress=false",
-                           "evaluation.video=false", *job.train_overrides])
+        cfg = compose_main([f"algo={job.algo}", f"seed={job.seed}", f"run.dir={job.run_dir}", "run.progress=false",
+                            "evaluation.video=false", *job.train_overrides])
     t = train(cfg)
     try:
         evaluate_training(t)

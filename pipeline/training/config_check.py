@@ -93,7 +93,7 @@ def check_fields(cls: type, values: Mapping, node: str) -> None:
             check_value(f"{node}.{name}" if node else name, values[name], hints[name])
 
 
-def build(cls: type[T], values: Mapping, node: str, **extra: Any) -> T:
+def build_checked(cls: type[T], values: Mapping, node: str, **extra: Any) -> T:
     """`cls(**values, **extra)` after `check_fields`; its own ValueErrors get `node.` in front of the field."""
     check_fields(cls, values, node)
     try:

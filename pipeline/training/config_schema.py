@@ -22,7 +22,7 @@ from typing import Any
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 
-from pipeline.training.config_check import build, check_fields, check_value
+from pipeline.training.config_check import build_checked, check_fields, check_value
 
 SCHEMAS: dict[str, type] = {}
 """Config name (recipes/config/<name>.yaml) -> its root dataclass, filled by `register`."""
@@ -229,7 +229,7 @@ def compose_checked(config_dir: str | Path, config_name: str, overrides: Sequenc
         raise ValueError(hydra_error_line(err, SCHEMAS.get(config_name))) from None
 
 
-def merged(root: type, *configs: Any) -> DictConfig:
+def merged_onto(root: type, *configs: Any) -> DictConfig:
     """`configs` merged onto `root`'s schema in order (a saved config.yaml, then overrides): a key the schema does
     not have, or a value its field cannot hold, is one line naming the key."""
     from omegaconf.errors import OmegaConfBaseException
@@ -253,7 +253,7 @@ def construct(cls: type, values: Mapping, node: str = "") -> Any:
             values[name] = construct(annotation, value, f"{node}.{name}" if node else name)
         elif isinstance(value, list) and tuple in (typing.get_origin(a) for a in (annotation, *options)):
             values[name] = tuple(value)
-    return build(cls, values, node)
+    return build_checked(cls, values, node)
 
 
 def typed(root: type, cfg: Any, required: dict[str, str] | None = None) -> Any:

@@ -27,10 +27,10 @@ from envs.config import LOOP_LIMIT, RETARGET_FAILED
 from modules import LearnerConfig, NetworkConfig
 from modules.configs import PAPER_LEARNER, PAPER_NETWORK
 from pipeline.training.config_schema import compose as compose_config
-from pipeline.training.config_schema import construct, register
-from pipeline.training.config_schema import merged as merged_onto
+from pipeline.training.config_schema import construct, merged_onto, register
 
 CONFIG_NAME = "eddqn_forest"
+RECIPE_CONFIG_DIR = Path(__file__).resolve().parents[2] / "recipes" / "config"  # the recipes' YAML
 """recipes/config/eddqn_forest.yaml, whose defaults list starts with `MainConfig` (`eddqn_forest_schema`)."""
 
 
@@ -242,6 +242,6 @@ def merged(*configs: Any) -> DictConfig:
     return merged_onto(MainConfig, *configs)
 
 
-def compose(config_dir: str | Path, overrides: Sequence[str] = ()) -> MainConfig:
-    """The main job's config (`config_dir`/eddqn_forest.yaml) with `overrides`, composed by hydra, typed."""
+def compose_main(overrides: Sequence[str] = (), config_dir: str | Path = RECIPE_CONFIG_DIR) -> MainConfig:
+    """The main job's config (recipes/config/eddqn_forest.yaml) with `overrides`, composed by hydra, typed."""
     return main_config(compose_config(config_dir, CONFIG_NAME, overrides))
