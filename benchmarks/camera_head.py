@@ -140,7 +140,7 @@ def main() -> None:
     if args.ceiling:
         ceiling(frames, labels, test_frames, test_labels, lr=lr, activation=activation, updates=args.updates,
                 every=args.every, outputs=encoder.ahead_head.out_features,
-                head=args.head or agent.config.algo.camera_head)
+                layer=args.head or agent.config.algo.camera_head)
         return
     for name, lr_branch, pos_weight in ((f"afresh, branch I at {lr * scale:g}, head at {lr:g}", lr * scale, 1.0),
                                         (f"afresh, both at {lr:g}", lr, 1.0),
@@ -152,13 +152,13 @@ def main() -> None:
 
 
 def ceiling(frames, labels, test_frames, test_labels, *, lr: float, activation: str, updates: int, every: int,
-            outputs: int, head: str = "dense") -> None:
+            outputs: int, layer: str = "dense") -> None:
     """One fit afresh at `lr` on 90 % of the replay, scored every `every` updates (held-out 10 %, unseen forest);
-    the head reads branch I's `head` layer."""
+    the head reads branch I's `layer` (dense or conv)."""
     order = torch.randperm(len(frames))
     held, fitted = order[:len(frames) // 10], order[len(frames) // 10:]
     branch = ImageBranch(activation=activation)
-    head = nn.Linear(branch.hidden_width[head], outputs)
+    head = nn.Linear(branch.hidden_width[layer], outputs)
     print(f"  a fresh head on branch I's {reads(branch, head)} layer ({head.in_features} features)", flush=True)
     optimizer, done = None, 0
     while done < updates:

@@ -19,15 +19,11 @@ import argparse
 import tempfile
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-
 from modules import make_policy
 from pipeline.evaluation.mission import MissionReport, mission_spec, run_mission
 from pipeline.training.agent import Agent, load_agent
-from pipeline.training.run_config import main_config
+from pipeline.training.run_config import compose_main
 from pipeline.training.train import train
-
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
 
 def greedy_mission(agent: Agent, name: str, max_decision_maps: int) -> MissionReport:
@@ -52,16 +48,13 @@ def main() -> None:
     for seed in (int(s) for s in args.seeds.split(",")):
         run = Path(tempfile.mkdtemp(prefix=f"past-criterion-{seed}-")) / "run"
         for i, frames in enumerate(int(s) for s in args.stages.split(",")):
-            with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
-                if i == 0:
-                    cfg = compose("eddqn_forest", overrides=[
-                        "logger=none", "run.progress=false", f"seed={seed}", f"run.dir={run}",
-                        "train.success_streak=1000000", "train.max_episodes=1000000", f"train.max_frames={frames}",
-                        *args.overrides])
-                    t = train(main_config(cfg))
-                else:
-                    t = train(main_config(compose("eddqn_forest", overrides=[f"resume={run}"])),
-                              [f"train.max_frames={frames}"])
+            if i == 0:
+                t = train(compose_main([
+                    "logger=none", "run.progress=false", f"seed={seed}", f"run.dir={run}",
+                    "train.success_streak=1000000", "train.max_episodes=1000000", f"train.max_frames={frames}",
+                    *args.overrides]))
+            else:
+                t = train(compose_main([f"resume={run}"]), [f"train.max_frames={frames}"])
             s, rows = t.run.read_summary(), t.run.read_metrics()
             t.close()  # the run directory's lock: the next stage resumes it
             first = next((int(r["frames"]) for r in rows if int(r["streak"]) >= 50), None)

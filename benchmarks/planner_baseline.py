@@ -23,10 +23,8 @@ missions' random valid moves (drawn from torch's generator, seeded per mission s
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import torch
-from hydra import compose, initialize_config_dir
 from tensordict.nn import TensorDictSequential
 from torchrl.data import Categorical
 
@@ -36,9 +34,7 @@ from modules.q_network import NUM_ACTIONS
 from pipeline.evaluation.greedy import evaluate_greedy
 from pipeline.evaluation.mission import mission_spec, run_mission
 from pipeline.training.agent import agent_config, env_factory
-from pipeline.training.run_config import main_config
-
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
+from pipeline.training.run_config import compose_main
 
 
 def main() -> None:
@@ -59,9 +55,7 @@ def main() -> None:
     parser.add_argument("--seeds", default="0", help="comma-separated mission seeds (the ε-draws)")
     parser.add_argument("overrides", nargs="*", help="config overrides, e.g. env.seed=1")
     args = parser.parse_args()
-    with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
-        cfg = compose("eddqn_forest", overrides=["env.render=false", *args.overrides])
-    factory = env_factory(agent_config(main_config(cfg)))
+    factory = env_factory(agent_config(compose_main(["env.render=false", *args.overrides])))
     planner = FreeSpacePlanner()
 
     if args.episodes:

@@ -17,20 +17,14 @@ import json
 import tempfile
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-
-from pipeline.training.run_config import main_config
+from pipeline.training.run_config import compose_main
 from pipeline.training.train import train
-
-CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 
 
 def run_once(seed: int, minutes: float, overrides: list[str]) -> dict:
     run_dir = Path(tempfile.mkdtemp(prefix=f"time-to-solve-{seed}-")) / "run"
-    with initialize_config_dir(str(CONFIG_DIR), version_base="1.3"):
-        cfg = compose("eddqn_forest", overrides=["logger=none", f"train.max_minutes={minutes}", f"seed={seed}",
-                                                 f"run.dir={run_dir}", *overrides])
-    t = train(main_config(cfg))
+    t = train(compose_main(["logger=none", f"train.max_minutes={minutes}", f"seed={seed}", f"run.dir={run_dir}",
+                            *overrides]))
     s = json.loads(t.run.summary_json.read_text())
     with open(t.run.metrics_csv) as f:
         rows = list(csv.DictReader(f))

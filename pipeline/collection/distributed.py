@@ -98,7 +98,7 @@ class DistributedBackend(Backend):
 
         port = self.tcp_port if self.tcp_port is not None else free_port()
         self.collector, init = construct_apart(DistributedCollector, self.factories, self.policy, tcp_port=port,
-                                         **self.kwargs)
+                                               **self.kwargs)
         init()
         if not self.kwargs["sync"]:
             self.collector._store = PoliteStore(self.collector._store)

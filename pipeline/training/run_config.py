@@ -30,8 +30,8 @@ from pipeline.training.config_schema import compose as compose_config
 from pipeline.training.config_schema import construct, merged_onto, register
 
 CONFIG_NAME = "eddqn_forest"
-RECIPE_CONFIG_DIR = Path(__file__).resolve().parents[2] / "recipes" / "config"  # the recipes' YAML
 """recipes/config/eddqn_forest.yaml, whose defaults list starts with `MainConfig` (`eddqn_forest_schema`)."""
+RECIPE_CONFIG_DIR = Path(__file__).resolve().parents[2] / "recipes" / "config"  # the recipes' YAML
 
 
 @dataclass(frozen=True)
