@@ -8,13 +8,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from modules.precision import PRECISIONS
-
 IMAGE_ACTIVATIONS = ("relu", "prelu", "none")
 """The activation after branch I's last dense layer (10 units): ``relu`` is the table's; ``prelu`` and ``none``
 (linear features) cannot be zero on every frame. In trained models with the table's ReLU all 10 units were zero
 on every frame; what dies first is the third conv stage under one Adam rate of 1e-3
 (`modules.LearnerConfig.image_lr_scale`; docs/results.md, "Does the camera matter?")."""
+
+PRECISIONS = ("auto", "fp32", "bf16")
+"""``auto``: bf16 where the device runs it natively (`modules.precision.resolve_precision`), else fp32."""
 
 MAP_BRANCHES = ("conv", "dense")
 """Two readings of branch M: "preserves the original size through multiple convolutions and uses PReLU"

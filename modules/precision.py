@@ -21,8 +21,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
-PRECISIONS = ("auto", "fp32", "bf16")
-"""``auto``: bf16 where the device runs it natively (:func:`resolve_precision`), else fp32."""
+from modules.configs import PRECISIONS  # noqa: F401  (re-exported; defined torch-free beside the configs)
 
 CPU_BF16_FLAGS = ("amx_bf16", "avx512_bf16")
 """/proc/cpuinfo flags of native bf16 arithmetic (AMX tiles, AVX512-BF16 dot products)."""

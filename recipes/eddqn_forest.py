@@ -21,7 +21,7 @@ from omegaconf import DictConfig
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout without installing, too
 
 from pipeline.cli.command_line import RUN_ERRORS, end_process, exit_status, run_recipe  # noqa: E402
-from pipeline.cli.recipe import report_training, start_training  # noqa: E402
+from pipeline.training.run_config import main_config  # noqa: E402
 
 CONFIG_DIR = Path(__file__).resolve().parent / "config"
 
@@ -29,7 +29,10 @@ CONFIG_DIR = Path(__file__).resolve().parent / "config"
 @hydra.main(config_path="config", config_name="eddqn_forest", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     try:
-        t = start_training(cfg)  # train to the criterion (or a cap); summary.json, checkpoint/
+        config = main_config(cfg)  # typed and range-checked here, so that a bad value is refused before torch loads
+        from pipeline.cli.recipe import report_training, start_training
+
+        t = start_training(config)  # train to the criterion (or a cap); summary.json, checkpoint/
     except RUN_ERRORS as err:  # one line: exit 2 for a bad config, 3 when the run stopped (a worker, a NaN)
         end_process(exit_status(err))
     try:

@@ -3,6 +3,9 @@ resume, bad values; each through the recipes in a subprocess, as a user would me
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import faults
 import pytest
 
@@ -38,3 +41,22 @@ CLI_BAD_VALUES = [case for case in faults.BAD_VALUES
 def test_a_bad_value_is_one_line_naming_the_key_and_makes_no_run_directory(tmp_path, name, overrides, key):
     ok, detail = faults.check_bad_value(tmp_path, name, overrides, key)
     assert ok, detail
+
+
+@pytest.mark.parametrize("override, key", [("learner.lr=-1", "learner.lr"), ("algo=rainbow", "algo"),
+                                           ("env.domain=moon", "env.domain")])
+def test_the_main_job_refuses_a_bad_value_before_torch_loads(tmp_path, override, key):
+    """The main job's config is composed, typed and range-checked before the recipe imports the training: a bad
+    value is one line in about a second, not after torch's, torchrl's and pybullet's imports."""
+    script = ("import runpy, sys\n"
+              f"sys.argv = ['eddqn_forest.py', {override!r}, 'run.root={tmp_path / 'root'}']\n"
+              "try:\n"
+              "    runpy.run_path('recipes/eddqn_forest.py', run_name='__main__')\n"
+              "except SystemExit as stop:\n"
+              "    print('exit', stop.code, 'torch loaded:', 'torch' in sys.modules)\n")
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, timeout=120,
+                          cwd=faults.ROOT, env=faults._env())
+    assert proc.stdout.split() == ["exit", "2", "torch", "loaded:", "False"], proc.stdout + proc.stderr
+    lines = faults.error_lines(proc)
+    assert len(lines) == 1 and key in lines[0], proc.stderr
+    assert not (tmp_path / "root").exists()

@@ -20,8 +20,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import NoReturn
 
-from pipeline.collection.collector_guard import CollectorError, stranded_threads
-from pipeline.training.checkpoint import TrainingDiverged
+from pipeline.run_errors import CollectorError, TrainingDiverged
 
 RUN_ERRORS = (ValueError, CollectorError, TrainingDiverged)
 """What a training recipe reports as one line (configuration, checkpoint and run-directory problems; a collector
@@ -45,7 +44,8 @@ def end_process(status: int) -> NoReturn:
     torch.distributed start-up that outlasted `collector.timeout_s`): the interpreter's exit would then destroy
     the C++ threads under it and abort with SIGABRT after the one-line error, so the streams are flushed and the
     process ends with `os._exit` (the workers are already killed; the run directory's lock is the kernel's)."""
-    if stranded_threads():
+    guard = sys.modules.get("pipeline.collection.collector_guard")  # none stranded where no collector was built
+    if guard is not None and guard.stranded_threads():
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)
@@ -59,9 +59,11 @@ def compose_recipe(config_dir: str | Path, config_name: str, overrides: Sequence
 
 
 def _compose_checked(config_dir: str | Path, config_name: str, overrides: Sequence[str]):
-    import pipeline.cli.schemas  # noqa: F401  (registers the recipes' schemas)
-    import pipeline.training.run_config  # noqa: F401  (registers the main job's)
+    from pipeline.training import run_config  # registers the main job's schema
     from pipeline.training.config_schema import compose_checked
+
+    if config_name != run_config.CONFIG_NAME:
+        import pipeline.cli.schemas  # noqa: F401  (registers the other recipes'; they import the evaluation, torch)
 
     return compose_checked(config_dir, config_name, overrides)
 

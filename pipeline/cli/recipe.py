@@ -40,11 +40,12 @@ def first_line(config: MainConfig) -> str:
     return f"canopy: training {name} with the {setting} settings{why}"
 
 
-def start_training(cfg: DictConfig) -> Training:
+def start_training(cfg: DictConfig | MainConfig) -> Training:
     """Say what this run trains, train (pipeline/training/train.py), then the greedy evaluation on an unseen forest;
     raises what `command_line.RUN_ERRORS` names for a bad config, a collector worker that failed or training that
-    diverged. The run directory stays locked until `Training.close`, after `report_training`."""
-    config = main_config(cfg)  # the composed config, typed once
+    diverged. `cfg` is the composed config, or the recipe's `MainConfig` typed from it. The run directory stays
+    locked until `Training.close`, after `report_training`."""
+    config = cfg if isinstance(cfg, MainConfig) else main_config(cfg)  # typed once
     if not config.resume:
         print(first_line(config), flush=True)
     t = train(config, command_line_overrides())

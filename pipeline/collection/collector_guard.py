@@ -32,13 +32,10 @@ from tensordict.nn import TensorDictModuleBase
 from torch import nn
 
 from pipeline.collection.worker_env import WorkerEnvFactory, one_line, read_report, worker_seed
+from pipeline.run_errors import CollectorError  # noqa: F401  (raised here; re-exported)
 
 POLL_S = 0.2  # how often the main thread looks at the workers while it waits
 GRACE_S = 3.0  # after a call failed, how long to wait for a dying worker's exit code to show (local processes)
-
-
-class CollectorError(RuntimeError):
-    """A collector worker failed or stopped answering; the message is one line for the user."""
 
 
 _LIVE: weakref.WeakSet = weakref.WeakSet()  # guards not shut down yet

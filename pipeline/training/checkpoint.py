@@ -43,6 +43,7 @@ from torchrl.checkpoint import Checkpoint, StateDictCheckpointAdapter
 from torchrl.checkpoint import CheckpointError as TorchRLCheckpointError
 from torchrl.data import TensorDictReplayBuffer
 
+from pipeline.run_errors import TrainingDiverged  # noqa: F401  (raised here; re-exported)
 from pipeline.training.prioritized_replay import FlatPrioritizedSampler
 
 FORMAT = "canopy-train-2"
@@ -57,10 +58,6 @@ _CHUNK = 1 << 20
 
 class CheckpointError(ValueError):
     """A checkpoint that is missing, damaged, foreign or unsound; the message is one line naming the file."""
-
-
-class TrainingDiverged(RuntimeError):
-    """The live weights are no longer finite; the last good checkpoint was kept."""
 
 
 class ReplayState:
