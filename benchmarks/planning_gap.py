@@ -7,13 +7,20 @@ For each run: F100 and F400 (computer-vision mode by default, the missions' rule
 - **grey frame**: the same network with a mid-grey frame in place of every camera frame (runs with branch I);
 - **planner**: `modules/free_space_planner.py` (BFS over m̂'s cells not known to be blocked) under the same ε,
   with the map as the run senses it (`env.sense_ahead=0`) and with the wedge oracle (`env.sense_ahead=5`: every
-  obstacle of the camera's view wedge up to 5 cells ahead recorded on arrival, what a perfect camera could tell).
+  obstacle of the camera's view wedge up to 5 cells ahead recorded on arrival, what a perfect camera could tell);
+- **planner, camera map** (runs with `algo.camera_map`): the same planner over m̂ and what the model's occupancy
+  head predicts from each frame (`CameraMapPlanner`, the run's `camera_detour` rule): what the head's predictions
+  are worth to a policy that plans over them without error, between the sensed map and the oracle;
+- **planner, camera r/f** (`--cameras 0.6/0.05,0.8/0.02`): the same planner over a camera of chosen quality, the
+  env's visible-cell labels each reported at recall r (blocked cells) and false-positive rate f (free cells), at the
+  run's `camera_detour` (4 where the run has none): what quality of camera the missions need.
 
 Prints each flight's SPL, the means, and model ÷ planner with the sensing the run was trained with. Planner
 flights depend only on the env, so runs of one env share them.
 
     python benchmarks/planning_gap.py runs/<run> [runs/<run2> ...]
     python benchmarks/planning_gap.py runs/<run> --missions F100 --seeds 0,1,2,3,4,5,6,7,8,9 --json gap.json
+    python benchmarks/planning_gap.py runs/<run> --cameras 0.5/0.05,0.8/0.02,1/0 --no-model
 
 SPL and steps are the figures (no timing): they do not depend on the CPU.
 """
@@ -30,14 +37,15 @@ import torch
 from tensordict.nn import TensorDictModule, TensorDictSequential
 from torchrl.data import Categorical
 
-from modules import make_policy
+from modules import NetworkConfig, make_policy
 from modules.exploration import ValidEGreedyModule
-from modules.free_space_planner import FreeSpacePlanner
-from modules.q_network import NUM_ACTIONS
+from modules.free_space_planner import CameraMapPlanner, FreeSpacePlanner, head_wedge, noisy_labels
+from modules.q_network import NUM_ACTIONS, encoder_of
 from pipeline.evaluation.mission import mission_spec, run_mission
 from pipeline.training.agent import load_agent
 
 ORACLE = 5  # env.sense_ahead of the planner's second row: the whole wedge m̂ shows ahead
+CAMERA_DETOUR = NetworkConfig().camera_detour  # the noisy cameras' detour where the run has no camera map
 
 
 def fly(factory, policy, mission: str, mode: str, seed: int, max_maps: int) -> dict:
@@ -55,11 +63,17 @@ def rows_for(run: str, args, planner_cache: dict) -> dict[str, dict[str, list[di
     eps = agent.learner_cfg.epsilon_mission if args.epsilon is None else args.epsilon
     policy = make_policy(agent.q_net, epsilon=eps, correction=True, greedy_masked=agent.learner_cfg.greedy_masked,
                          action_spec=agent.action_spec)
-    policies = {"model": policy}
-    if "image" in agent.q_net.in_keys:
+    policies = {} if args.no_model else {"model": policy}
+    if "image" in agent.q_net.in_keys and not args.no_model:
         grey = TensorDictModule(torch.zeros_like, in_keys=["image"], out_keys=["image"])  # 0: mid-grey in [-1, 1]
         policies["grey frame"] = TensorDictSequential(grey, policy)
     planner = TensorDictSequential(FreeSpacePlanner(), ValidEGreedyModule(Categorical(NUM_ACTIONS), eps)).eval()
+    encoder = encoder_of(agent.q_net)
+    detour = encoder.network.camera_detour if encoder is not None else CAMERA_DETOUR
+    if encoder is not None and encoder.ahead_head is not None:
+        camera = CameraMapPlanner(head_wedge(encoder), "image", camera_detour=detour)
+        policies["planner, camera map"] = TensorDictSequential(
+            camera, ValidEGreedyModule(Categorical(NUM_ACTIONS), eps)).eval()
     rows: dict[str, dict[str, list[dict]]] = {}
     for name, p in policies.items():
         rows[name] = {m: [fly(agent.env_factory, p, m, args.mode, s, args.max_decision_maps) for s in args.seeds]
@@ -73,6 +87,13 @@ def rows_for(run: str, args, planner_cache: dict) -> dict[str, dict[str, list[di
             planner_cache[key] = {m: [fly(factory, planner, m, args.mode, s, args.max_decision_maps)
                                       for s in args.seeds] for m in args.missions}
         rows[f"planner, sense_ahead={sense}"] = planner_cache[key]
+    labelled = agent.env_factory.with_env(occupancy_labels=True, render=False)  # labels from the world, no frames
+    for recall, false_positive in args.cameras:
+        camera = CameraMapPlanner(noisy_labels(recall, false_positive), "ahead_occupancy", camera_detour=detour)
+        noisy = TensorDictSequential(camera, ValidEGreedyModule(Categorical(NUM_ACTIONS), eps)).eval()
+        rows[f"planner, camera {recall:g}/{false_positive:g}"] = {
+            m: [fly(labelled, noisy, m, args.mode, s, args.max_decision_maps) for s in args.seeds]
+            for m in args.missions}
     return rows
 
 
@@ -85,6 +106,9 @@ def main() -> None:
     parser.add_argument("--epsilon", type=float, default=None, help="default: the run's learner.epsilon_mission")
     parser.add_argument("--max-decision-maps", type=int, default=400)
     parser.add_argument("--json", default=None, help="write every flight here")
+    parser.add_argument("--cameras", default=[], help="planner rows over noisy cameras, recall/false-positive pairs",
+                        type=lambda v: [tuple(float(x) for x in pair.split("/")) for pair in v.split(",")])
+    parser.add_argument("--no-model", action="store_true", help="fly the planners only")
     args = parser.parse_args()
     cache: dict = {}
     everything = {}
@@ -103,7 +127,7 @@ def main() -> None:
                 cells.append(f"{m} {np.mean(spl):.3f} ({done}/{len(flights)}: "
                              + " ".join(f"{v:.2f}" for v in spl) + ")")
             print(f"  {name:<24} " + " | ".join(cells))
-        for m in args.missions:
+        for m in args.missions if "model" in rows else ():
             model = np.mean([f["spl"] for f in rows["model"][m]])
             plan = np.mean([f["spl"] for f in rows[own][m]])
             grey = (f", grey − model {np.mean([f['spl'] for f in rows['grey frame'][m]]) - model:+.3f}"

@@ -15,6 +15,7 @@ T_sa, then the valid move to the neighbour closest to T_cell; ties go to a cell 
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -22,7 +23,17 @@ from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
-from modules.q_network import CODE_TOLERANCE, MAP_CODES, MAP_SIZE, NUM_ACTIONS
+from modules.q_network import (
+    CODE_TOLERANCE,
+    MAP_CODES,
+    MAP_SIZE,
+    NUM_ACTIONS,
+    PREDICTED_BLOCKED,
+    WEDGE_SHAPE,
+    DualBranchEncoder,
+    free_space_distances,
+    wedge_to_map,
+)
 
 OBSTACLE, OUTSIDE, CURRENT, ROUTE, TARGET = MAP_CODES[:5]  # the sixth, available, is what the rest is
 # (row, column) step of each action in m̂: row 0 is the farthest ahead, column 0 the farthest left.
@@ -54,9 +65,10 @@ def distances_to_target(decision_map: np.ndarray) -> np.ndarray:
     return dist
 
 
-def plan_action(decision_map: np.ndarray, action_mask: np.ndarray) -> int:
-    """The move of one decision map (see the module docstring)."""
-    dist = distances_to_target(decision_map)
+def plan_action(decision_map: np.ndarray, action_mask: np.ndarray, dist: np.ndarray | None = None) -> int:
+    """The move of one decision map (see the module docstring); ``dist``: the distances to plan on, where they are
+    not `distances_to_target`'s (`CameraMapPlanner`)."""
+    dist = distances_to_target(decision_map) if dist is None else dist
     here = np.argwhere(_is(decision_map, CURRENT))[0]
     route = _is(decision_map, ROUTE)
     best, best_key = None, None
@@ -80,12 +92,81 @@ class FreeSpacePlanner(TensorDictModuleBase):
         self.in_keys = [decision_map_key, action_mask_key]
         self.out_keys = [action_key, "explored", "corrected"]
 
+    @torch.no_grad()
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        maps = tensordict.get(self.in_keys[0]).detach().cpu().numpy().reshape(-1, MAP_SIZE, MAP_SIZE)
-        masks = tensordict.get(self.in_keys[1]).detach().cpu().numpy().reshape(-1, NUM_ACTIONS)
-        actions = torch.tensor([plan_action(m, k) for m, k in zip(maps, masks)], dtype=torch.int64)
+        maps = tensordict.get(self.in_keys[-2]).detach().cpu().numpy().reshape(-1, MAP_SIZE, MAP_SIZE)
+        masks = tensordict.get(self.in_keys[-1]).detach().cpu().numpy().reshape(-1, NUM_ACTIONS)
+        dists = self.distances(tensordict, maps)
+        actions = torch.tensor([plan_action(m, k, None if dists is None else dists[i])
+                                for i, (m, k) in enumerate(zip(maps, masks))], dtype=torch.int64)
         shape = tensordict.batch_size
         tensordict.set(self.out_keys[0], actions.reshape(shape).to(tensordict.device))
         tensordict.set("explored", torch.zeros(shape, dtype=torch.bool, device=tensordict.device))
         tensordict.set("corrected", torch.zeros(shape, dtype=torch.bool, device=tensordict.device))
         return tensordict
+
+    def distances(self, tensordict: TensorDictBase, maps: np.ndarray) -> np.ndarray | None:
+        """The distances to plan on, ``(N, 10, 10)``; None: `distances_to_target` of m̂ alone."""
+        return None
+
+
+class CameraMapPlanner(FreeSpacePlanner):
+    """The planner over m̂ and a camera's prediction of its wedge ahead (`algo.camera_map`'s map): an available cell
+    predicted blocked (p ≥ `PREDICTED_BLOCKED`) costs ``camera_detour`` extra moves (a wall where None), the rule of
+    the network's own distance plane (`MapPlanes`). Against `FreeSpacePlanner` on the same flights it measures what
+    a camera's predictions are worth to a policy that plans over them without error (benchmarks/planning_gap.py).
+
+    ``wedge`` reads the prediction ``(N, 5, 11)`` from the step's tensordict, from ``wedge_key``: `head_wedge` (a
+    trained network's occupancy head on ``image``) or `noisy_labels` (the env's ``ahead_occupancy`` labels at a
+    chosen recall and false-positive rate: a camera of a given quality)."""
+
+    def __init__(self, wedge: Callable[[torch.Tensor], torch.Tensor], wedge_key: NestedKey,
+                 camera_detour: int | None = None) -> None:
+        super().__init__()
+        self.wedge, self.camera_detour = wedge, camera_detour
+        self.in_keys = [wedge_key, *self.in_keys]
+
+    def distances(self, tensordict: TensorDictBase, maps: np.ndarray) -> np.ndarray:
+        wedge = self.wedge(tensordict.get(self.in_keys[0])).reshape(-1, *WEDGE_SHAPE).float().cpu()
+        codes = torch.from_numpy(maps)
+        kinds = [(codes - code).abs() < CODE_TOLERANCE for code in MAP_CODES]
+        passable = ~(kinds[0] | kinds[1])  # not a known obstacle, not outside T_sa
+        seen_blocked = kinds[5] & (wedge_to_map(wedge, kinds[2]) >= PREDICTED_BLOCKED)  # available, predicted blocked
+        if self.camera_detour is None:
+            passable &= ~seen_blocked
+            return free_space_distances(passable, kinds[4]).numpy()
+        extra = seen_blocked.to(torch.float32) * float(self.camera_detour)
+        # A move is charged the detour of the cell it enters: the distances to plan on count it there too.
+        return (free_space_distances(passable, kinds[4], extra) + extra).numpy()
+
+
+def head_wedge(encoder: DualBranchEncoder) -> Callable[[torch.Tensor], torch.Tensor]:
+    """A trained network's occupancy head as `CameraMapPlanner`'s ``wedge``: frames in, P(blocked) out."""
+    if encoder.ahead_head is None:
+        raise ValueError("the camera map's planner needs a network trained with algo.camera_map=true (it has no "
+                         "occupancy head)")
+
+    @torch.no_grad()
+    def predict(image: torch.Tensor) -> torch.Tensor:
+        frames = image.reshape(-1, *image.shape[-3:]).to(next(encoder.parameters()).device)
+        _, hidden = encoder.image_branch(frames, with_hidden=True, hidden=encoder.camera_head)
+        return torch.sigmoid(encoder.ahead_head(hidden).float())
+
+    return predict
+
+
+def noisy_labels(recall: float, false_positive: float, seed: int = 0) -> Callable[[torch.Tensor], torch.Tensor]:
+    """A camera of chosen quality as `CameraMapPlanner`'s ``wedge``: the env's ``ahead_occupancy`` labels (1 blocked,
+    0 free, −1 unseen), each blocked cell reported with probability ``recall`` and each free one with probability
+    ``false_positive``, independently at every step (``seed``: its own generator, apart from the policy's ε)."""
+    for name, value in (("recall", recall), ("false_positive", false_positive)):
+        if not 0.0 <= value <= 1.0:
+            raise ValueError(f"{name} must lie in [0, 1]; got {value!r}")
+    generator = torch.Generator().manual_seed(seed)
+
+    def predict(labels: torch.Tensor) -> torch.Tensor:
+        labels = labels.cpu()
+        draw = torch.rand(labels.shape, generator=generator)
+        return ((labels == 1) & (draw < recall)) | ((labels == 0) & (draw < false_positive))
+
+    return predict

@@ -1,13 +1,24 @@
 """The free-space planner baseline (modules/free_space_planner.py): BFS over m̂, unknown cells taken as free."""
 
 import numpy as np
+import pytest
 import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import step_mdp
 
 from envs import ForestEnv
 from envs.navigation import MAP_CODE
-from modules.free_space_planner import UNREACHABLE, FreeSpacePlanner, distances_to_target, plan_action
+from modules import DualBranchEncoder, NetworkConfig
+from modules.free_space_planner import (
+    UNREACHABLE,
+    CameraMapPlanner,
+    FreeSpacePlanner,
+    distances_to_target,
+    head_wedge,
+    noisy_labels,
+    plan_action,
+)
+from modules.q_network import WEDGE_SHAPE
 from tests.conftest import SMALL_FOREST
 
 
@@ -69,3 +80,45 @@ def test_the_planner_solves_every_decision_map_of_a_forest_in_at_least_the_true_
             assert steps >= optimum  # the optimum knows the true grid; the planner only m̂
     finally:
         env.close()
+
+
+def _camera_planner(detour, blocked_ahead=((0, 5),)):
+    """A `CameraMapPlanner` over a head that predicts the wedge cells `blocked_ahead` ((ahead − 1, right + 5))
+    blocked whatever the frame: its weights zero, its bias ±10."""
+    encoder = DualBranchEncoder(network=NetworkConfig(camera_map=True))
+    with torch.no_grad():
+        encoder.ahead_head.weight.zero_()
+        encoder.ahead_head.bias.fill_(-10.0)
+        for row, col in blocked_ahead:
+            encoder.ahead_head.bias[row * WEDGE_SHAPE[1] + col] = 10.0
+    return CameraMapPlanner(head_wedge(encoder.eval()), "image", camera_detour=detour)
+
+
+def test_the_camera_planner_goes_round_a_predicted_obstacle_by_what_its_detour_costs():
+    # The UAV at (5, 4), T_cell 3 cells ahead at (2, 4); the head predicts the cell straight ahead, (4, 4), blocked.
+    # As a wall: left and right tie at 1 + 4 moves, the lower index (left). At a detour of 4 moves, forward costs
+    # 1 + 4 + 2 = 7 against left's 1 + 4: left. At a detour of 1, forward costs 1 + 1 + 2 = 4: forward.
+    td = TensorDict(image=torch.zeros(1, 1, 84, 84), decision_map=torch.from_numpy(_map()).unsqueeze(0),
+                    action_mask=torch.ones(1, 4, dtype=torch.bool), batch_size=[1])
+    assert FreeSpacePlanner()(td.clone())["action"].item() == 0
+    assert _camera_planner(None)(td.clone())["action"].item() == 2
+    assert _camera_planner(4)(td.clone())["action"].item() == 2
+    assert _camera_planner(1)(td.clone())["action"].item() == 0
+    # A prediction off the route changes nothing: the cell 1 ahead and 1 to the left.
+    assert _camera_planner(None, blocked_ahead=((0, 4),))(td.clone())["action"].item() == 0
+
+
+def test_the_camera_planner_needs_a_network_with_an_occupancy_head():
+    with pytest.raises(ValueError, match="algo.camera_map=true"):
+        head_wedge(DualBranchEncoder(network=NetworkConfig()))
+
+
+def test_a_noisy_camera_reports_blocked_cells_at_its_recall_and_free_ones_at_its_false_positive_rate():
+    labels = torch.tensor([1.0] * 5000 + [0.0] * 5000 + [-1.0] * 1000)
+    seen = noisy_labels(recall=0.7, false_positive=0.1, seed=3)(labels)
+    assert abs(seen[:5000].float().mean().item() - 0.7) < 0.03  # binomial sd 0.0065
+    assert abs(seen[5000:10000].float().mean().item() - 0.1) < 0.02  # sd 0.0042
+    assert not seen[10000:].any()  # nothing is reported where the camera cannot see
+    assert noisy_labels(1.0, 0.0)(labels).tolist() == (labels == 1).tolist()  # the oracle
+    with pytest.raises(ValueError, match="recall must lie in"):
+        noisy_labels(1.5, 0.0)
