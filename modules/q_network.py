@@ -124,8 +124,6 @@ def table_order(branch: ImageBranch) -> nn.Sequential:
     return nn.Sequential(*layers)
 
 
-
-
 MAP_SIZE = 10
 """m̂ is 10 × 10 cells."""
 
@@ -194,8 +192,6 @@ def free_space_distances(passable: torch.Tensor, target: torch.Tensor,
 
 
 
-
-
 class MapBranch(nn.Sequential):
     """Branch M as Table network_structure lists it: the 100 decision-map values → dense 100 → PReLU.
 
@@ -246,6 +242,8 @@ class MapPlanes(nn.Module):
                 else:
                     extra = seen_blocked.to(torch.float32) * float(self.camera_detour)
             dist = free_space_distances(passable, kinds[:, self.TARGET], extra)
+            if extra is not None:  # a predicted cell shows its own detour too: what a move into it costs to T_cell
+                dist = (dist + extra).clamp(max=DISTANCE_CAP)
             planes.append((dist / 10.0).to(decision_map.dtype).unsqueeze(1))
         return torch.cat(planes, dim=1) if len(planes) > 1 else planes[0]
 

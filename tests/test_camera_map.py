@@ -170,6 +170,22 @@ def test_a_cell_the_camera_calls_blocked_costs_a_detour_not_a_wall():
         NetworkConfig(camera_detour=0)
 
 
+def test_the_distance_plane_charges_a_predicted_cell_its_own_detour():
+    from modules.q_network import MAP_CODES, MapPlanes
+
+    codes = torch.full((1, 10, 10), MAP_CODES[5])  # available
+    codes[0, 5, 4], codes[0, 2, 4] = MAP_CODES[2], MAP_CODES[4]  # the UAV at (5, 4), T_cell 3 ahead at (2, 4)
+    ahead = torch.zeros(1, 5, 11)
+    ahead[0, 0, 5] = 0.9  # the cell straight ahead, (4, 4), predicted blocked
+    planes = MapPlanes(distance_plane=True, camera_plane=True, camera_detour=4)(codes, None, ahead)
+    camera, dist = planes[0, 6], planes[0, 7] * 10
+    assert camera[4, 4] == pytest.approx(0.9) and camera[3, 4] == 0  # (3, 4) is 2 ahead: predicted free
+    # Into (4, 4): its 2 moves on to T_cell + its detour of 4 = 6. From the UAV's cell: through it 1 + 6 = 7, round
+    # it by (5, 3) or (5, 5) 1 + 4 = 5. (3, 4) is past it: 1.
+    assert dist[4, 4].item() == pytest.approx(6) and dist[5, 4].item() == pytest.approx(5)
+    assert dist[3, 4].item() == pytest.approx(1)
+
+
 def test_the_conv_head_reads_the_last_conv_stage_and_trains_it():
     q = make_q_network("ddqn", network=NetworkConfig(camera_map=True, camera_head="conv"))
     head, branch = q.module.encoder.ahead_head, q.module.encoder.image_branch
