@@ -7,7 +7,9 @@ For each run: F100 and F400 (computer-vision mode by default, the missions' rule
 - **grey frame**: the same network with a mid-grey frame in place of every camera frame (runs with branch I);
 - **planner**: `modules/free_space_planner.py` (BFS over m̂'s cells not known to be blocked) under the same ε,
   with the map as the run senses it (`env.sense_ahead=0`) and with the wedge oracle (`env.sense_ahead=5`: every
-  obstacle of the camera's view wedge up to 5 cells ahead recorded on arrival, what a perfect camera could tell);
+  obstacle of the camera's view wedge up to 5 cells ahead recorded on arrival, what a perfect camera could tell),
+  and with only the wedge's cells in the line of sight recorded (`env.sense_ahead_in_sight`: a perfect camera that
+  remembers what it saw);
 - **planner, camera map** (runs with `algo.camera_map`): the same planner over m̂ and what the model's occupancy
   head predicts from each frame (`CameraMapPlanner`, the run's `camera_detour` rule): what the head's predictions
   are worth to a policy that plans over them without error, between the sensed map and the oracle;
@@ -79,14 +81,15 @@ def rows_for(run: str, args, planner_cache: dict) -> dict[str, dict[str, list[di
         rows[name] = {m: [fly(agent.env_factory, p, m, args.mode, s, args.max_decision_maps) for s in args.seeds]
                       for m in args.missions}
     env = agent.env_factory.env
-    for sense in (0, ORACLE):
+    for sense, in_sight in ((0, False), (ORACLE, False), (ORACLE, True)):
         # The planner reads m̂ alone: its flights are the same without rendering, and far cheaper.
-        key = (dataclasses.replace(env, sense_ahead=sense, render=False), eps, args.mode)
+        sensing = dict(sense_ahead=sense, sense_ahead_in_sight=in_sight, render=False)
+        key = (dataclasses.replace(env, **sensing), eps, args.mode)
         if key not in planner_cache:
-            factory = agent.env_factory.with_env(sense_ahead=sense, render=False)
+            factory = agent.env_factory.with_env(**sensing)
             planner_cache[key] = {m: [fly(factory, planner, m, args.mode, s, args.max_decision_maps)
                                       for s in args.seeds] for m in args.missions}
-        rows[f"planner, sense_ahead={sense}"] = planner_cache[key]
+        rows[f"planner, sense_ahead={sense}" + (", in sight" if in_sight else "")] = planner_cache[key]
     labelled = agent.env_factory.with_env(occupancy_labels=True, render=False)  # labels from the world, no frames
     for recall, false_positive in args.cameras:
         camera = CameraMapPlanner(noisy_labels(recall, false_positive), "ahead_occupancy", camera_detour=detour)

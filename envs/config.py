@@ -51,6 +51,8 @@ class EnvConfig:
     sense_neighbours: bool = True  # on arrival, blocked neighbour cells are recorded in M (False: only bumped ones)
     sense_ahead: int = 0  # cells ahead whose obstacles in the camera's 90° wedge are recorded on arrival (an oracle
     # of what seeing ahead could tell the map, for measuring what vision can add; 0: off)
+    sense_ahead_in_sight: bool = False  # with sense_ahead: only the wedge cells in the line of sight (a perfect camera
+    # that remembers what it saw); False: hidden cells too
     loop_limit: int | None = None  # a decision map also fails once the UAV enters one of its cells more than this many
     # times (a loop); None: only max_steps ends it (the paper). Missions set 3 (pipeline.evaluation.mission)
     retarget_failed: bool = False  # failed maps' T_cells are not chosen again until a map succeeds and gets closer
@@ -79,7 +81,7 @@ class EnvConfig:
             raise ValueError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
         check_int("seed", self.seed)
         for name in ("random_start", "reachable_target", "sense_neighbours", "retarget_failed", "render",
-                     "occupancy_labels"):
+                     "occupancy_labels", "sense_ahead_in_sight"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false; got {getattr(self, name)!r}")
         check_number("mission_distance", self.mission_distance, positive=True)

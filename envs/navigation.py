@@ -215,7 +215,8 @@ class Navigator:
     def __init__(self, start: tuple[int, int], goal: tuple[int, int], probe: Callable[[np.ndarray], bool],
                  rewards: RewardTable | None = None, max_steps: int = 100, area: SearchArea | None = None, *,
                  free: np.ndarray | None = None, sense_neighbours: bool = False, loop_limit: int | None = None,
-                 retarget_failed: bool = False, route_memory: str = "mission", sense_ahead: int = 0) -> None:
+                 retarget_failed: bool = False, route_memory: str = "mission", sense_ahead: int = 0,
+                 sense_ahead_in_sight: bool = False) -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be a positive int; got {max_steps!r}")
         if loop_limit is not None and loop_limit < 1:
@@ -234,6 +235,7 @@ class Navigator:
         if isinstance(sense_ahead, bool) or not 0 <= sense_ahead <= AHEAD:
             raise ValueError(f"sense_ahead must be an int in [0, {AHEAD}]; got {sense_ahead!r}")
         self.sense_ahead = int(sense_ahead)
+        self.sense_ahead_in_sight = bool(sense_ahead_in_sight)
         self.loop_limit = loop_limit
         self.retarget_failed = bool(retarget_failed)
         if route_memory not in ROUTE_MEMORIES:
@@ -269,9 +271,16 @@ class Navigator:
         """`sense_ahead`: the cells of the camera's view wedge from `cell` (1..sense_ahead ahead, within the 90°
         field of view: |right offset| <= forward offset), probed as if the camera's view were a perfect obstacle
         detector, occlusion ignored: the most that seeing ahead could tell the map (docs/results.md). Like sensing on
-        arrival it records what the probe answers now, so a cell an animal has left is seen free again."""
+        arrival it records what the probe answers now, so a cell an animal has left is seen free again. With
+        `sense_ahead_in_sight`, only the cells no blocked cell hides on the line of sight (`wedge_hidden`): a
+        perfect camera that remembers what it saw."""
         cells, seen = self.wedge_cells(cell)
-        for c in cells[seen & (WEDGE_AHEAD <= self.sense_ahead)]:
+        seen = seen & (WEDGE_AHEAD <= self.sense_ahead)
+        if self.sense_ahead_in_sight:
+            beside = np.asarray(cell) + WEDGE_RIGHT[0][:, None] * self.right  # the row level with the UAV
+            blocked = np.array([[bool(self.probe(c)) for c in row] for row in np.vstack([beside[None], cells])])
+            seen &= ~wedge_hidden(blocked)
+        for c in cells[seen]:
             self._sense(c)
 
     def wedge_cells(self, cell: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:

@@ -205,6 +205,17 @@ def test_sense_ahead_records_the_obstacles_of_the_cameras_wedge():
         Navigator((2, 2), (12, 12), probe=probe, sense_ahead=6)
 
 
+def test_sense_ahead_in_sight_records_only_what_no_trunk_hides():
+    # Heading +x from (2, 2), right is -y: (3, 3), one ahead and one to the left, hides (4, 4) on the same diagonal;
+    # (4, 2), two straight ahead, is in sight. Through trunks all three are recorded; in the line of sight two.
+    blocked = {(3, 3), (4, 4), (4, 2)}
+    probe = lambda c: tuple(int(v) for v in c) in blocked  # noqa: E731
+    through = Navigator((2, 2), (12, 12), probe=probe, sense_ahead=2)
+    in_sight = Navigator((2, 2), (12, 12), probe=probe, sense_ahead=2, sense_ahead_in_sight=True)
+    assert {c for c in blocked if through.is_known_obstacle(np.array(c))} == blocked
+    assert {c for c in blocked if in_sight.is_known_obstacle(np.array(c))} == {(3, 3), (4, 2)}
+
+
 def test_sense_ahead_sees_a_cell_an_animal_has_left_free_again():
     # An animal stands two cells ahead of (2, 2) (heading +x): the wedge records it. It walks on; from (2, 3) the
     # cell is two ahead and one to the right, inside the wedge again: seen free, M forgets it (only sensing can
