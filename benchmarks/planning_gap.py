@@ -15,7 +15,9 @@ For each run: F100 and F400 (computer-vision mode by default, the missions' rule
   are worth to a policy that plans over them without error, between the sensed map and the oracle;
 - **planner, camera r/f** (`--cameras 0.6/0.05,0.8/0.02`): the same planner over a camera of chosen quality, the
   env's visible-cell labels each reported at recall r (blocked cells) and false-positive rate f (free cells), at the
-  run's `camera_detour` (4 where the run has none): what quality of camera the missions need.
+  run's `camera_detour` (4 where the run has none): what quality of camera the missions need;
+- **planner, camera r/f in M** (`--memory-cameras 0.6/0.02,...`): a camera of that quality that writes what it sees
+  into M and keeps it (`env.sense_ahead=5 env.sense_ahead_in_sight=true env.sense_ahead_noise=[r,f]`).
 
 Prints each flight's SPL, the means, and model ÷ planner with the sensing the run was trained with. Planner
 flights depend only on the env, so runs of one env share them.
@@ -91,6 +93,12 @@ def rows_for(run: str, args, planner_cache: dict) -> dict[str, dict[str, list[di
                                       for s in args.seeds] for m in args.missions}
         rows[f"planner, sense_ahead={sense}" + (", in sight" if in_sight else "")] = planner_cache[key]
     labelled = agent.env_factory.with_env(occupancy_labels=True, render=False)  # labels from the world, no frames
+    for recall, false_positive in args.memory_cameras:
+        writes_m = agent.env_factory.with_env(sense_ahead=ORACLE, sense_ahead_in_sight=True,
+                                              sense_ahead_noise=(recall, false_positive), render=False)
+        rows[f"planner, camera {recall:g}/{false_positive:g} in M"] = {
+            m: [fly(writes_m, planner, m, args.mode, s, args.max_decision_maps) for s in args.seeds]
+            for m in args.missions}
     for recall, false_positive in args.cameras:
         camera = CameraMapPlanner(noisy_labels(recall, false_positive), "ahead_occupancy", camera_detour=detour)
         noisy = TensorDictSequential(camera, ValidEGreedyModule(Categorical(NUM_ACTIONS), eps)).eval()
@@ -110,6 +118,8 @@ def main() -> None:
     parser.add_argument("--max-decision-maps", type=int, default=400)
     parser.add_argument("--json", default=None, help="write every flight here")
     parser.add_argument("--cameras", default=[], help="planner rows over noisy cameras, recall/false-positive pairs",
+                        type=lambda v: [tuple(float(x) for x in pair.split("/")) for pair in v.split(",")])
+    parser.add_argument("--memory-cameras", default=[], help="planner rows over noisy cameras that write M, r/f pairs",
                         type=lambda v: [tuple(float(x) for x in pair.split("/")) for pair in v.split(",")])
     parser.add_argument("--no-model", action="store_true", help="fly the planners only")
     args = parser.parse_args()

@@ -6,7 +6,7 @@ import math
 from dataclasses import asdict, dataclass, field, fields, replace
 from numbers import Integral
 
-from envs.checks import check_int, check_number
+from envs.checks import check_int, check_number, is_number
 from envs.multirotor import MultirotorConfig
 from envs.navigation import AHEAD, ROUTE_MEMORIES, RewardTable
 from envs.worlds import DOMAINS
@@ -53,6 +53,8 @@ class EnvConfig:
     # of what seeing ahead could tell the map, for measuring what vision can add; 0: off)
     sense_ahead_in_sight: bool = False  # with sense_ahead: only the wedge cells in the line of sight (a perfect camera
     # that remembers what it saw); False: hidden cells too
+    sense_ahead_noise: tuple[float, float] = (1.0, 0.0)  # with sense_ahead: (recall, false-positive rate) of the
+    # camera that writes M: obstacles recorded at that rate, free cells recorded blocked at this one; (1, 0): perfect
     loop_limit: int | None = None  # a decision map also fails once the UAV enters one of its cells more than this many
     # times (a loop); None: only max_steps ends it (the paper). Missions set 3 (pipeline.evaluation.mission)
     retarget_failed: bool = False  # failed maps' T_cells are not chosen again until a map succeeds and gets closer
@@ -95,6 +97,11 @@ class EnvConfig:
         check_int("sense_ahead", self.sense_ahead, 0)
         if self.sense_ahead > AHEAD:  # m̂ reaches AHEAD cells ahead
             raise ValueError(f"sense_ahead must be an int in [0, {AHEAD}]; got {self.sense_ahead!r}")
+        noise = self.sense_ahead_noise
+        if len(noise) != 2 or not all(is_number(v) and 0 <= v <= 1 for v in noise):
+            raise ValueError(f"sense_ahead_noise must be [recall, false positive rate], each in [0, 1]; got "
+                             f"{list(noise)!r}")
+        object.__setattr__(self, "sense_ahead_noise", tuple(float(v) for v in noise))  # a YAML list: the tuple
         check_number("near_goal_starts", self.near_goal_starts, 0, 1)
         check_number("detour_starts", self.detour_starts, 0, 1)
         for name in ("view_distance", "altitude", "proximity"):

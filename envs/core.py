@@ -170,7 +170,8 @@ class NavigationCore:
         return Navigator(tuple(start), tuple(goal), self.probe, cfg.rewards, cfg.max_steps, area,
                          free=~self.blocked if cfg.reachable_target else None,
                          sense_neighbours=cfg.sense_neighbours, sense_ahead=cfg.sense_ahead,
-                         sense_ahead_in_sight=cfg.sense_ahead_in_sight,
+                         sense_ahead_in_sight=cfg.sense_ahead_in_sight, sense_ahead_noise=cfg.sense_ahead_noise,
+                         rng=self.rng,
                          loop_limit=cfg.loop_limit,
                          retarget_failed=cfg.retarget_failed, route_memory=cfg.route_memory)
 

@@ -216,7 +216,8 @@ class Navigator:
                  rewards: RewardTable | None = None, max_steps: int = 100, area: SearchArea | None = None, *,
                  free: np.ndarray | None = None, sense_neighbours: bool = False, loop_limit: int | None = None,
                  retarget_failed: bool = False, route_memory: str = "mission", sense_ahead: int = 0,
-                 sense_ahead_in_sight: bool = False) -> None:
+                 sense_ahead_in_sight: bool = False, sense_ahead_noise: tuple[float, float] = (1.0, 0.0),
+                 rng: np.random.Generator | None = None) -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be a positive int; got {max_steps!r}")
         if loop_limit is not None and loop_limit < 1:
@@ -236,6 +237,12 @@ class Navigator:
             raise ValueError(f"sense_ahead must be an int in [0, {AHEAD}]; got {sense_ahead!r}")
         self.sense_ahead = int(sense_ahead)
         self.sense_ahead_in_sight = bool(sense_ahead_in_sight)
+        recall, false_positive = (float(v) for v in sense_ahead_noise)
+        if not (0.0 <= recall <= 1.0 and 0.0 <= false_positive <= 1.0):
+            raise ValueError(f"sense_ahead_noise must be (recall, false positive rate) in [0, 1]; "
+                             f"got {sense_ahead_noise!r}")
+        self.sense_ahead_noise = (recall, false_positive)
+        self._noise_rng = rng if rng is not None else np.random.default_rng(0)
         self.loop_limit = loop_limit
         self.retarget_failed = bool(retarget_failed)
         if route_memory not in ROUTE_MEMORIES:
@@ -273,15 +280,24 @@ class Navigator:
         detector, occlusion ignored: the most that seeing ahead could tell the map (docs/results.md). Like sensing on
         arrival it records what the probe answers now, so a cell an animal has left is seen free again. With
         `sense_ahead_in_sight`, only the cells no blocked cell hides on the line of sight (`wedge_hidden`): a
-        perfect camera that remembers what it saw."""
+        perfect camera that remembers what it saw. With `sense_ahead_noise` (recall, false-positive rate) other than
+        (1, 0), a camera of that quality: each look records an obstacle as blocked with probability recall and a free
+        cell as blocked with the false-positive rate (a wrong cell is written again at the next look)."""
         cells, seen = self.wedge_cells(cell)
         seen = seen & (WEDGE_AHEAD <= self.sense_ahead)
         if self.sense_ahead_in_sight:
             beside = np.asarray(cell) + WEDGE_RIGHT[0][:, None] * self.right  # the row level with the UAV
             blocked = np.array([[bool(self.probe(c)) for c in row] for row in np.vstack([beside[None], cells])])
             seen &= ~wedge_hidden(blocked)
+        if self.sense_ahead_noise == (1.0, 0.0):
+            for c in cells[seen]:
+                self._sense(c)
+            return
+        recall, false_positive = self.sense_ahead_noise
         for c in cells[seen]:
-            self._sense(c)
+            if self.area.contains(c):
+                truth = bool(self.probe(c))
+                self.obstacles[self._index(c)] = self._noise_rng.random() < (recall if truth else false_positive)
 
     def wedge_cells(self, cell: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The camera's view wedge from `cell` (default: the UAV's), laid out as `WEDGE_SHAPE` (row k is k + 1

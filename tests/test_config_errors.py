@@ -96,6 +96,8 @@ def main_config(*overrides: str):
     ("learner.image_lr_scale=0", "learner.image_lr_scale must be in (0, 1]; got 0"),
     ("learner.clutter_weight=-1", "learner.clutter_weight must be a number >= 0; got -1"),
     ("env.sense_ahead=7", "env.sense_ahead must be an int in [0, 5]; got 7"),
+    ("env.sense_ahead_noise=[0.6,3]", "env.sense_ahead_noise must be [recall, false positive rate], each in [0, 1]; "
+                                      "got [0.6, 3.0]"),
     ("+algo.layers=3", "unknown algo option(s) layers; allowed:"),
     ("+algo.recurrent=true", "algo.recurrent=true contradicts algo.name=ddqn, which is not recurrent"),
     ("algo=drqn100 +algo.recurrent=false", "algo.recurrent=false contradicts algo.name=drqn100, which is recurrent"),

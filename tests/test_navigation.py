@@ -216,6 +216,23 @@ def test_sense_ahead_in_sight_records_only_what_no_trunk_hides():
     assert {c for c in blocked if in_sight.is_known_obstacle(np.array(c))} == {(3, 3), (4, 2)}
 
 
+def test_a_camera_of_chosen_quality_writes_its_errors_into_m():
+    # The wedge of the test above, in sight: (3, 3), (3, 2) and (4, 2) are seen ((4, 4) and (4, 3) lie behind (3, 3),
+    # the rest outside T_sa). A camera that reports every free cell blocked and no obstacle (recall 0, false
+    # positives 1) records exactly the free one of them; a perfect one (1, 0) records what the default does.
+    blocked = {(3, 3), (4, 4), (4, 2)}
+    probe = lambda c: tuple(int(v) for v in c) in blocked  # noqa: E731
+    known = lambda nav: {(x, y) for x in range(2, 6) for y in range(2, 6) if nav.is_known_obstacle(np.array([x, y]))}  # noqa: E731
+    inverted = Navigator((2, 2), (12, 12), probe=probe, sense_ahead=2, sense_ahead_in_sight=True,
+                         sense_ahead_noise=(0.0, 1.0))
+    assert known(inverted) == {(3, 2)}
+    perfect = Navigator((2, 2), (12, 12), probe=probe, sense_ahead=2, sense_ahead_in_sight=True,
+                        sense_ahead_noise=(1.0, 0.0))
+    assert known(perfect) == {(3, 3), (4, 2)}
+    with pytest.raises(ValueError, match=r"sense_ahead_noise must be \(recall, false positive rate\) in \[0, 1\]"):
+        Navigator((2, 2), (12, 12), probe=probe, sense_ahead=2, sense_ahead_noise=(1.5, 0.0))
+
+
 def test_sense_ahead_sees_a_cell_an_animal_has_left_free_again():
     # An animal stands two cells ahead of (2, 2) (heading +x): the wedge records it. It walks on; from (2, 3) the
     # cell is two ahead and one to the right, inside the wedge again: seen free, M forgets it (only sensing can
