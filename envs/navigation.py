@@ -252,6 +252,8 @@ class Navigator:
         self.closest = float("inf")  # the least distance to ĝ the UAV has stood at in this mission
         # Global map M over T_sa: known obstacles P_o, the route P_r (see route_memory) and visits per route cell.
         self.obstacles = np.zeros(self.area.shape, dtype=bool)
+        self._sensed = np.zeros(self.area.shape, dtype=bool)  # answered by the proximity sensor (sense_ahead_noise)
+        self._camera_log_odds = np.zeros(self.area.shape)  # the noisy camera's fused looks (sense_ahead_noise)
         self.route = np.zeros(self.area.shape, dtype=bool)
         self.visits = np.zeros(self.area.shape, dtype=np.int64)
         self.position = self.start.copy()
@@ -280,9 +282,13 @@ class Navigator:
         detector, occlusion ignored: the most that seeing ahead could tell the map (docs/results.md). Like sensing on
         arrival it records what the probe answers now, so a cell an animal has left is seen free again. With
         `sense_ahead_in_sight`, only the cells no blocked cell hides on the line of sight (`wedge_hidden`): a
-        perfect camera that remembers what it saw. With `sense_ahead_noise` (recall, false-positive rate) other than
-        (1, 0), a camera of that quality: each look records an obstacle as blocked with probability recall and a free
-        cell as blocked with the false-positive rate (a wrong cell is written again at the next look)."""
+        perfect camera that remembers what it saw. With `sense_ahead_noise` (recall r, false-positive rate f) other
+        than (1, 0), a camera of that quality: each look reports an obstacle blocked with probability r and a free
+        cell blocked with probability f, and M fuses the looks as an occupancy grid does (the log-odds of the
+        reports, log(r/f) for a blocked report and log((1-r)/(1-f)) for a free one, summed per cell: blocked while
+        positive); a cell the proximity sensor answered (bumped into, or a neighbour sensed on arrival) keeps
+        that answer. Draws are independent between looks, so fusing them is kinder than to a real head, whose
+        errors repeat on the same tree."""
         cells, seen = self.wedge_cells(cell)
         seen = seen & (WEDGE_AHEAD <= self.sense_ahead)
         if self.sense_ahead_in_sight:
@@ -293,11 +299,15 @@ class Navigator:
             for c in cells[seen]:
                 self._sense(c)
             return
-        recall, false_positive = self.sense_ahead_noise
+        recall, false_positive = (min(max(v, 1e-6), 1 - 1e-6) for v in self.sense_ahead_noise)
         for c in cells[seen]:
-            if self.area.contains(c):
-                truth = bool(self.probe(c))
-                self.obstacles[self._index(c)] = self._noise_rng.random() < (recall if truth else false_positive)
+            index = self._index(c) if self.area.contains(c) else None
+            if index is None or self._sensed[index]:
+                continue
+            reported = self._noise_rng.random() < (recall if self.probe(c) else false_positive)
+            self._camera_log_odds[index] += (math.log(recall / false_positive) if reported
+                                             else math.log((1 - recall) / (1 - false_positive)))
+            self.obstacles[index] = self._camera_log_odds[index] > 0
 
     def wedge_cells(self, cell: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The camera's view wedge from `cell` (default: the UAV's), laid out as `WEDGE_SHAPE` (row k is k + 1
@@ -315,6 +325,7 @@ class Navigator:
             return False
         blocked = bool(self.probe(cell))
         self.obstacles[self._index(cell)] = blocked
+        self._sensed[self._index(cell)] = True
         return blocked
 
     def is_known_obstacle(self, cell: np.ndarray) -> bool:

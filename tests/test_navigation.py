@@ -216,19 +216,34 @@ def test_sense_ahead_in_sight_records_only_what_no_trunk_hides():
     assert {c for c in blocked if in_sight.is_known_obstacle(np.array(c))} == {(3, 3), (4, 2)}
 
 
-def test_a_camera_of_chosen_quality_writes_its_errors_into_m():
+class _EveryDraw:
+    """A generator whose every draw is `value`: a noisy camera's reports worked out by hand."""
+
+    def __init__(self, value: float) -> None:
+        self.value = value
+
+    def random(self) -> float:
+        return self.value
+
+
+def test_a_camera_of_chosen_quality_writes_m_by_the_evidence_of_its_looks():
     # The wedge of the test above, in sight: (3, 3), (3, 2) and (4, 2) are seen ((4, 4) and (4, 3) lie behind (3, 3),
-    # the rest outside T_sa). A camera that reports every free cell blocked and no obstacle (recall 0, false
-    # positives 1) records exactly the free one of them; a perfect one (1, 0) records what the default does.
+    # the rest outside T_sa). Every draw 0.5: a camera at recall 0.6 and false positives 0.55 reports all three
+    # blocked, and a blocked report is evidence for blocked (log(0.6 / 0.55) > 0): the free (3, 2) is written in as
+    # a false positive. At recall 0.4 and false positives 0.3 it reports all three free (log(0.6 / 0.7) < 0): the
+    # obstacles are missed. A neighbour the proximity sensor answered keeps its answer: (3, 2) stays free.
     blocked = {(3, 3), (4, 4), (4, 2)}
     probe = lambda c: tuple(int(v) for v in c) in blocked  # noqa: E731
-    known = lambda nav: {(x, y) for x in range(2, 6) for y in range(2, 6) if nav.is_known_obstacle(np.array([x, y]))}  # noqa: E731
-    inverted = Navigator((2, 2), (12, 12), probe=probe, sense_ahead=2, sense_ahead_in_sight=True,
-                         sense_ahead_noise=(0.0, 1.0))
-    assert known(inverted) == {(3, 2)}
-    perfect = Navigator((2, 2), (12, 12), probe=probe, sense_ahead=2, sense_ahead_in_sight=True,
-                        sense_ahead_noise=(1.0, 0.0))
-    assert known(perfect) == {(3, 3), (4, 2)}
+
+    def known(noise, sense_neighbours=False):
+        nav = Navigator((2, 2), (12, 12), probe=probe, sense_ahead=2, sense_ahead_in_sight=True,
+                        sense_ahead_noise=noise, rng=_EveryDraw(0.5), sense_neighbours=sense_neighbours)
+        return {(x, y) for x in range(2, 6) for y in range(2, 6) if nav.is_known_obstacle(np.array([x, y]))}
+
+    assert known((0.6, 0.55)) == {(3, 3), (3, 2), (4, 2)}
+    assert known((0.4, 0.3)) == set()
+    assert known((0.6, 0.55), sense_neighbours=True) == {(3, 3), (4, 2)}
+    assert known((1.0, 0.0)) == {(3, 3), (4, 2)}  # the perfect camera: no draws
     with pytest.raises(ValueError, match=r"sense_ahead_noise must be \(recall, false positive rate\) in \[0, 1\]"):
         Navigator((2, 2), (12, 12), probe=probe, sense_ahead=2, sense_ahead_noise=(1.5, 0.0))
 
