@@ -57,6 +57,10 @@ class NetworkConfig:
     """Branch M also outputs the last conv layer's features at the UAV's own cell, beside its dense layer: the same
     local rule ("which neighbour leads on") read the same way wherever the UAV stands in m̂, where the dense layer
     must learn it once per position (a departure from the paper's table)."""
+    move_readout: bool = False
+    """With ``distance_plane``: branch M also outputs the distance plane at the four cells the moves lead to (forward,
+    backward, left, right; off m̂ reads as unreachable), what the free-space planner compares to pick its move, so
+    that the Q-head can weigh each move by it directly (a departure from the paper)."""
     value_iterations: int = 0
     """A learned planner in branch M (0: none): a value-iteration module (Tamar et al. 2016) over m̂'s planes, a
     reward map from two convolutions, then this many 3×3 Bellman backups with shared weights, its Q channels read at
@@ -90,7 +94,7 @@ class NetworkConfig:
         if self.image_activation not in IMAGE_ACTIVATIONS:
             raise ValueError(f"algo.image_activation must be one of {', '.join(IMAGE_ACTIVATIONS)}; "
                              f"got {self.image_activation!r}")
-        for name in ("image_branch", "visit_plane", "distance_plane", "uav_readout", "camera_map"):
+        for name in ("image_branch", "visit_plane", "distance_plane", "uav_readout", "camera_map", "move_readout"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"algo.{name} must be true or false; got {getattr(self, name)!r}")
         convs = tuple(self.map_convs) if isinstance(self.map_convs, (list, tuple)) else None
@@ -98,6 +102,8 @@ class NetworkConfig:
             raise ValueError("algo.map_convs must be a non-empty list of positive channel counts; "
                              f"got {self.map_convs!r}")
         object.__setattr__(self, "map_convs", convs)  # a YAML list becomes the tuple the dataclass compares by
+        if self.move_readout and not self.distance_plane:
+            raise ValueError("algo.move_readout reads the distance plane: it needs algo.distance_plane=true")
         if self.camera_head not in ("dense", "conv"):
             raise ValueError(f"algo.camera_head must be one of dense, conv; got {self.camera_head!r}")
         if self.camera_detour is not None and (isinstance(self.camera_detour, bool) or not isinstance(

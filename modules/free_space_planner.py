@@ -24,6 +24,7 @@ from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
 from modules.q_network import (
+    ACTION_STEPS,
     CODE_TOLERANCE,
     MAP_CODES,
     MAP_SIZE,
@@ -36,8 +37,6 @@ from modules.q_network import (
 )
 
 OBSTACLE, OUTSIDE, CURRENT, ROUTE, TARGET = MAP_CODES[:5]  # the sixth, available, is what the rest is
-# (row, column) step of each action in m̂: row 0 is the farthest ahead, column 0 the farthest left.
-ACTION_STEPS = ((-1, 0), (1, 0), (0, -1), (0, 1))
 UNREACHABLE = MAP_SIZE * MAP_SIZE
 
 

@@ -145,6 +145,10 @@ WEDGE_SHAPE = (AHEAD, 2 * AHEAD + 1)
 """The env's ``ahead_occupancy`` layout (`envs.navigation.WEDGE_SHAPE`, checked equal in the tests): row k is k + 1
 cells ahead of the UAV, column j is j - AHEAD cells to its right; the 90° wedge is |right| <= ahead."""
 
+ACTION_STEPS = ((-1, 0), (1, 0), (0, -1), (0, 1))
+"""The (row, column) step of each action in m̂ (forward, backward, left, right): row 0 is the farthest ahead, column 0
+the farthest left."""
+
 PREDICTED_BLOCKED = 0.5
 """With ``camera_map`` and ``distance_plane``: an available cell the camera predicts blocked with at least this
 probability counts as blocked in the in-network distances."""
@@ -270,21 +274,36 @@ class ConvMapBranch(nn.Module):
         )
         self.conv_layers = len(layers)
         self.uav_readout = network.uav_readout
+        self.move_readout = network.move_readout
         self.value_iteration = (ValueIteration(self.planes.planes, network.value_iterations)
                                 if network.value_iterations else None)
         self.out_features = (MAP_FEATURES + (channels[-1] if network.uav_readout else 0)
-                             + (ValueIteration.ACTIONS if self.value_iteration is not None else 0))
+                             + (ValueIteration.ACTIONS if self.value_iteration is not None else 0)
+                             + (len(ACTION_STEPS) if network.move_readout else 0))
 
     def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None,
                 ahead: torch.Tensor | None = None) -> torch.Tensor:
         planes = self.planes(decision_map, visits, ahead)
         uav = planes[:, MapPlanes.CURRENT:MapPlanes.CURRENT + 1]
         planned = [] if self.value_iteration is None else [self.value_iteration(planes, uav)]
+        if self.move_readout:
+            planned.append(self.at_moves(planes[:, -1], uav[:, 0]))  # the distance plane is MapPlanes' last
         if not self.uav_readout:
             return torch.cat([self.convs(planes), *planned], dim=-1) if planned else self.convs(planes)
         grid = self.convs[:self.conv_layers](planes)  # (N, C, 10, 10)
         at_uav = (grid * uav).sum((-2, -1))  # (N, C)
         return torch.cat([self.convs[self.conv_layers:](grid), at_uav, *planned], dim=-1)
+
+
+    @staticmethod
+    def at_moves(plane: torch.Tensor, uav: torch.Tensor) -> torch.Tensor:
+        """``plane`` ``(N, 10, 10)`` at the cells the four moves lead to from the UAV's (``uav``: its one-hot plane),
+        ``(N, 4)`` in `ACTION_STEPS`' order; a move off m̂ reads as unreachable (``DISTANCE_CAP``, scaled as the
+        plane is)."""
+        padded = nn.functional.pad(plane, (1, 1, 1, 1), value=DISTANCE_CAP / 10.0)
+        here = nn.functional.pad(uav, (1, 1, 1, 1))
+        return torch.stack([(padded * here.roll((dr, dc), dims=(-2, -1))).sum((-2, -1)) for dr, dc in ACTION_STEPS],
+                           dim=-1)
 
 
 class ValueIteration(nn.Module):
@@ -338,7 +357,8 @@ class DualBranchEncoder(nn.Module):
         if network.map_branch == "conv":
             self.map_branch = ConvMapBranch(network)
         else:
-            for name in ("visit_plane", "distance_plane", "uav_readout", "camera_map", "value_iterations"):
+            for name in ("visit_plane", "distance_plane", "uav_readout", "camera_map", "value_iterations",
+                         "move_readout"):
                 if getattr(network, name):
                     raise ValueError(f"algo.{name} needs algo.map_branch=conv (the dense branch reads the codes only)")
             self.map_branch = MapBranch()

@@ -345,3 +345,21 @@ def test_value_iteration_carries_values_one_cell_per_backup():
     planes = branch.planes(m, torch.zeros(3, 10, 10))
     out = branch.value_iteration(planes, planes[:, MapPlanes.CURRENT:MapPlanes.CURRENT + 1])
     assert not torch.allclose(out[1], out[0]) and torch.equal(out[2], out[0])
+
+
+def test_the_move_readout_hands_the_q_head_the_distance_each_move_leads_to():
+    from modules.q_network import ConvMapBranch
+
+    codes = torch.full((2, 10, 10), MAP_CODES[5])  # available
+    codes[:, 2, 4] = MAP_CODES[4]  # T_cell at (2, 4)
+    codes[0, 5, 4] = MAP_CODES[2]  # UAV 0 at (5, 4): forward (4, 4) is 2 moves from T_cell, the other three 4
+    codes[1, 0, 0] = MAP_CODES[2]  # UAV 1 in the far-left corner: forward and left leave m̂
+    codes[0, 3, 4] = MAP_CODES[0]  # a known obstacle on UAV 0's straight line: (4, 4) now 4 moves round it
+    branch = ConvMapBranch(NetworkConfig(image_branch=False, move_readout=True))
+    planes = branch.planes(codes, torch.zeros(2, 10, 10))  # no visits yet
+    moves = branch.at_moves(planes[:, -1], planes[:, 2]) * 10  # moves, in ACTION_STEPS' order (F, B, L, R)
+    assert moves[0].tolist() == pytest.approx([4, 6, 4, 4])  # (4, 4) 4, (6, 4) 6, (5, 3) 4, (5, 5) 4
+    assert moves[1].tolist() == pytest.approx([30, 5, 30, 5])  # off m̂: the cap; (1, 0) 1 + 4, (0, 1) 2 + 3
+    assert branch.out_features == 100 + 64 + 4
+    with pytest.raises(ValueError, match="algo.move_readout reads the distance plane"):
+        NetworkConfig(move_readout=True, distance_plane=False)
