@@ -60,7 +60,8 @@ class NetworkConfig:
     move_readout: bool = False
     """With ``distance_plane``: branch M also outputs the distance plane at the four cells the moves lead to (forward,
     backward, left, right; off m̂ reads as unreachable), what the free-space planner compares to pick its move, so
-    that the Q-head can weigh each move by it directly (a departure from the paper)."""
+    that the Q-head can weigh each move by it directly (a departure from the paper). Measured with the camera map
+    and off: it does not make the network follow the plan (docs/results.md)."""
     value_iterations: int = 0
     """A learned planner in branch M (0: none): a value-iteration module (Tamar et al. 2016) over m̂'s planes, a
     reward map from two convolutions, then this many 3×3 Bellman backups with shared weights, its Q channels read at
