@@ -62,8 +62,9 @@ def fly(factory, policy, mission: str, mode: str, seed: int, max_maps: int) -> d
             "blocked": len(r.blocked)}
 
 
-def rows_for(run: str, args, planner_cache: dict) -> dict[str, dict[str, list[dict]]]:
-    _, agent = load_agent(run)
+def rows_for(run: str, args, planner_cache: dict) -> tuple[dict[str, dict[str, list[dict]]], int]:
+    """Every row's flights for `run`, and the `env.sense_ahead` it was trained with."""
+    _, agent = load_agent(run, components=("loss",))  # frozen flights: the networks, not the replay
     eps = agent.learner_cfg.epsilon_mission if args.epsilon is None else args.epsilon
     policy = make_policy(agent.q_net, epsilon=eps, correction=True, greedy_masked=agent.learner_cfg.greedy_masked,
                          action_spec=agent.action_spec)
@@ -105,7 +106,7 @@ def rows_for(run: str, args, planner_cache: dict) -> dict[str, dict[str, list[di
         rows[f"planner, camera {recall:g}/{false_positive:g}"] = {
             m: [fly(labelled, noisy, m, args.mode, s, args.max_decision_maps) for s in args.seeds]
             for m in args.missions}
-    return rows
+    return rows, agent.env_factory.env.sense_ahead
 
 
 def main() -> None:
@@ -126,11 +127,10 @@ def main() -> None:
     cache: dict = {}
     everything = {}
     for run in args.runs:
-        rows = rows_for(run, args, cache)
+        rows, sense_ahead = rows_for(run, args, cache)
         everything[run] = rows
-        _, agent = load_agent(run)
-        own = f"planner, sense_ahead={ORACLE if agent.env_factory.env.sense_ahead else 0}"
-        print(f"\n{run} (trained with env.sense_ahead={agent.env_factory.env.sense_ahead}), "
+        own = f"planner, sense_ahead={ORACLE if sense_ahead else 0}"
+        print(f"\n{run} (trained with env.sense_ahead={sense_ahead}), "
               f"{args.mode}, seeds {','.join(map(str, args.seeds))}")
         for name, by_mission in rows.items():
             cells = []

@@ -14,6 +14,16 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def test_an_agent_read_for_frozen_flights_has_the_same_networks_and_no_replay(trained_run):
+    from pipeline.training.agent import load_agent
+
+    _, whole = load_agent(trained_run)
+    _, networks = load_agent(trained_run, components=("loss",))
+    saved, read = whole.q_net.state_dict(), networks.q_net.state_dict()
+    assert saved.keys() == read.keys() and all(torch.equal(saved[k], read[k]) for k in saved)
+    assert len(whole.replay) > 0 and len(networks.replay) == 0
+
+
 def test_mission_learns_online_and_its_counters_add_up(trained_run):
     from pipeline.evaluation.mission import mission_spec
     from pipeline.evaluation.protocol import fly

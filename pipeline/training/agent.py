@@ -162,14 +162,16 @@ def saved_config(run: RunDirectory, typed: bool = True) -> MainConfig | DictConf
         raise ValueError(f"{run.path / 'config.yaml'}: {err}") from None
 
 
-def load_agent(run_dir: str | Path) -> tuple[RunDirectory, Agent]:
-    """The agent saved in `run_dir/checkpoint` (a training run or a mission directory), on the CPU.
+def load_agent(run_dir: str | Path, components: tuple[str, ...] = AGENT_COMPONENTS) -> tuple[RunDirectory, Agent]:
+    """The agent saved in `run_dir/checkpoint` (a training run or a mission directory), on the CPU; `components`:
+    what to read of it (``("loss",)``, the networks alone, for flights that do not learn: an image run's replay is
+    about a gigabyte).
 
     Read-only: the checkpoint is verified against its checksums and never written (a run still training may
     hold the directory); checkpoints of an earlier canopy without checksums are read from a temporary copy."""
     run = RunDirectory.existing(run_dir, key="checkpoint")
     agent = build_agent(saved_config(run))
-    agent.checkpoint(run.checkpoint_dir).load(components=AGENT_COMPONENTS, allow_legacy=True)
+    agent.checkpoint(run.checkpoint_dir).load(components=components, allow_legacy=True)
     agent.frames = learned_frames(run.path)
     return run, agent
 
