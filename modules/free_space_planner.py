@@ -29,10 +29,10 @@ from modules.q_network import (
     MAP_CODES,
     MAP_SIZE,
     NUM_ACTIONS,
-    PREDICTED_BLOCKED,
     WEDGE_SHAPE,
     DualBranchEncoder,
-    free_space_distances,
+    MapPlanes,
+    camera_distances,
     wedge_to_map,
 )
 
@@ -128,15 +128,9 @@ class CameraMapPlanner(FreeSpacePlanner):
     def distances(self, tensordict: TensorDictBase, maps: np.ndarray) -> np.ndarray:
         wedge = self.wedge(tensordict.get(self.in_keys[0])).reshape(-1, *WEDGE_SHAPE).float().cpu()
         codes = torch.from_numpy(maps)
-        kinds = [(codes - code).abs() < CODE_TOLERANCE for code in MAP_CODES]
-        passable = ~(kinds[0] | kinds[1])  # not a known obstacle, not outside T_sa
-        seen_blocked = kinds[5] & (wedge_to_map(wedge, kinds[2]) >= PREDICTED_BLOCKED)  # available, predicted blocked
-        if self.camera_detour is None:
-            passable &= ~seen_blocked
-            return free_space_distances(passable, kinds[4]).numpy()
-        extra = seen_blocked.to(torch.float32) * float(self.camera_detour)
-        # A move is charged the detour of the cell it enters: the distances to plan on count it there too.
-        return (free_space_distances(passable, kinds[4], extra) + extra).numpy()
+        kinds = torch.stack([(codes - code).abs() < CODE_TOLERANCE for code in MAP_CODES], dim=1)
+        ahead = wedge_to_map(wedge, kinds[:, MapPlanes.CURRENT])
+        return camera_distances(kinds, ahead, self.camera_detour).numpy()
 
 
 def head_wedge(encoder: DualBranchEncoder) -> Callable[[torch.Tensor], torch.Tensor]:

@@ -196,6 +196,22 @@ def free_space_distances(passable: torch.Tensor, target: torch.Tensor,
 
 
 
+def camera_distances(kinds: torch.Tensor, ahead: torch.Tensor, camera_detour: int | None) -> torch.Tensor:
+    """`free_space_distances` with the camera's predicted obstacles: ``kinds`` the cell kinds of m̂ ``(N, 6, 10, 10)``
+    (bools in `MAP_CODES`' order), ``ahead`` its predicted P(blocked) laid into m̂ ``(N, 10, 10)`` (`wedge_to_map`).
+    An available cell predicted blocked (p ≥ `PREDICTED_BLOCKED`) is a wall (``camera_detour`` None) or costs that
+    many extra moves to enter, and shows its own detour too: what a move into it costs to T_cell (not capped). The
+    rule of the network's distance plane (`MapPlanes`) and of `modules.free_space_planner.CameraMapPlanner`."""
+    obstacle, outside, available, target = (MapPlanes.OBSTACLE, MapPlanes.OUTSIDE, MapPlanes.AVAILABLE,
+                                            MapPlanes.TARGET)
+    passable = ~(kinds[:, obstacle] | kinds[:, outside])
+    seen_blocked = kinds[:, available] & (ahead >= PREDICTED_BLOCKED)
+    if camera_detour is None:
+        return free_space_distances(passable & ~seen_blocked, kinds[:, target])
+    extra = seen_blocked.to(torch.float32) * float(camera_detour)
+    return free_space_distances(passable, kinds[:, target], extra) + extra
+
+
 class MapBranch(nn.Sequential):
     """Branch M as Table network_structure lists it: the 100 decision-map values → dense 100 → PReLU.
 
@@ -237,17 +253,10 @@ class MapPlanes(nn.Module):
             ahead = wedge_to_map(ahead, kinds[:, self.CURRENT])
             planes.append(ahead.to(decision_map.dtype).unsqueeze(1))
         if self.distance_plane:
-            passable = ~(kinds[:, self.OBSTACLE] | kinds[:, self.OUTSIDE])
-            extra = None
             if self.camera_plane:  # what the camera sees blocked is planned around before the UAV bumps into it
-                seen_blocked = kinds[:, self.AVAILABLE] & (ahead >= PREDICTED_BLOCKED)
-                if self.camera_detour is None:
-                    passable &= ~seen_blocked
-                else:
-                    extra = seen_blocked.to(torch.float32) * float(self.camera_detour)
-            dist = free_space_distances(passable, kinds[:, self.TARGET], extra)
-            if extra is not None:  # a predicted cell shows its own detour too: what a move into it costs to T_cell
-                dist = (dist + extra).clamp(max=DISTANCE_CAP)
+                dist = camera_distances(kinds, ahead, self.camera_detour).clamp(max=DISTANCE_CAP)
+            else:
+                dist = free_space_distances(~(kinds[:, self.OBSTACLE] | kinds[:, self.OUTSIDE]), kinds[:, self.TARGET])
             planes.append((dist / 10.0).to(decision_map.dtype).unsqueeze(1))
         return torch.cat(planes, dim=1) if len(planes) > 1 else planes[0]
 
