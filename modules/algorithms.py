@@ -13,6 +13,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.data import TensorSpec
 
 from modules.configs import LearnerConfig, NetworkConfig
+from modules.plan_prior import PlanReturn
 from modules.drqn import DRQNet
 from modules.losses import DDQNStarLoss, DQNStarLoss, EDDQNLoss
 from modules.q_network import DualBranchQNet
@@ -58,14 +59,16 @@ def check_algo(algo: str) -> str:
 
 
 def make_q_network(
-    algo: str, *, in_keys: Sequence[str] | None = None, image_size: int = 84, network: NetworkConfig | None = None
+    algo: str, *, in_keys: Sequence[str] | None = None, image_size: int = 84, network: NetworkConfig | None = None,
+    plan_return: PlanReturn | None = None,
 ) -> DualBranchQNet | DRQNet:
     """The network of ``algo``: :class:`DRQNet` for drqn100/drqn1000, :class:`DualBranchQNet` otherwise, shaped
-    by ``network`` (map branch, image branch, visit plane; the defaults of :class:`NetworkConfig`)."""
+    by ``network`` (map branch, image branch, visit plane; the defaults of :class:`NetworkConfig`). ``plan_return``:
+    with ``network.plan_prior``, the return of the plan from the run's γ and rewards (default: the defaults')."""
     spec = ALGORITHMS[check_algo(algo)]
     if spec.recurrent:
         return DRQNet(spec.hidden, in_keys, image_size=image_size, network=network)
-    return DualBranchQNet(in_keys, image_size=image_size, network=network)
+    return DualBranchQNet(in_keys, image_size=image_size, network=network, plan_return=plan_return)
 
 
 def make_loss(

@@ -62,6 +62,11 @@ class NetworkConfig:
     backward, left, right; off m̂ reads as unreachable), what the free-space planner compares to pick its move, so
     that the Q-head can weigh each move by it directly (a departure from the paper). Measured with the camera map
     and off: it does not make the network follow the plan (docs/results.md)."""
+    plan_prior: bool = False
+    """With ``distance_plane``: each move's Q-value is the return of flying the free-space plan from the cell it
+    leads to (from the distance plane, the reward table and γ; `modules.plan_prior`) plus what the Q-head learns, the
+    head starting at zero: the network starts as the planner over its map and its camera's predictions and learns
+    where leaving the plan pays (a departure from the paper; implies the move readout's four features)."""
     value_iterations: int = 0
     """A learned planner in branch M (0: none): a value-iteration module (Tamar et al. 2016) over m̂'s planes, a
     reward map from two convolutions, then this many 3×3 Bellman backups with shared weights, its Q channels read at
@@ -95,7 +100,8 @@ class NetworkConfig:
         if self.image_activation not in IMAGE_ACTIVATIONS:
             raise ValueError(f"algo.image_activation must be one of {', '.join(IMAGE_ACTIVATIONS)}; "
                              f"got {self.image_activation!r}")
-        for name in ("image_branch", "visit_plane", "distance_plane", "uav_readout", "camera_map", "move_readout"):
+        for name in ("image_branch", "visit_plane", "distance_plane", "uav_readout", "camera_map", "move_readout",
+                     "plan_prior"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"algo.{name} must be true or false; got {getattr(self, name)!r}")
         convs = tuple(self.map_convs) if isinstance(self.map_convs, (list, tuple)) else None
@@ -105,6 +111,8 @@ class NetworkConfig:
         object.__setattr__(self, "map_convs", convs)  # a YAML list becomes the tuple the dataclass compares by
         if self.move_readout and not self.distance_plane:
             raise ValueError("algo.move_readout reads the distance plane: it needs algo.distance_plane=true")
+        if self.plan_prior and not self.distance_plane:
+            raise ValueError("algo.plan_prior plans over the distance plane: it needs algo.distance_plane=true")
         if self.camera_head not in ("dense", "conv"):
             raise ValueError(f"algo.camera_head must be one of dense, conv; got {self.camera_head!r}")
         if self.camera_detour is not None and (isinstance(self.camera_detour, bool) or not isinstance(

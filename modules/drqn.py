@@ -44,6 +44,9 @@ class DRQNet(TensorDictSequential):
         network: NetworkConfig | None = None,
     ) -> None:
         network = NetworkConfig() if network is None else network
+        if network.plan_prior:
+            raise ValueError("algo.plan_prior is for the feed-forward networks (dqn, ddqn, eddqn): DRQN*'s Q-head "
+                             "reads the LSTM, not the move readout")
         in_keys = network.in_keys() if in_keys is None else tuple(in_keys)
         encoder_net = DualBranchEncoder(image_size, dropout, network)
         encoder = TensorDictModule(encoder_net, in_keys=list(in_keys), out_keys=["features"])

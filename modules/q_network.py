@@ -21,6 +21,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 
 from modules.configs import IMAGE_ACTIVATIONS, MAP_BRANCHES, NetworkConfig  # noqa: F401  (re-exported)
+from modules.plan_prior import PlanReturn
 
 NUM_ACTIONS = 4
 """forward, backward, left, right (Section "Network Structure", last paragraph)."""
@@ -283,12 +284,12 @@ class ConvMapBranch(nn.Module):
         )
         self.conv_layers = len(layers)
         self.uav_readout = network.uav_readout
-        self.move_readout = network.move_readout
+        self.move_readout = network.move_readout or network.plan_prior  # the prior reads the same four distances
         self.value_iteration = (ValueIteration(self.planes.planes, network.value_iterations)
                                 if network.value_iterations else None)
         self.out_features = (MAP_FEATURES + (channels[-1] if network.uav_readout else 0)
                              + (ValueIteration.ACTIONS if self.value_iteration is not None else 0)
-                             + (len(ACTION_STEPS) if network.move_readout else 0))
+                             + (len(ACTION_STEPS) if self.move_readout else 0))
 
     def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None,
                 ahead: torch.Tensor | None = None) -> torch.Tensor:
@@ -367,7 +368,7 @@ class DualBranchEncoder(nn.Module):
             self.map_branch = ConvMapBranch(network)
         else:
             for name in ("visit_plane", "distance_plane", "uav_readout", "camera_map", "value_iterations",
-                         "move_readout"):
+                         "move_readout", "plan_prior"):
                 if getattr(network, name):
                     raise ValueError(f"algo.{name} needs algo.map_branch=conv (the dense branch reads the codes only)")
             self.map_branch = MapBranch()
@@ -397,16 +398,28 @@ class DualBranchEncoder(nn.Module):
 
 class DualBranchTorchNet(nn.Module):
     """The whole of Table network_structure as a plain torch module (tensors in, Q-values out): encoder, then a
-    dense layer to the 4 Q-values (no activation). `DualBranchQNet` wraps it as a TensorDictModule reading keys."""
+    dense layer to the 4 Q-values (no activation). `DualBranchQNet` wraps it as a TensorDictModule reading keys.
+
+    With ``network.plan_prior`` the dense layer starts at zero and adds to ``plan_return`` of the distances the
+    moves lead to (the encoder's last four features, the move readout; `modules.plan_prior`)."""
 
     def __init__(self, image_size: int = 84, dropout: float = 0.5, num_actions: int = NUM_ACTIONS,
-                 network: NetworkConfig | None = None) -> None:
+                 network: NetworkConfig | None = None, plan_return: nn.Module | None = None) -> None:
         super().__init__()
         self.encoder = DualBranchEncoder(image_size, dropout, network)
         self.head = nn.Linear(self.encoder.out_features, num_actions)
+        self.plan_return = None
+        if self.encoder.network.plan_prior:
+            self.plan_return = PlanReturn() if plan_return is None else plan_return
+            nn.init.zeros_(self.head.weight)  # the correction starts at nothing: the network starts as the planner
+            nn.init.zeros_(self.head.bias)
 
     def forward(self, *inputs: torch.Tensor) -> torch.Tensor:
-        return self.head(self.encoder(*inputs))
+        features = self.encoder(*inputs)
+        q = self.head(features)
+        if self.plan_return is None:
+            return q
+        return q + self.plan_return(features[..., -len(ACTION_STEPS):].float()).to(q.dtype)
 
 
 class DualBranchQNet(TensorDictModule):
@@ -427,14 +440,15 @@ class DualBranchQNet(TensorDictModule):
         dropout: float = 0.5,
         num_actions: int = NUM_ACTIONS,
         network: NetworkConfig | None = None,
+        plan_return: nn.Module | None = None,
     ) -> None:
         network = NetworkConfig() if network is None else network
         in_keys = network.in_keys() if in_keys is None else tuple(in_keys)
         if len(in_keys) != len(network.in_keys()):
             raise ValueError(f"in_keys must name {len(network.in_keys())} keys for {network} "
                              f"({', '.join(network.in_keys())}); got {list(in_keys)}")
-        super().__init__(DualBranchTorchNet(image_size, dropout, num_actions, network), in_keys=list(in_keys),
-                         out_keys=[out_key])
+        super().__init__(DualBranchTorchNet(image_size, dropout, num_actions, network, plan_return),
+                         in_keys=list(in_keys), out_keys=[out_key])
 
 
 @contextmanager

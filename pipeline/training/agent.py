@@ -16,6 +16,7 @@ from torch.optim.swa_utils import AveragedModel
 from envs import EnvConfig
 from envs.factory import EnvFactory
 from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_learner, make_q_network, recurrent_algo
+from modules.plan_prior import PlanReturn
 from pipeline.training.checkpoint import ReplayState, TrainCheckpoint
 from pipeline.training.replay import NOT_REPLAYED, bf16_stored_keys, make_replay_buffer
 from pipeline.training.run_config import MainConfig, main_config, merged
@@ -119,7 +120,8 @@ def build_agent(main: MainConfig, device: torch.device | str = "cpu", config: Ag
     acting copy on the CPU where the learner lives elsewhere, and `learner.weight_average`'s average."""
     config = agent_config(main) if config is None else config
     algo, lcfg, recurrent = config.algo, config.learner, config.recurrent
-    q_net = make_q_network(algo, network=config.network)
+    q_net = make_q_network(algo, network=config.network,
+                           plan_return=PlanReturn(lcfg.gamma, config.env.rewards.valid, config.env.rewards.reached))
     factory = env_factory(config, (q_net.make_tensordict_primer(),) if recurrent else ())
     proof = factory()
     action_spec = proof.action_spec
@@ -142,7 +144,7 @@ def build_agent(main: MainConfig, device: torch.device | str = "cpu", config: Ag
 SAVED_BEFORE = {("algo", "image_activation"): "relu", ("learner", "image_lr_scale"): 1.0,
                 ("learner", "clutter_weight"): 0.0, ("algo", "camera_map"): False,
                 ("algo", "distance_plane"): False, ("algo", "value_iterations"): 0, ("algo", "camera_detour"): None,
-                ("algo", "camera_head"): "dense"}
+                ("algo", "camera_head"): "dense", ("algo", "plan_prior"): False}
 """Keys that a run directory written before they existed lacks, and the value that run was trained with (its
 defaults then): a saved run reads back as the agent it was, not as today's defaults."""
 

@@ -1,0 +1,43 @@
+"""The Q-network's plan prior (`NetworkConfig.plan_prior`): Q(s, a) = the return of following the free-space plan
+after move a + a learned correction.
+
+Why: trained by the TD loss alone, the network does not follow the distances its own distance plane hands it (the
+planner over its camera's predictions flies F100 at 0.85, the network holding them at 0.64-0.71; docs/results.md,
+"What the camera's predictions are worth to a planner"). So the plan is made part of the Q-value, as residual
+policy learning does for a controller (Silver et al. 2018, Johannink et al. 2019): the network starts as the planner
+over its map (and its camera's predictions, with ``camera_map``) and learns where leaving the plan pays, e.g. a
+trunk the map does not show, a revisit's penalty, a target the wedge says is walled off.
+
+The prior is not learned: it is the return that the reward table and γ give a move into a cell ``d`` moves from
+T_cell when the rest of the route is flown as planned, d - 1 more valid moves and then the reach:
+
+    Q_plan(d) = valid · (1 - γ^d) / (1 - γ) + γ^d · reached
+
+(d = 0: the move reaches T_cell, ``reached``; with the defaults, valid -0.04, reached 1, γ 0.95: 1.8 · 0.95^d - 0.8).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+
+class PlanReturn(nn.Module):
+    """``Q_plan(d)`` of the module docstring, for distances read off the network's distance plane (scaled as the
+    plane is: 0.1 per move, so ``d = 10 · value``; unreachable reads 30 moves)."""
+
+    PLANE_SCALE = 10.0  # moves per unit of the distance plane (`modules.q_network.MapPlanes`)
+
+    def __init__(self, gamma: float = 0.95, valid: float = -0.04, reached: float = 1.0) -> None:
+        super().__init__()
+        if not 0.0 <= gamma < 1.0:
+            raise ValueError(f"the plan prior needs learner.gamma in [0, 1); got {gamma}")
+        self.gamma, self.valid, self.reached = float(gamma), float(valid), float(reached)
+
+    def forward(self, plane_at_moves: torch.Tensor) -> torch.Tensor:
+        discount = torch.pow(torch.as_tensor(self.gamma, dtype=plane_at_moves.dtype, device=plane_at_moves.device),
+                             plane_at_moves * self.PLANE_SCALE)
+        return self.valid * (1.0 - discount) / (1.0 - self.gamma) + discount * self.reached
+
+    def extra_repr(self) -> str:
+        return f"gamma={self.gamma}, valid={self.valid}, reached={self.reached}"
