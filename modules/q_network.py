@@ -231,7 +231,7 @@ class MapPlanes(nn.Module):
     layer over them mixes kinds; one-hot planes let a convolution ask "is my neighbour an obstacle" directly.
     """
 
-    OBSTACLE, OUTSIDE, CURRENT, TARGET, AVAILABLE = 0, 1, 2, 4, 5  # plane indices, in MAP_CODES' order
+    OBSTACLE, OUTSIDE, CURRENT, ROUTE, TARGET, AVAILABLE = 0, 1, 2, 3, 4, 5  # plane indices, in MAP_CODES' order
 
     def __init__(self, visit_plane: bool = False, distance_plane: bool = False, camera_plane: bool = False,
                  camera_detour: int | None = None) -> None:
@@ -285,11 +285,13 @@ class ConvMapBranch(nn.Module):
         self.conv_layers = len(layers)
         self.uav_readout = network.uav_readout
         self.move_readout = network.move_readout or network.plan_prior  # the prior reads the same four distances
+        self.plan_prior = network.plan_prior  # ... and whether each move revisits the route
         self.value_iteration = (ValueIteration(self.planes.planes, network.value_iterations)
                                 if network.value_iterations else None)
         self.out_features = (MAP_FEATURES + (channels[-1] if network.uav_readout else 0)
                              + (ValueIteration.ACTIONS if self.value_iteration is not None else 0)
-                             + (len(ACTION_STEPS) if self.move_readout else 0))
+                             + (len(ACTION_STEPS) if self.move_readout else 0)
+                             + (len(ACTION_STEPS) if self.plan_prior else 0))
 
     def forward(self, decision_map: torch.Tensor, visits: torch.Tensor | None = None,
                 ahead: torch.Tensor | None = None) -> torch.Tensor:
@@ -298,6 +300,8 @@ class ConvMapBranch(nn.Module):
         planned = [] if self.value_iteration is None else [self.value_iteration(planes, uav)]
         if self.move_readout:
             planned.append(self.at_moves(planes[:, -1], uav[:, 0]))  # the distance plane is MapPlanes' last
+        if self.plan_prior:
+            planned.append(self.at_moves(planes[:, MapPlanes.ROUTE], uav[:, 0], outside=0.0))
         if not self.uav_readout:
             return torch.cat([self.convs(planes), *planned], dim=-1) if planned else self.convs(planes)
         grid = self.convs[:self.conv_layers](planes)  # (N, C, 10, 10)
@@ -306,11 +310,11 @@ class ConvMapBranch(nn.Module):
 
 
     @staticmethod
-    def at_moves(plane: torch.Tensor, uav: torch.Tensor) -> torch.Tensor:
+    def at_moves(plane: torch.Tensor, uav: torch.Tensor, outside: float = DISTANCE_CAP / 10.0) -> torch.Tensor:
         """``plane`` ``(N, 10, 10)`` at the cells the four moves lead to from the UAV's (``uav``: its one-hot plane),
-        ``(N, 4)`` in `ACTION_STEPS`' order; a move off m̂ reads as unreachable (``DISTANCE_CAP``, scaled as the
-        plane is)."""
-        padded = nn.functional.pad(plane, (1, 1, 1, 1), value=DISTANCE_CAP / 10.0)
+        ``(N, 4)`` in `ACTION_STEPS`' order; a move off m̂ reads ``outside`` (default: unreachable, ``DISTANCE_CAP``
+        scaled as the distance plane is)."""
+        padded = nn.functional.pad(plane, (1, 1, 1, 1), value=outside)
         here = nn.functional.pad(uav, (1, 1, 1, 1))
         return torch.stack([(padded * here.roll((dr, dc), dims=(-2, -1))).sum((-2, -1)) for dr, dc in ACTION_STEPS],
                            dim=-1)
@@ -401,7 +405,7 @@ class DualBranchTorchNet(nn.Module):
     dense layer to the 4 Q-values (no activation). `DualBranchQNet` wraps it as a TensorDictModule reading keys.
 
     With ``network.plan_prior`` the dense layer starts at zero and adds to ``plan_return`` of the distances the
-    moves lead to (the encoder's last four features, the move readout; `modules.plan_prior`)."""
+    moves lead to and whether they revisit the route (the encoder's last eight features; `modules.plan_prior`)."""
 
     def __init__(self, image_size: int = 84, dropout: float = 0.5, num_actions: int = NUM_ACTIONS,
                  network: NetworkConfig | None = None, plan_return: nn.Module | None = None) -> None:
@@ -419,7 +423,8 @@ class DualBranchTorchNet(nn.Module):
         q = self.head(features)
         if self.plan_return is None:
             return q
-        return q + self.plan_return(features[..., -len(ACTION_STEPS):].float()).to(q.dtype)
+        moves = features[..., -2 * len(ACTION_STEPS):].float()
+        return q + self.plan_return(*moves.chunk(2, dim=-1)).to(q.dtype)
 
 
 class DualBranchQNet(TensorDictModule):

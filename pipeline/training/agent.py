@@ -120,8 +120,7 @@ def build_agent(main: MainConfig, device: torch.device | str = "cpu", config: Ag
     acting copy on the CPU where the learner lives elsewhere, and `learner.weight_average`'s average."""
     config = agent_config(main) if config is None else config
     algo, lcfg, recurrent = config.algo, config.learner, config.recurrent
-    q_net = make_q_network(algo, network=config.network,
-                           plan_return=PlanReturn(lcfg.gamma, config.env.rewards.valid, config.env.rewards.reached))
+    q_net = make_q_network(algo, network=config.network, plan_return=PlanReturn.of(lcfg.gamma, config.env.rewards))
     factory = env_factory(config, (q_net.make_tensordict_primer(),) if recurrent else ())
     proof = factory()
     action_spec = proof.action_spec
