@@ -76,7 +76,8 @@ def rows_for(run: str, args, planner_cache: dict) -> tuple[dict[str, dict[str, l
     encoder = encoder_of(agent.q_net)
     detour = encoder.network.camera_detour if encoder is not None else CAMERA_DETOUR
     if encoder is not None and encoder.ahead_head is not None:
-        camera = CameraMapPlanner(head_wedge(encoder), "image", camera_detour=detour)
+        camera = CameraMapPlanner(head_wedge(encoder), "image", camera_detour=detour,
+                                  camera_reach=encoder.network.camera_reach)
         policies["planner, camera map"] = TensorDictSequential(
             camera, ValidEGreedyModule(Categorical(NUM_ACTIONS), eps)).eval()
     rows: dict[str, dict[str, list[dict]]] = {}

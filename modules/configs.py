@@ -85,6 +85,10 @@ class NetworkConfig:
     predicts blocked (p >= 0.5), so that a route goes round what the camera sees unless no other way is this much
     shorter; a wrong prediction can then never wall T_cell off (None: such a cell is impassable, the first rule,
     which looped in unseen forest: docs/results.md)."""
+    camera_reach: int = 5
+    """With ``camera_map``: how many cells ahead of the UAV (1-5) the camera's predictions enter m̂'s camera plane and
+    distances; the head still learns all five. Its far predictions are the least precise (0.65-0.72 at 5 ahead),
+    and a planner over them flies worse than over the nearest three (docs/results.md)."""
     map_convs: tuple[int, ...] = (32, 64)
     """Output channels of the conv branch's 3×3 'same' convolutions, one entry per layer ("multiple convolutions":
     the paper gives no number). Two layers see 5 × 5 cells around each cell; n layers see (2n + 1)²."""
@@ -118,6 +122,9 @@ class NetworkConfig:
         if self.camera_detour is not None and (isinstance(self.camera_detour, bool) or not isinstance(
                 self.camera_detour, int) or not 1 <= self.camera_detour <= 30):
             raise ValueError(f"algo.camera_detour must be an int in [1, 30] or null; got {self.camera_detour!r}")
+        if isinstance(self.camera_reach, bool) or not isinstance(self.camera_reach, int) or not (
+                1 <= self.camera_reach <= 5):
+            raise ValueError(f"algo.camera_reach must be an int in [1, 5] (cells ahead); got {self.camera_reach!r}")
         if isinstance(self.value_iterations, bool) or not isinstance(self.value_iterations, int) or not (
                 0 <= self.value_iterations <= 100):
             raise ValueError(f"algo.value_iterations must be an int in [0, 100]; got {self.value_iterations!r}")

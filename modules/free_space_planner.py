@@ -24,6 +24,7 @@ from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
 from modules.q_network import (
+    AHEAD,
     ACTION_STEPS,
     CODE_TOLERANCE,
     MAP_CODES,
@@ -111,8 +112,8 @@ class FreeSpacePlanner(TensorDictModuleBase):
 
 class CameraMapPlanner(FreeSpacePlanner):
     """The planner over m̂ and a camera's prediction of its wedge ahead (`algo.camera_map`'s map): an available cell
-    predicted blocked (p ≥ `PREDICTED_BLOCKED`) costs ``camera_detour`` extra moves (a wall where None), the rule of
-    the network's own distance plane (`MapPlanes`). Against `FreeSpacePlanner` on the same flights it measures what
+    predicted blocked (p ≥ `PREDICTED_BLOCKED`) costs ``camera_detour`` extra moves (a wall where None), up to
+    ``camera_reach`` cells ahead: the rule of the network's own distance plane (`MapPlanes`). Against `FreeSpacePlanner` on the same flights it measures what
     a camera's predictions are worth to a policy that plans over them without error (benchmarks/planning_gap.py).
 
     ``wedge`` reads the prediction ``(N, 5, 11)`` from the step's tensordict, from ``wedge_key``: `head_wedge` (a
@@ -120,16 +121,16 @@ class CameraMapPlanner(FreeSpacePlanner):
     chosen recall and false-positive rate: a camera of a given quality)."""
 
     def __init__(self, wedge: Callable[[torch.Tensor], torch.Tensor], wedge_key: NestedKey,
-                 camera_detour: int | None = None) -> None:
+                 camera_detour: int | None = None, camera_reach: int = AHEAD) -> None:
         super().__init__()
-        self.wedge, self.camera_detour = wedge, camera_detour
+        self.wedge, self.camera_detour, self.camera_reach = wedge, camera_detour, camera_reach
         self.in_keys = [wedge_key, *self.in_keys]
 
     def distances(self, tensordict: TensorDictBase, maps: np.ndarray) -> np.ndarray:
         wedge = self.wedge(tensordict.get(self.in_keys[0])).reshape(-1, *WEDGE_SHAPE).float().cpu()
         codes = torch.from_numpy(maps)
         kinds = torch.stack([(codes - code).abs() < CODE_TOLERANCE for code in MAP_CODES], dim=1)
-        ahead = wedge_to_map(wedge, kinds[:, MapPlanes.CURRENT])
+        ahead = wedge_to_map(wedge, kinds[:, MapPlanes.CURRENT], self.camera_reach)
         return camera_distances(kinds, ahead, self.camera_detour).numpy()
 
 

@@ -155,16 +155,17 @@ PREDICTED_BLOCKED = 0.5
 probability counts as blocked in the in-network distances."""
 
 
-def wedge_to_map(wedge: torch.Tensor, current: torch.Tensor) -> torch.Tensor:
+def wedge_to_map(wedge: torch.Tensor, current: torch.Tensor, reach: int = AHEAD) -> torch.Tensor:
     """The camera's wedge ``(N, 5, 11)`` (`WEDGE_SHAPE`, relative to the UAV) laid into m̂ ``(N, 10, 10)`` around the
-    UAV's cell (``current``: its one-hot plane, ``(N, 10, 10)``); 0 outside the 90° wedge and beyond m̂'s edge."""
+    UAV's cell (``current``: its one-hot plane, ``(N, 10, 10)``); 0 outside the 90° wedge, farther than ``reach``
+    cells ahead and beyond m̂'s edge."""
     n = wedge.shape[0]
     at = current.reshape(n, -1).to(torch.uint8).argmax(1)
     row, col = (at // MAP_SIZE).view(n, 1, 1), (at % MAP_SIZE).view(n, 1, 1)
     cells = torch.arange(MAP_SIZE, device=wedge.device)
     ahead = row - cells.view(1, -1, 1)  # (N, 10, 1): how far ahead of the UAV each row of m̂ lies
     right = cells.view(1, 1, -1) - col  # (N, 1, 10)
-    seen = (ahead >= 1) & (ahead <= AHEAD) & (right.abs() <= ahead)
+    seen = (ahead >= 1) & (ahead <= min(int(reach), AHEAD)) & (right.abs() <= ahead)
     index = ((ahead - 1).clamp(0, AHEAD - 1) * WEDGE_SHAPE[1] + (right + AHEAD).clamp(0, WEDGE_SHAPE[1] - 1))
     values = wedge.reshape(n, -1).gather(1, index.expand(n, MAP_SIZE, MAP_SIZE).reshape(n, -1))
     return values.view(n, MAP_SIZE, MAP_SIZE) * seen
@@ -234,9 +235,9 @@ class MapPlanes(nn.Module):
     OBSTACLE, OUTSIDE, CURRENT, ROUTE, TARGET, AVAILABLE = 0, 1, 2, 3, 4, 5  # plane indices, in MAP_CODES' order
 
     def __init__(self, visit_plane: bool = False, distance_plane: bool = False, camera_plane: bool = False,
-                 camera_detour: int | None = None) -> None:
+                 camera_detour: int | None = None, camera_reach: int = AHEAD) -> None:
         super().__init__()
-        self.camera_detour = camera_detour
+        self.camera_detour, self.camera_reach = camera_detour, camera_reach
         self.register_buffer("codes", torch.tensor(MAP_CODES, dtype=torch.float32).view(1, -1, 1, 1),
                              persistent=False)
         self.visit_plane, self.distance_plane, self.camera_plane = visit_plane, distance_plane, camera_plane
@@ -251,7 +252,7 @@ class MapPlanes(nn.Module):
         if self.visit_plane:
             planes.append((visits.clamp(0, VISIT_CAP) / VISIT_CAP).unsqueeze(1))
         if self.camera_plane:
-            ahead = wedge_to_map(ahead, kinds[:, self.CURRENT])
+            ahead = wedge_to_map(ahead, kinds[:, self.CURRENT], self.camera_reach)
             planes.append(ahead.to(decision_map.dtype).unsqueeze(1))
         if self.distance_plane:
             if self.camera_plane:  # what the camera sees blocked is planned around before the UAV bumps into it
@@ -274,7 +275,7 @@ class ConvMapBranch(nn.Module):
         channels = network.map_convs
         camera = network.camera_map and network.image_branch
         self.planes = MapPlanes(network.visit_plane, network.distance_plane, camera_plane=camera,
-                                camera_detour=network.camera_detour)
+                                camera_detour=network.camera_detour, camera_reach=network.camera_reach)
         layers: list[nn.Module] = []
         for c_in, c_out in zip((self.planes.planes, *channels[:-1]), channels):
             layers += [nn.Conv2d(c_in, c_out, kernel_size=3, padding=1), nn.PReLU(c_out)]

@@ -78,6 +78,11 @@ def test_wedge_to_map_lays_the_prediction_around_the_uav():
     assert plane[0, 5:].eq(0).all() and plane[0].ne(0).sum() == 3 + 5 + 7 + 9 + 10
     # From (1, 8) only one row lies ahead (row 0), offsets -1 .. 1 inside m̂ (columns 7, 8, 9) = values 5, 6, 7.
     assert plane[1, 0].tolist() == [0] * 7 + [5, 6, 7] and plane[1].ne(0).sum() == 3
+    # With a reach of 3 (`algo.camera_reach`) only rows 4, 3, 2 of UAV 0 (1-3 ahead) hold predictions: 3 + 5 + 7.
+    near = wedge_to_map(wedge, current, reach=3)
+    assert torch.equal(near[0, 2:], plane[0, 2:]) and near[0, :2].eq(0).all() and near[0].ne(0).sum() == 15
+    with pytest.raises(ValueError, match=r"algo.camera_reach must be an int in \[1, 5\] \(cells ahead\); got 6"):
+        NetworkConfig(camera_map=True, camera_reach=6)
 
 
 def test_cells_the_camera_sees_blocked_are_planned_round():

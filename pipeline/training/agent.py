@@ -143,7 +143,8 @@ def build_agent(main: MainConfig, device: torch.device | str = "cpu", config: Ag
 SAVED_BEFORE = {("algo", "image_activation"): "relu", ("learner", "image_lr_scale"): 1.0,
                 ("learner", "clutter_weight"): 0.0, ("algo", "camera_map"): False,
                 ("algo", "distance_plane"): False, ("algo", "value_iterations"): 0, ("algo", "camera_detour"): None,
-                ("algo", "camera_head"): "dense", ("algo", "plan_prior"): False}
+                ("algo", "camera_head"): "dense", ("algo", "plan_prior"): False,
+                ("algo", "camera_reach"): 5}
 """Keys that a run directory written before they existed lacks, and the value that run was trained with (its
 defaults then): a saved run reads back as the agent it was, not as today's defaults."""
 
