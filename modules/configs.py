@@ -67,6 +67,10 @@ class NetworkConfig:
     leads to (from the distance plane, the reward table and γ; `modules.plan_prior`) plus what the Q-head learns, the
     head starting at zero: the network starts as the planner over its map and its camera's predictions and learns
     where leaving the plan pays (a departure from the paper; implies the move readout's four features)."""
+    plan_residual: float = 1.0
+    """With ``plan_prior``: the scale of the learned correction added to the plan's return (0: the network is the
+    planner over its map and camera, the Q-loss trains nothing; 1: the correction at the Q-head's own scale). With
+    Adam a smaller scale moves the correction proportionally less per update."""
     value_iterations: int = 0
     """A learned planner in branch M (0: none): a value-iteration module (Tamar et al. 2016) over m̂'s planes, a
     reward map from two convolutions, then this many 3×3 Bellman backups with shared weights, its Q channels read at
@@ -122,6 +126,9 @@ class NetworkConfig:
         if self.camera_detour is not None and (isinstance(self.camera_detour, bool) or not isinstance(
                 self.camera_detour, int) or not 1 <= self.camera_detour <= 30):
             raise ValueError(f"algo.camera_detour must be an int in [1, 30] or null; got {self.camera_detour!r}")
+        if isinstance(self.plan_residual, bool) or not isinstance(self.plan_residual, (int, float)) or not (
+                0.0 <= self.plan_residual <= 1.0):
+            raise ValueError(f"algo.plan_residual must be a number in [0, 1]; got {self.plan_residual!r}")
         if isinstance(self.camera_reach, bool) or not isinstance(self.camera_reach, int) or not (
                 1 <= self.camera_reach <= 5):
             raise ValueError(f"algo.camera_reach must be an int in [1, 5] (cells ahead); got {self.camera_reach!r}")

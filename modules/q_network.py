@@ -425,7 +425,7 @@ class DualBranchTorchNet(nn.Module):
         if self.plan_return is None:
             return q
         moves = features[..., -2 * len(ACTION_STEPS):].float()
-        return q + self.plan_return(*moves.chunk(2, dim=-1)).to(q.dtype)
+        return self.encoder.network.plan_residual * q + self.plan_return(*moves.chunk(2, dim=-1)).to(q.dtype)
 
 
 class DualBranchQNet(TensorDictModule):

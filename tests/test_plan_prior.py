@@ -64,3 +64,21 @@ def test_the_plan_prior_needs_the_distance_plane_and_a_feed_forward_network():
         make_q_network("drqn100", network=NetworkConfig(plan_prior=True))
     with pytest.raises(ValueError, match="algo.plan_prior must be true or false"):
         NetworkConfig(plan_prior="yes")
+
+
+def test_the_correction_is_scaled_by_plan_residual():
+    codes = torch.full((1, 10, 10), AVAILABLE)
+    codes[0, 2, 4], codes[0, 5, 4] = TARGET, CURRENT
+    outputs = {}
+    for scale in (1.0, 0.25, 0.0):
+        net = make_q_network("ddqn", network=NetworkConfig(image_branch=False, plan_prior=True,
+                                                           plan_residual=scale)).module
+        torch.nn.init.constant_(net.head.bias, 0.4)  # a correction of +0.4 to every move
+        with torch.no_grad():
+            outputs[scale] = net(codes, torch.zeros(1, 10, 10))[0]
+    plan = 1.8 * 0.95 ** torch.tensor([2.0, 4.0, 4.0, 4.0]) - 0.8
+    assert outputs[0.0].tolist() == pytest.approx(plan.tolist(), abs=1e-5)
+    assert (outputs[0.25] - plan).tolist() == pytest.approx([0.1] * 4, abs=1e-5)
+    assert (outputs[1.0] - plan).tolist() == pytest.approx([0.4] * 4, abs=1e-5)
+    with pytest.raises(ValueError, match=r"algo.plan_residual must be a number in \[0, 1\]; got 2"):
+        NetworkConfig(plan_prior=True, plan_residual=2)
