@@ -13,6 +13,9 @@ For each run: F100 and F400 (computer-vision mode by default, the missions' rule
 - **planner, camera map** (runs with `algo.camera_map`): the same planner over m̂ and what the model's occupancy
   head predicts from each frame (`CameraMapPlanner`, the run's `camera_detour` rule): what the head's predictions
   are worth to a policy that plans over them without error, between the sensed map and the oracle;
+- **planner, camera map p≥t, reach k** (`--head-rules 0.5/3,0.85/5`, runs with `algo.camera_map`): the same over the
+  head's predictions taken as blocked at probability ≥ t and only up to k cells ahead: which of the head's
+  predictions pay (the run's own rule is its `camera_reach` at 0.5);
 - **planner, camera r/f** (`--cameras 0.6/0.05,0.8/0.02`): the same planner over a camera of chosen quality, the
   env's visible-cell labels each reported at recall r (blocked cells) and false-positive rate f (free cells), at the
   run's `camera_detour` (4 where the run has none): what quality of camera the missions need;
@@ -80,6 +83,11 @@ def rows_for(run: str, args, planner_cache: dict) -> tuple[dict[str, dict[str, l
                                   camera_reach=encoder.network.camera_reach)
         policies["planner, camera map"] = TensorDictSequential(
             camera, ValidEGreedyModule(Categorical(NUM_ACTIONS), eps)).eval()
+        for threshold, reach in args.head_rules:
+            rule = CameraMapPlanner(thresholded(head_wedge(encoder), threshold), "image", camera_detour=detour,
+                                    camera_reach=int(reach))
+            policies[f"planner, camera map p≥{threshold:g}, reach {int(reach)}"] = TensorDictSequential(
+                rule, ValidEGreedyModule(Categorical(NUM_ACTIONS), eps)).eval()
     rows: dict[str, dict[str, list[dict]]] = {}
     for name, p in policies.items():
         rows[name] = {m: [fly(agent.env_factory, p, m, args.mode, s, args.max_decision_maps) for s in args.seeds]
@@ -110,6 +118,11 @@ def rows_for(run: str, args, planner_cache: dict) -> tuple[dict[str, dict[str, l
     return rows, agent.env_factory.env.sense_ahead
 
 
+def thresholded(wedge, threshold: float):
+    """``wedge``'s predictions as blocked (1) where P(blocked) ≥ ``threshold``, else free (0)."""
+    return lambda frames: (wedge(frames) >= threshold).float()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", help="training run directories (or mission directories)")
@@ -122,6 +135,8 @@ def main() -> None:
     parser.add_argument("--cameras", default=[], help="planner rows over noisy cameras, recall/false-positive pairs",
                         type=lambda v: [tuple(float(x) for x in pair.split("/")) for pair in v.split(",")])
     parser.add_argument("--memory-cameras", default=[], help="planner rows over noisy cameras that write M, r/f pairs",
+                        type=lambda v: [tuple(float(x) for x in pair.split("/")) for pair in v.split(",")])
+    parser.add_argument("--head-rules", default=[], help="planner rows over the run's head, threshold/reach pairs",
                         type=lambda v: [tuple(float(x) for x in pair.split("/")) for pair in v.split(",")])
     parser.add_argument("--no-model", action="store_true", help="fly the planners only")
     args = parser.parse_args()
@@ -140,7 +155,7 @@ def main() -> None:
                 done = sum(f["success"] for f in flights)
                 cells.append(f"{m} {np.mean(spl):.3f} ({done}/{len(flights)}: "
                              + " ".join(f"{v:.2f}" for v in spl) + ")")
-            print(f"  {name:<24} " + " | ".join(cells))
+            print(f"  {name:<24} " + " | ".join(cells), flush=True)
         for m in args.missions if "model" in rows else ():
             model = np.mean([f["spl"] for f in rows["model"][m]])
             plan = np.mean([f["spl"] for f in rows[own][m]])
