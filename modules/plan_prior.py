@@ -11,11 +11,14 @@ trunk the map does not show, a revisit's penalty, a target the wedge says is wal
 The prior is not learned: it is the return that the reward table and γ give a move into a cell ``d`` moves from
 T_cell when the rest of the route is flown as planned, d - 1 more valid moves and then the reach:
 
-    Q_plan(d) = valid · (1 - γ^d) / (1 - γ) + γ^d · reached   (+ visited - valid when the move revisits the route)
+    Q_plan(d) = valid · (1 - γ^d) / (1 - γ) + γ^d · reached
 
-(d = 0: the move reaches T_cell, ``reached``; with the defaults, valid -0.04, visited -0.25, reached 1, γ 0.95:
-1.8 · 0.95^d - 0.8, less 0.21 for a revisit). What it leaves out (a trunk that the map does not show, where the
-planned route meets one) is what the learned correction is for.
+(d = 0: the move reaches T_cell, ``reached``; with the defaults, valid -0.04, reached 1, γ 0.95: 1.8 · 0.95^d - 0.8).
+What it leaves out (a trunk that the map does not show, where the planned route meets one, a revisit's penalty) is
+what the learned correction is for. The revisit's penalty is left out on purpose: charged on the move's cell (the
+first version, 53f8016) it outweighs the discounted difference between routes when T_cell is far (0.21 against
+1.8 · γ^d · (1 - γ²) for a route two moves longer), so the network walked long detours to avoid its own track:
+F100 SPL 0.707 with it, 0.856 without, the same trained network (docs/results.md).
 """
 
 from __future__ import annotations
@@ -30,25 +33,22 @@ class PlanReturn(nn.Module):
 
     PLANE_SCALE = 10.0  # moves per unit of the distance plane (`modules.q_network.MapPlanes`)
 
-    def __init__(self, gamma: float = 0.95, valid: float = -0.04, reached: float = 1.0,
-                 visited: float = -0.25) -> None:
+    def __init__(self, gamma: float = 0.95, valid: float = -0.04, reached: float = 1.0) -> None:
         super().__init__()
         if not 0.0 <= gamma < 1.0:
             raise ValueError(f"the plan prior needs learner.gamma in [0, 1); got {gamma}")
-        self.gamma, self.valid, self.reached, self.visited = float(gamma), float(valid), float(reached), float(visited)
+        self.gamma, self.valid, self.reached = float(gamma), float(valid), float(reached)
 
-    def forward(self, plane_at_moves: torch.Tensor, route_at_moves: torch.Tensor | None = None) -> torch.Tensor:
-        """``plane_at_moves``: the distance plane at each move's cell; ``route_at_moves``: 1 where that cell is on
-        the route (m̂'s route plane there), else 0."""
+    def forward(self, plane_at_moves: torch.Tensor) -> torch.Tensor:
+        """``plane_at_moves``: the distance plane at each move's cell."""
         discount = torch.pow(torch.as_tensor(self.gamma, dtype=plane_at_moves.dtype, device=plane_at_moves.device),
                              plane_at_moves * self.PLANE_SCALE)
-        value = self.valid * (1.0 - discount) / (1.0 - self.gamma) + discount * self.reached
-        return value if route_at_moves is None else value + (self.visited - self.valid) * route_at_moves
+        return self.valid * (1.0 - discount) / (1.0 - self.gamma) + discount * self.reached
 
     @classmethod
     def of(cls, gamma: float, rewards) -> PlanReturn:
         """The prior of a run: its ``learner.gamma`` and its ``env.rewards`` (`envs.navigation.RewardTable`)."""
-        return cls(gamma, rewards.valid, rewards.reached, rewards.visited)
+        return cls(gamma, rewards.valid, rewards.reached)
 
     def extra_repr(self) -> str:
-        return f"gamma={self.gamma}, valid={self.valid}, reached={self.reached}, visited={self.visited}"
+        return f"gamma={self.gamma}, valid={self.valid}, reached={self.reached}"

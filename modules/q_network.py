@@ -286,7 +286,7 @@ class ConvMapBranch(nn.Module):
         self.conv_layers = len(layers)
         self.uav_readout = network.uav_readout
         self.move_readout = network.move_readout or network.plan_prior  # the prior reads the same four distances
-        self.plan_prior = network.plan_prior  # ... and whether each move revisits the route
+        self.plan_prior = network.plan_prior  # ... and whether each move revisits the route (for the correction)
         self.value_iteration = (ValueIteration(self.planes.planes, network.value_iterations)
                                 if network.value_iterations else None)
         self.out_features = (MAP_FEATURES + (channels[-1] if network.uav_readout else 0)
@@ -406,7 +406,8 @@ class DualBranchTorchNet(nn.Module):
     dense layer to the 4 Q-values (no activation). `DualBranchQNet` wraps it as a TensorDictModule reading keys.
 
     With ``network.plan_prior`` the dense layer starts at zero and adds to ``plan_return`` of the distances the
-    moves lead to and whether they revisit the route (the encoder's last eight features; `modules.plan_prior`)."""
+    moves lead to (the encoder's last eight features are those four and whether each move revisits the route, which
+    only the correction reads; `modules.plan_prior`)."""
 
     def __init__(self, image_size: int = 84, dropout: float = 0.5, num_actions: int = NUM_ACTIONS,
                  network: NetworkConfig | None = None, plan_return: nn.Module | None = None) -> None:
@@ -424,8 +425,8 @@ class DualBranchTorchNet(nn.Module):
         q = self.head(features)
         if self.plan_return is None:
             return q
-        moves = features[..., -2 * len(ACTION_STEPS):].float()
-        return self.encoder.network.plan_residual * q + self.plan_return(*moves.chunk(2, dim=-1)).to(q.dtype)
+        distances = features[..., -2 * len(ACTION_STEPS):-len(ACTION_STEPS)].float()  # then the route at the moves
+        return self.encoder.network.plan_residual * q + self.plan_return(distances).to(q.dtype)
 
 
 class DualBranchQNet(TensorDictModule):

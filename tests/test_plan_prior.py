@@ -21,9 +21,6 @@ def test_the_plan_return_is_the_reward_tables_return_of_the_planned_route():
     assert plan(plane).tolist() == pytest.approx([1.0, 0.91, 0.8245, 1.8 * 0.95 ** 30 - 0.8], abs=1e-6)
     # Another table and γ: valid -0.1, reached 2, γ 0.5, d = 2: -0.1 - 0.05 + 0.25 · 2 = 0.35.
     assert PlanReturn(0.5, -0.1, 2.0)(torch.tensor([0.2])).item() == pytest.approx(0.35)
-    # A move into the route: its first reward is visited (-0.25), not valid: 0.21 less.
-    route = torch.tensor([0.0, 0.0, 1.0, 0.0])
-    assert (plan(plane, route) - plan(plane)).tolist() == pytest.approx([0, 0, -0.21, 0], abs=1e-6)
     with pytest.raises(ValueError, match=r"learner.gamma in \[0, 1\); got 1.0"):
         PlanReturn(gamma=1.0)
 
@@ -39,21 +36,19 @@ def test_an_untrained_network_with_the_plan_prior_is_the_planner():
     visits = torch.zeros(2, 10, 10)
     with torch.no_grad():
         q = net(codes, visits)
-    # Map 0: forward (4, 4) 2 moves from T_cell, backward (6, 4) 4 and on the route (-0.21), left (5, 3) 4,
-    # right (5, 5) 4.
+    # Map 0: forward (4, 4) 2 moves from T_cell, backward (6, 4) 4 (on the route: the prior charges no revisit, a
+    # penalty that outweighs the discounted route lengths when T_cell is far), left (5, 3) 4, right (5, 5) 4.
     d0 = torch.tensor([2.0, 4.0, 4.0, 4.0])
     # Map 1: forward (4, 4) 4 round (3, 4) by (4, 5), (3, 5), (2, 5); backward (6, 4) 6; left (5, 3) 6, back through
     # the UAV's cell (5 from T_cell: its way up is walled); right (5, 5) 4.
     d1 = torch.tensor([4.0, 6.0, 6.0, 4.0])
-    revisit = torch.tensor([0, -0.21, 0, 0, 0, 0, 0, 0])
-    assert q.flatten().tolist() == pytest.approx((1.8 * 0.95 ** torch.cat([d0, d1]) - 0.8 + revisit).tolist(),
-                                                 abs=1e-5)
+    assert q.flatten().tolist() == pytest.approx((1.8 * 0.95 ** torch.cat([d0, d1]) - 0.8).tolist(), abs=1e-5)
     # The greedy move is the free-space planner's on both maps.
     for i in range(2):
         m = codes[i].numpy()
         assert int(q[i].argmax()) == plan_action(m, np.ones(4, dtype=bool))
     assert torch.count_nonzero(net.head.weight) == 0 and torch.count_nonzero(net.head.bias) == 0
-    # The head reads the dense 100, the readout's 64 and the eight the prior reads (distances, route at the moves).
+    # The head reads the dense 100, the readout's 64, the distances the prior reads and the route at the moves.
     assert net.encoder.out_features == 100 + 64 + 8
 
 
