@@ -26,6 +26,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from modules.configs import LearnerConfig
+
 
 class PlanReturn(nn.Module):
     """``Q_plan(d)`` of the module docstring, for distances read off the network's distance plane (scaled as the
@@ -33,7 +35,8 @@ class PlanReturn(nn.Module):
 
     PLANE_SCALE = 10.0  # moves per unit of the distance plane (`modules.q_network.MapPlanes`)
 
-    def __init__(self, gamma: float = 0.95, valid: float = -0.04, reached: float = 1.0) -> None:
+    # valid and reached default to the reward table's (envs.navigation.RewardTable; modules do not import envs).
+    def __init__(self, gamma: float = LearnerConfig.gamma, valid: float = -0.04, reached: float = 1.0) -> None:
         super().__init__()
         if not 0.0 <= gamma < 1.0:
             raise ValueError(f"the plan prior needs learner.gamma in [0, 1); got {gamma}")
