@@ -123,6 +123,11 @@ def thresholded(wedge, threshold: float):
     return lambda frames: (wedge(frames) >= threshold).float()
 
 
+def float_pairs(value: str) -> list[tuple[float, ...]]:
+    """``"0.6/0.02,0.8/0.01"`` → ``[(0.6, 0.02), (0.8, 0.01)]``: the pair options' format."""
+    return [tuple(float(x) for x in pair.split("/")) for pair in value.split(",")]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", help="training run directories (or mission directories)")
@@ -133,11 +138,11 @@ def main() -> None:
     parser.add_argument("--max-decision-maps", type=int, default=400)
     parser.add_argument("--json", default=None, help="write every flight here")
     parser.add_argument("--cameras", default=[], help="planner rows over noisy cameras, recall/false-positive pairs",
-                        type=lambda v: [tuple(float(x) for x in pair.split("/")) for pair in v.split(",")])
+                        type=float_pairs)
     parser.add_argument("--memory-cameras", default=[], help="planner rows over noisy cameras that write M, r/f pairs",
-                        type=lambda v: [tuple(float(x) for x in pair.split("/")) for pair in v.split(",")])
+                        type=float_pairs)
     parser.add_argument("--head-rules", default=[], help="planner rows over the run's head, threshold/reach pairs",
-                        type=lambda v: [tuple(float(x) for x in pair.split("/")) for pair in v.split(",")])
+                        type=float_pairs)
     parser.add_argument("--no-model", action="store_true", help="fly the planners only")
     args = parser.parse_args()
     cache: dict = {}
