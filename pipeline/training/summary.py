@@ -43,13 +43,14 @@ FINAL_PROBE_STATES = 1024
 
 def final_image_effect(q_net: torch.nn.Module, replay, not_replayed: tuple, sequence_length: int | None,
                        device: torch.device) -> dict | None:
-    """summary.json "image_effect": the trained network over `FINAL_PROBE_STATES` replayed states, each frame
-    replaced by another state's (``foreign``) and by a blank one; None without branch I."""
+    """summary.json "image_effect": the trained network over `FINAL_PROBE_STATES` replayed states (fewer when the
+    replay holds fewer: more draws would only repeat them), each frame replaced by another state's (``foreign``) and
+    by a blank one; None without branch I."""
     if "image" in not_replayed or len(replay) == 0:
         return None
     with warnings.catch_warnings():  # the replay's "conflicting batch_sizes" warning: the larger sample is meant
         warnings.simplefilter("ignore", UserWarning)
-        states = as_sequences(replay.sample(FINAL_PROBE_STATES), sequence_length)
+        states = as_sequences(replay.sample(min(FINAL_PROBE_STATES, len(replay))), sequence_length)
     effects = {r: image_effect(q_net, states.to(device), r) for r in REPLACEMENTS}
     return {r: e.to_dict() for r, e in effects.items() if e is not None} or None
 
