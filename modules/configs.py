@@ -23,9 +23,9 @@ MAP_BRANCHES = ("conv", "dense")
 
 
 PAPER_NETWORK = dict(map_branch="dense", image_activation="relu", visit_plane=False, uav_readout=False,
-                     distance_plane=False)
+                     distance_plane=False, camera_map=False, plan_prior=False)
 """Table network_structure as written, where the defaults differ: the dense map branch, branch I ending in ReLU,
-no visit plane, no readout at the UAV's cell, no in-network distances (no camera map either: off by default)."""
+no visit plane, no readout at the UAV's cell, no in-network distances, no camera map, no plan prior."""
 
 PAPER_LEARNER = dict(buffer_size=800, target_update_interval=10, epsilon_start=0.1, epsilon_anneal_frames=0,
                      greedy_masked=False, image_lr_scale=1.0, clutter_weight=0.0)
@@ -62,25 +62,30 @@ class NetworkConfig:
     backward, left, right; off m̂ reads as unreachable), what the free-space planner compares to pick its move, so
     that the Q-head can weigh each move by it directly (a departure from the paper). Measured with the camera map
     and off: it does not make the network follow the plan (docs/results.md)."""
-    plan_prior: bool = False
+    plan_prior: bool = True
     """With ``distance_plane``: each move's Q-value is the return of flying the free-space plan from the cell it
-    leads to (from the distance plane, the reward table and γ; `modules.plan_prior`) plus what the Q-head learns, the
-    head starting at zero: the network starts as the planner over its map and its camera's predictions and learns
-    where leaving the plan pays (a departure from the paper; implies the move readout's four features)."""
-    plan_residual: float = 1.0
-    """With ``plan_prior``: the scale of the learned correction added to the plan's return (0: the network is the
-    planner over its map and camera, the Q-loss trains nothing; 1: the correction at the Q-head's own scale). With
-    Adam a smaller scale moves the correction proportionally less per update."""
+    leads to (from the distance plane, the reward table and γ; `modules.plan_prior`) plus the Q-head's correction,
+    scaled by ``plan_residual`` and starting at zero: the network starts as the planner over its map and its
+    camera's predictions (a departure from the paper; implies the move readout's four features). With the camera
+    map, 3 cells ahead and no correction: F100 SPL 0.846-0.858 on three seeds, against 0.724-0.811 without the
+    prior (docs/results.md, "Q-values that follow the plan"). DRQN* has no prior (its yaml sets it false)."""
+    plan_residual: float = 0.0
+    """With ``plan_prior``: the scale of the learned correction added to the plan's return. 0 (the default): no
+    correction, the network is the planner over its map and its learned camera; the Q-loss then trains no weight
+    (the camera's occupancy loss trains branch I), so DQN*, DDQN* and EDDQN fly alike: set 1 (or ``plan_prior``
+    false) to compare the Q-learning variants. 1: the correction at the Q-head's own scale, fitted on the training
+    maps; it costs missions SPL (F100 0.739 against 0.858 on the same seed, docs/results.md)."""
     value_iterations: int = 0
     """A learned planner in branch M (0: none): a value-iteration module (Tamar et al. 2016) over m̂'s planes, a
     reward map from two convolutions, then this many 3×3 Bellman backups with shared weights, its Q channels read at
     the UAV's cell beside the other features. The learned alternative to ``distance_plane`` (a departure from the
     paper, which names "multiple size-preserving convolutions" but no iteration)."""
-    camera_map: bool = False
+    camera_map: bool = True
     """Branch I also predicts the occupancy of the camera's view wedge (1-5 cells ahead of the UAV, the env's
     ``ahead_occupancy``), trained against the world beside the Q-loss (``learner.ahead_weight``), and the prediction
     enters m̂ as a plane branch M reads; with ``distance_plane`` the cells predicted blocked also count as blocked in
-    the distances. A departure from the paper: the camera writes what it sees into the map. Unused without branch I."""
+    the distances. A departure from the paper: the camera writes what it sees into the map (with the plan prior,
+    the camera is worth +0.02-0.03 of F100 SPL against a grey frame). Unused without branch I."""
     camera_head: str = "dense"
     """What the camera's occupancy head reads: ``dense``, branch I's 256 features after its first dense layer, or
     ``conv``, its last conv stage flattened (where in the frame things are, before the dense layer mixes it)."""
@@ -89,10 +94,11 @@ class NetworkConfig:
     predicts blocked (p >= 0.5), so that a route goes round what the camera sees unless no other way is this much
     shorter; a wrong prediction can then never wall T_cell off (None: such a cell is impassable, the first rule,
     which looped in unseen forest: docs/results.md)."""
-    camera_reach: int = 5
+    camera_reach: int = 3
     """With ``camera_map``: how many cells ahead of the UAV (1-5) the camera's predictions enter m̂'s camera plane and
-    distances; the head still learns all five. Its far predictions are the least precise (0.65-0.72 at 5 ahead),
-    and a planner over them flies worse than over the nearest three (docs/results.md)."""
+    distances; the head still learns all five. Its far predictions are the least precise (0.65-0.72 at 5 ahead): a
+    planner over the nearest three flies F100 0.844-0.902 over every head tested, over all five 0.711-0.846
+    (docs/results.md)."""
     map_convs: tuple[int, ...] = (32, 64)
     """Output channels of the conv branch's 3×3 'same' convolutions, one entry per layer ("multiple convolutions":
     the paper gives no number). Two layers see 5 × 5 cells around each cell; n layers see (2n + 1)²."""
@@ -120,7 +126,8 @@ class NetworkConfig:
         if self.move_readout and not self.distance_plane:
             raise ValueError("algo.move_readout reads the distance plane: it needs algo.distance_plane=true")
         if self.plan_prior and not self.distance_plane:
-            raise ValueError("algo.plan_prior plans over the distance plane: it needs algo.distance_plane=true")
+            raise ValueError("algo.plan_prior plans over the distance plane: it needs algo.distance_plane=true "
+                             "(or algo.plan_prior=false too)")
         if self.camera_head not in ("dense", "conv"):
             raise ValueError(f"algo.camera_head must be one of dense, conv; got {self.camera_head!r}")
         if self.camera_detour is not None and (isinstance(self.camera_detour, bool) or not isinstance(

@@ -43,7 +43,7 @@ class DRQNet(TensorDictSequential):
         num_actions: int = NUM_ACTIONS,
         network: NetworkConfig | None = None,
     ) -> None:
-        network = NetworkConfig() if network is None else network
+        network = NetworkConfig(plan_prior=False, camera_map=False) if network is None else network  # its yaml's
         if network.plan_prior:
             raise ValueError("algo.plan_prior is for the feed-forward networks (dqn, ddqn, eddqn): DRQN*'s Q-head "
                              "reads the LSTM, not the move readout")

@@ -17,7 +17,7 @@ from torchrl.envs import Transform
 
 from envs import EnvConfig
 from envs.factory import EnvFactory
-from modules import make_policy, make_q_network
+from modules import NetworkConfig, make_policy, make_q_network
 from pipeline.collection.collector_guard import Backend
 from pipeline.collection.worker_env import worker_seed
 
@@ -29,9 +29,10 @@ def small_factory() -> EnvFactory:
 
 
 def q_policy(seed: int = 0):
-    """The EDDQN Q-network and its ε-greedy acting policy (training setting), with seeded initial weights."""
+    """The EDDQN Q-network and its ε-greedy acting policy (training setting), with seeded initial weights; without
+    the plan prior, so that its Q-values are the head's (`mark_weights`)."""
     torch.manual_seed(seed)
-    net = make_q_network("eddqn")
+    net = make_q_network("eddqn", network=NetworkConfig(plan_prior=False))
     # unmasked, so that every action_value shows the weights a worker acts with (a masked greedy writes the
     # dtype's lowest value for invalid moves)
     return net, make_policy(net, epsilon=0.1, greedy_masked=False)

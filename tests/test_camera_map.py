@@ -145,7 +145,7 @@ def test_occupancy_loss_is_the_cross_entropy_over_labelled_cells_by_hand():
 def test_without_the_flag_or_branch_i_nothing_changes():
     grid = NetworkConfig(image_branch=False, camera_map=True)  # grid-only: no camera, nothing to predict
     assert make_q_network("ddqn", network=grid).module.encoder.ahead_head is None
-    plain = make_q_network("ddqn", network=NetworkConfig())
+    plain = make_q_network("ddqn", network=NetworkConfig(camera_map=False))
     assert plain.module.encoder.ahead_head is None
     assert "loss_ahead" not in make_loss("ddqn", plain)(_batch(2, torch.zeros(2, 5, 11))).keys()
     with pytest.raises(ValueError, match=r"ahead_weight must be a number >= 0; got -1"):

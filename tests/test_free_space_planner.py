@@ -110,7 +110,7 @@ def test_the_camera_planner_goes_round_a_predicted_obstacle_by_what_its_detour_c
 
 def test_the_camera_planner_needs_a_network_with_an_occupancy_head():
     with pytest.raises(ValueError, match="algo.camera_map=true"):
-        head_wedge(DualBranchEncoder(network=NetworkConfig()))
+        head_wedge(DualBranchEncoder(network=NetworkConfig(camera_map=False)))
 
 
 def test_a_noisy_camera_reports_blocked_cells_at_its_recall_and_free_ones_at_its_false_positive_rate():

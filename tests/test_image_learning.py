@@ -81,7 +81,9 @@ def test_the_probe_sees_a_network_that_reads_its_frames(trained):
 
 def test_the_probe_reads_zero_for_a_network_whose_frames_do_not_matter():
     torch.manual_seed(0)
-    net = make_q_network("ddqn", network=NetworkConfig(visit_plane=True, uav_readout=True))
+    # Branch I reaches the Q-values only through the head here: no camera map, no plan prior.
+    net = make_q_network("ddqn", network=NetworkConfig(visit_plane=True, uav_readout=True, camera_map=False,
+                                                       plan_prior=False))
     head = net.module.head
     with torch.no_grad():
         head.weight[:, :10] = 0.0  # the head ignores branch I's ten features

@@ -30,7 +30,8 @@ from modules import (
 )
 
 pytestmark = pytest.mark.filterwarnings("ignore:No target network updater:UserWarning")
-PLAIN = NetworkConfig(visit_plane=False, uav_readout=False)  # the conv branch on m̂ and the frame, nothing added
+PLAIN = NetworkConfig(visit_plane=False, uav_readout=False, camera_map=False,
+                      plan_prior=False)  # the conv branch on m̂ and the frame, nothing added
 
 T, F = True, False
 GAMMA = 0.5

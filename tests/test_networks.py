@@ -10,7 +10,8 @@ from modules import DRQNet, DualBranchQNet, NetworkConfig, make_q_network
 from modules.q_network import DISTANCE_CAP, MAP_CODES, MapPlanes, table_order
 
 PAPER_TABLE = NetworkConfig.paper()  # Table network_structure as listed
-PLAIN = NetworkConfig(visit_plane=False, uav_readout=False, distance_plane=False)  # the conv branch, nothing added
+PLAIN = NetworkConfig(visit_plane=False, uav_readout=False, distance_plane=False, camera_map=False,
+                      plan_prior=False)  # the conv branch, nothing added
 
 
 def _obs(*batch: int, seed: int = 0) -> TensorDict:
@@ -106,7 +107,8 @@ def test_conv_map_branch_parameter_count_and_shapes_by_hand():
         assert x.shape[-2:] == (10, 10)  # size-preserving
     assert branch(torch.zeros(2, 10, 10)).shape == (2, 100)
     # Map-only with the visit plane: 7 planes, the head reads 100 features.
-    map_only = DualBranchQNet(network=NetworkConfig(image_branch=False, uav_readout=False, distance_plane=False))
+    map_only = DualBranchQNet(network=NetworkConfig(image_branch=False, uav_readout=False, distance_plane=False,
+                                                    plan_prior=False))
     assert map_only.in_keys == ["decision_map", "visits"]
     assert sum(p.numel() for p in map_only.parameters()) == conv_map_branch(7) + (100 * 4 + 4) == 661_244
 
@@ -114,7 +116,8 @@ def test_conv_map_branch_parameter_count_and_shapes_by_hand():
 def test_map_convs_set_the_conv_branch_depth():
     # 7 planes → 32 → 64 → 64 → 64: weights 7·9·32 + 32 (bias) + 32 (PReLU), 32·9·64 + 64 + 64, then two of
     # 64·9·64 + 64 + 64, and the dense 6 400 → 100 (+ 100 bias, 100 PReLU).
-    deep = NetworkConfig(image_branch=False, uav_readout=False, distance_plane=False, map_convs=[32, 64, 64, 64])
+    deep = NetworkConfig(image_branch=False, uav_readout=False, distance_plane=False, plan_prior=False,
+                         map_convs=[32, 64, 64, 64])
     assert deep.map_convs == (32, 64, 64, 64)  # a YAML list is kept as a tuple
     branch = DualBranchQNet(network=deep).module.encoder.map_branch
     assert sum(p.numel() for p in branch.parameters()) == 2_080 + 18_560 + 2 * 36_992 + 640_200 == 734_824
@@ -183,7 +186,8 @@ def test_distance_plane_is_the_free_space_planners_breadth_first_distance():
     want = np.minimum(np.stack([distances_to_target(m) for m in maps]), DISTANCE_CAP)
     assert np.array_equal(got.round().numpy().astype(int), want)
     assert (want < DISTANCE_CAP).mean() > 0.2 and (want == DISTANCE_CAP).mean() > 0.2  # both kinds occur
-    net = DualBranchQNet(network=NetworkConfig(image_branch=False, uav_readout=False, distance_plane=True))
+    net = DualBranchQNet(network=NetworkConfig(image_branch=False, uav_readout=False, distance_plane=True,
+                                               plan_prior=False))
     assert net.in_keys == ["decision_map", "visits"]  # computed from m̂: no new observation key
     assert sum(p.numel() for p in net.parameters()) == conv_map_branch(8) + (100 * 4 + 4)
 
@@ -191,7 +195,7 @@ def test_distance_plane_is_the_free_space_planners_breadth_first_distance():
 def test_uav_readout_appends_the_last_conv_features_at_the_uavs_cell():
     import envs.navigation as nav
 
-    net = DualBranchQNet(network=NetworkConfig(image_branch=False))  # 8 planes: kinds, visits, distances
+    net = DualBranchQNet(network=NetworkConfig(image_branch=False, plan_prior=False))  # 8 planes: kinds, visits, distances
     branch = net.module.encoder.map_branch
     assert net.module.encoder.out_features == 100 + 64
     # The same weights as without the readout; only the head reads 64 more features: 164 · 4 + 4.
@@ -216,10 +220,10 @@ def test_bad_network_options_are_one_line_errors():
             NetworkConfig(map_convs=bad)
     with pytest.raises(ValueError, match=r"visit_plane needs algo.map_branch=conv"):
         DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=True, uav_readout=False,
-                                             distance_plane=False))
+                                             distance_plane=False, plan_prior=False))
     with pytest.raises(ValueError, match=r"algo.uav_readout needs algo.map_branch=conv"):
         DualBranchQNet(network=NetworkConfig(map_branch="dense", visit_plane=False, uav_readout=True,
-                                             distance_plane=False))
+                                             distance_plane=False, plan_prior=False))
     with pytest.raises(ValueError, match=r"algo.distance_plane needs algo.map_branch=conv"):
         DualBranchQNet(network=NetworkConfig.paper(distance_plane=True))
     with pytest.raises(ValueError, match=r"algo.distance_plane must be true or false; got 'yes'"):
@@ -328,7 +332,7 @@ def test_value_iteration_carries_values_one_cell_per_backup():
 
     torch.manual_seed(0)
     k = 3
-    net = DualBranchQNet(network=NetworkConfig(image_branch=False, value_iterations=k))
+    net = DualBranchQNet(network=NetworkConfig(image_branch=False, value_iterations=k, plan_prior=False))
     branch = net.module.encoder.map_branch
     assert isinstance(branch.value_iteration, ValueIteration) and branch.value_iteration.iterations == k
     # The head reads 10 Q channels at the UAV's cell beside the dense 100 and the readout's 64.
@@ -355,7 +359,7 @@ def test_the_move_readout_hands_the_q_head_the_distance_each_move_leads_to():
     codes[0, 5, 4] = MAP_CODES[2]  # UAV 0 at (5, 4): forward (4, 4) is 2 moves from T_cell, the other three 4
     codes[1, 0, 0] = MAP_CODES[2]  # UAV 1 in the far-left corner: forward and left leave m̂
     codes[0, 3, 4] = MAP_CODES[0]  # a known obstacle on UAV 0's straight line: (4, 4) now 4 moves round it
-    branch = ConvMapBranch(NetworkConfig(image_branch=False, move_readout=True))
+    branch = ConvMapBranch(NetworkConfig(image_branch=False, move_readout=True, plan_prior=False))
     planes = branch.planes(codes, torch.zeros(2, 10, 10))  # no visits yet
     moves = branch.at_moves(planes[:, -1], planes[:, 2]) * 10  # moves, in ACTION_STEPS' order (F, B, L, R)
     assert moves[0].tolist() == pytest.approx([4, 6, 4, 4])  # (4, 4) 4, (6, 4) 6, (5, 3) 4, (5, 5) 4

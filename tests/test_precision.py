@@ -11,7 +11,8 @@ from modules import LearnerConfig, NetworkConfig, make_learner, make_q_network
 from modules import precision as precision_module
 from modules.precision import autocast, cpu_bf16_flags, float_outputs, resolve_precision
 
-PLAIN = NetworkConfig(visit_plane=False, uav_readout=False)  # the conv branch on m̂ and the frame, nothing added
+PLAIN = NetworkConfig(visit_plane=False, uav_readout=False, camera_map=False,
+                      plan_prior=False)  # the conv branch on m̂ and the frame, nothing added
 
 pytestmark = pytest.mark.filterwarnings("ignore:No target network updater:UserWarning")
 

@@ -11,7 +11,7 @@ import copy
 import pytest
 import torch
 
-from modules import LearnerConfig, make_learner, make_q_network
+from modules import LearnerConfig, NetworkConfig, make_learner, make_q_network
 from modules.reference_update import ReferenceUpdate
 
 # The reference leaves out what the TorchRL path adds on top: the clutter loss, branch I's own rate, bf16.
@@ -39,7 +39,7 @@ def batch(n: int, seed: int):
 @pytest.mark.parametrize("algo", ["dqn", "ddqn", "eddqn"])
 def test_the_learners_update_is_the_torch_only_update(algo):
     torch.manual_seed(0)
-    q_network = make_q_network(algo)
+    q_network = make_q_network(algo, network=NetworkConfig(plan_prior=False, camera_map=False))  # the Q-loss alone
     reference = ReferenceUpdate(copy.deepcopy(q_network.module), CONFIG, algo)
     learner = make_learner(algo, q_network, config=CONFIG)
     learner.loss.eval()  # dropout off on both paths: the same forward passes

@@ -1,6 +1,6 @@
 """The README's headline table, computed from the archived records rather than typed: the main job's three seeds
-(docs/protocol/planning/, issue 44's measurements), the standard protocol at today's defaults
-(docs/protocol/standard-v2/) and its earlier record (docs/protocol/standard/).
+(docs/protocol/planning/, issue 44's measurements), the standard protocol with the flight budget at the distance
+plane's defaults (docs/protocol/standard-v2/, before the plan prior and the camera map) and its earlier record (docs/protocol/standard/).
 
     python -m pipeline.evaluation.headline     # prints the table; tests/test_headline.py holds the README to it
 
@@ -20,8 +20,10 @@ from pipeline.evaluation import paper_numbers as paper
 from pipeline.evaluation.reports import METHOD_NAMES, METHOD_ORDER, TEST_ROMAN
 
 ARCHIVE = Path(__file__).resolve().parents[2] / "docs" / "protocol"
-MAIN_JOB_RUNS = ("img-P-0", "img-P-1", "img-P-2")  # `python recipes/eddqn_forest.py seed=<s>` at the defaults
-MAIN_JOB_FLIGHTS = ("img0.json", "img1.json", "img2.json")  # benchmarks/planning_gap.py on each of them
+MAIN_JOB = "PKn0"  # issue 44's name for today's defaults (the plan prior over the camera map, 3 cells ahead)
+MAIN_JOB_SEEDS = (0, 1, 2)
+MAIN_JOB_RUNS = tuple(f"img-{MAIN_JOB}-{s}" for s in MAIN_JOB_SEEDS)  # `python recipes/eddqn_forest.py seed=<s>`
+MAIN_JOB_FLIGHTS = tuple(f"{MAIN_JOB}-{s}.json" for s in MAIN_JOB_SEEDS)  # benchmarks/planning_gap.py on each run
 MAIN_JOB_CPU = "AMD EPYC 2.6 GHz"
 PROTOCOL_CPU = "AMD EPYC 2.0 GHz"
 PAPER_SHORTEST = {"F100": 141, "F400": 566}
@@ -76,8 +78,9 @@ def _span(values, digits: int = 3, scale: float = 1.0) -> str:
 def headline_rows() -> list[tuple[str, str, str, str]]:
     """(measure, canopy, from, the paper) rows."""
     runs, spl = _main_job()
-    summaries = "docs/protocol/planning/runs/img-P-{0,1,2}/summary.json"
-    flights = "docs/protocol/planning/img{0,1,2}.json"
+    seeds = ",".join(map(str, MAIN_JOB_SEEDS))
+    summaries = f"docs/protocol/planning/runs/img-{MAIN_JOB}-{{{seeds}}}/summary.json"
+    flights = f"docs/protocol/planning/{MAIN_JOB}-{{{seeds}}}.json"
     steps = [r["env_steps_to_criterion"] for r in runs]
     minutes = [r["time_s"] / 60 for r in runs]
     rows = [
@@ -100,15 +103,15 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
                             for t in ("F100", "F400")), flights, "–"))
     today = "docs/protocol/standard-v2/tables/"
 
-    def now(table: str, column: str, test: str) -> str:  # today's record, DDQN*'s row of `test`
+    def now(table: str, column: str, test: str) -> str:  # the v2 record, DDQN*'s row of `test`
         roman = TEST_ROMAN[test]
         return _cell(table, column, record="standard-v2", Method="DDQN*", Test=f"{roman} {test}")
 
     for row in _table("summary", "standard-v2"):  # each approach whose jobs have finished, in the table's order
         approach, completed = row["Approach"], row[COMPLETED].split(" / ")
         seeds = f"{row['seeds']} seed{'' if row['seeds'] == '1' else 's'}"
-        rows.append((f"Tests I–X at today's defaults ({approach}, {seeds}, the 50-minute flight "
-                     "budget): tests completed per seed, of 10; SPL, mean of the ten",
+        rows.append((f"Tests I–X, the distance plane's defaults ({approach}, {seeds}, the 50-minute "
+                     "flight budget): tests completed per seed, of 10; SPL, mean of the ten",
                      f"{completed[0]}; {row[MEAN_SPL]}", f"{today}summary.csv ({MAIN_JOB_CPU})",
                      f"{approach} {completed[1]}"))
     for test, table in (("F100", "test_sizes"), ("F400", "test_sizes"), ("S400", "test_domains")):
@@ -116,7 +119,7 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
         if test == "S400":
             cell += (f"; by path {now(table, 'SPL by path', test)}, {now(table, 'collisions', test)} collisions "
                      "with the animals")
-        rows.append((f"Test {TEST_ROMAN[test]} ({test}) at today's defaults, DDQN*: SPL", cell, f"{today}{table}.csv",
+        rows.append((f"Test {TEST_ROMAN[test]} ({test}), the distance plane's defaults, DDQN*: SPL", cell, f"{today}{table}.csv",
                      f"DDQN* {paper_spl(test, 'ddqn'):.2f}" if test in PAPER_SHORTEST else "–"))
     protocol = "docs/protocol/standard/tables/"
     rows.append(("Tests I–X, the earlier record (`recipes/paper_tables.py preset=standard`: multirotor, learning "
