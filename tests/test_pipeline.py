@@ -221,6 +221,15 @@ def test_a_run_capped_before_any_episode_ends_still_writes_its_summary(tmp_path)
     assert "steps avg -, reward avg -" in proc.stdout
 
 
+def test_the_first_line_says_when_the_q_loss_trains_nothing():
+    from pipeline.cli.recipe import PLAN_ONLY, first_line
+
+    assert first_line(compose_config()).endswith(PLAN_ONLY)  # the default: the plan prior with no correction
+    for learns in ("algo.plan_residual=1", "algo.plan_prior=false", "settings=paper"):
+        assert PLAN_ONLY not in first_line(compose_config(learns)), learns
+    assert PLAN_ONLY in first_line(compose_config("algo=eddqn"))  # EDDQN then flies as DDQN* does: said
+
+
 def test_settings_paper_is_the_papers_tables_and_the_constructors():
     # settings=paper is written once (pipeline.training.run_config.PAPER_SETTINGS, hydra's `settings` group); the
     # numbers below are the paper's, read from its Table hyper-parameters and Table network_structure.

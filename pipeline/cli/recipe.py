@@ -33,11 +33,19 @@ def _fmt(value, spec: str) -> str:
     return "-" if value is None else format(value, spec)
 
 
+PLAN_ONLY = ("its Q-values are the plan's return over m̂ and the camera's predictions, with no learned correction "
+             "(algo.plan_residual=0): the Q-loss trains no weight and the Q-learning variants fly alike; "
+             "algo.plan_residual=1 or algo.plan_prior=false learns them")
+
+
 def first_line(config: MainConfig) -> str:
-    """What this run trains, with which settings, and why the default algorithm is what it is."""
+    """What this run trains, with which settings, why the default algorithm is what it is, and whether the Q-loss
+    trains anything (not under the default plan prior, which has no correction)."""
     name, setting = config.algo.name, config.setting
     why = f"; {WHY_DEFAULT}" if name == "ddqn" else ""
-    return f"canopy: training {name} with the {setting} settings{why}"
+    network = config.algo.network()
+    plan_only = f"; {PLAN_ONLY}" if network.plan_prior and network.plan_residual == 0 else ""
+    return f"canopy: training {name} with the {setting} settings{why}{plan_only}"
 
 
 def start_training(cfg: DictConfig | MainConfig) -> Training:
