@@ -75,6 +75,34 @@ def _span(values, digits: int = 3, scale: float = 1.0) -> str:
     return f"{low:.{digits}f}" if f"{low:.{digits}f}" == f"{high:.{digits}f}" else f"{low:.{digits}f}–{high:.{digits}f}"
 
 
+PROTOCOL_RECORDS = (("standard-v2", "the distance plane's defaults"),)
+"""The standard protocol's records with the flight budget, newest first: (docs/protocol/<record>, what it flew)."""
+
+
+def _protocol_rows(record: str, defaults: str) -> list[tuple[str, str, str, str]]:
+    """Each finished approach's tests completed and mean SPL, then DDQN*'s F100, F400 and S400, from `record`."""
+    tables = f"docs/protocol/{record}/tables/"
+
+    def ddqn(table: str, column: str, test: str) -> str:  # DDQN*'s row of `test`
+        return _cell(table, column, record=record, Method="DDQN*", Test=f"{TEST_ROMAN[test]} {test}")
+
+    rows = []
+    for row in _table("summary", record):  # each approach whose jobs have finished, in the table's order
+        approach, completed = row["Approach"], row[COMPLETED].split(" / ")
+        seeds = f"{row['seeds']} seed{'' if row['seeds'] == '1' else 's'}"
+        rows.append((f"Tests I–X, {defaults} ({approach}, {seeds}, the 50-minute flight budget): tests completed "
+                     "per seed, of 10; SPL, mean of the ten", f"{completed[0]}; {row[MEAN_SPL]}",
+                     f"{tables}summary.csv ({MAIN_JOB_CPU})", f"{approach} {completed[1]}"))
+    for test, table in (("F100", "test_sizes"), ("F400", "test_sizes"), ("S400", "test_domains")):
+        cell = ddqn(table, "SPL", test)
+        if test == "S400":
+            cell += (f"; by path {ddqn(table, 'SPL by path', test)}, {ddqn(table, 'collisions', test)} collisions "
+                     "with the animals")
+        rows.append((f"Test {TEST_ROMAN[test]} ({test}), {defaults}, DDQN*: SPL", cell, f"{tables}{table}.csv",
+                     f"DDQN* {paper_spl(test, 'ddqn'):.2f}" if test in PAPER_SHORTEST else "–"))
+    return rows
+
+
 def headline_rows() -> list[tuple[str, str, str, str]]:
     """(measure, canopy, from, the paper) rows."""
     runs, spl = _main_job()
@@ -101,26 +129,8 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
     rows.append(("the same flights: a grey frame in place of the camera; the free-space planner (BFS over m̂)",
                  " · ".join(f"{t} {np.mean(spl['grey frame'][t]):.3f}; {np.mean(spl['planner, sense_ahead=0'][t]):.3f}"
                             for t in ("F100", "F400")), flights, "–"))
-    today = "docs/protocol/standard-v2/tables/"
-
-    def now(table: str, column: str, test: str) -> str:  # the v2 record, DDQN*'s row of `test`
-        roman = TEST_ROMAN[test]
-        return _cell(table, column, record="standard-v2", Method="DDQN*", Test=f"{roman} {test}")
-
-    for row in _table("summary", "standard-v2"):  # each approach whose jobs have finished, in the table's order
-        approach, completed = row["Approach"], row[COMPLETED].split(" / ")
-        seeds = f"{row['seeds']} seed{'' if row['seeds'] == '1' else 's'}"
-        rows.append((f"Tests I–X, the distance plane's defaults ({approach}, {seeds}, the 50-minute "
-                     "flight budget): tests completed per seed, of 10; SPL, mean of the ten",
-                     f"{completed[0]}; {row[MEAN_SPL]}", f"{today}summary.csv ({MAIN_JOB_CPU})",
-                     f"{approach} {completed[1]}"))
-    for test, table in (("F100", "test_sizes"), ("F400", "test_sizes"), ("S400", "test_domains")):
-        cell = now(table, "SPL", test)
-        if test == "S400":
-            cell += (f"; by path {now(table, 'SPL by path', test)}, {now(table, 'collisions', test)} collisions "
-                     "with the animals")
-        rows.append((f"Test {TEST_ROMAN[test]} ({test}), the distance plane's defaults, DDQN*: SPL", cell, f"{today}{table}.csv",
-                     f"DDQN* {paper_spl(test, 'ddqn'):.2f}" if test in PAPER_SHORTEST else "–"))
+    for record, defaults in PROTOCOL_RECORDS:
+        rows += _protocol_rows(record, defaults)
     protocol = "docs/protocol/standard/tables/"
     rows.append(("Tests I–X, the earlier record (`recipes/paper_tables.py preset=standard`: multirotor, learning "
                  "online; models trained before issue 44's defaults, no flight budget): tests completed per seed, "
