@@ -13,9 +13,9 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.data import TensorSpec
 
 from modules.configs import LearnerConfig, NetworkConfig
-from modules.plan_prior import PlanReturn
 from modules.drqn import DRQNet
 from modules.losses import DDQNStarLoss, DQNStarLoss, EDDQNLoss
+from modules.plan_prior import PlanReturn
 from modules.q_network import DualBranchQNet
 
 

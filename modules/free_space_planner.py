@@ -24,8 +24,8 @@ from tensordict.nn import TensorDictModuleBase
 from tensordict.utils import NestedKey
 
 from modules.q_network import (
-    AHEAD,
     ACTION_STEPS,
+    AHEAD,
     CODE_TOLERANCE,
     MAP_CODES,
     MAP_SIZE,
@@ -113,8 +113,9 @@ class FreeSpacePlanner(TensorDictModuleBase):
 class CameraMapPlanner(FreeSpacePlanner):
     """The planner over m̂ and a camera's prediction of its wedge ahead (`algo.camera_map`'s map): an available cell
     predicted blocked (p ≥ `PREDICTED_BLOCKED`) costs ``camera_detour`` extra moves (a wall where None), up to
-    ``camera_reach`` cells ahead: the rule of the network's own distance plane (`MapPlanes`). Against `FreeSpacePlanner` on the same flights it measures what
-    a camera's predictions are worth to a policy that plans over them without error (benchmarks/planning_gap.py).
+    ``camera_reach`` cells ahead: the rule of the network's own distance plane (`MapPlanes`). Against
+    `FreeSpacePlanner` on the same flights it measures what a camera's predictions are worth to a policy that plans
+    over them without error (benchmarks/planning_gap.py).
 
     ``wedge`` reads the prediction ``(N, 5, 11)`` from the step's tensordict, from ``wedge_key``: `head_wedge` (a
     trained network's occupancy head on ``image``) or `noisy_labels` (the env's ``ahead_occupancy`` labels at a

@@ -195,7 +195,8 @@ def test_distance_plane_is_the_free_space_planners_breadth_first_distance():
 def test_uav_readout_appends_the_last_conv_features_at_the_uavs_cell():
     import envs.navigation as nav
 
-    net = DualBranchQNet(network=NetworkConfig(image_branch=False, plan_prior=False))  # 8 planes: kinds, visits, distances
+    # 8 planes: kinds, visits, distances
+    net = DualBranchQNet(network=NetworkConfig(image_branch=False, plan_prior=False))
     branch = net.module.encoder.map_branch
     assert net.module.encoder.out_features == 100 + 64
     # The same weights as without the readout; only the head reads 64 more features: 164 · 4 + 4.

@@ -69,7 +69,8 @@ def test_recipe_writes_a_consistent_run_directory(tmp_path):
     assert rows[0]["image_dq"] == "" and all(r["image_dq"] != "" for r in rows if int(r["updates"]) > 0)
     assert all(0 <= float(r["image_zero"]) <= 1 for r in rows if r["image_zero"])
     effect = summary["image_effect"]
-    assert set(effect) == {"foreign", "blank"} and effect["foreign"]["states"] == 64  # the replay's 64, not 1 024 repeats
+    # the replay's 64 states, not 1 024 draws repeating them
+    assert set(effect) == {"foreign", "blank"} and effect["foreign"]["states"] == 64
     assert 0 <= effect["blank"]["action_changed"] <= 1 and effect["blank"]["dead_units"] <= 10
     evaluation = summary["evaluation"]
     assert evaluation["episodes"] == 5 and evaluation["world_seed"] == 1000 and 0 <= evaluation["success_rate"] <= 1

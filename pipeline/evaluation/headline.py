@@ -1,6 +1,7 @@
 """The README's headline table, computed from the archived records rather than typed: the main job's three seeds
 (docs/protocol/planning/, issue 44's measurements), the standard protocol with the flight budget at the distance
-plane's defaults (docs/protocol/standard-v2/, before the plan prior and the camera map) and its earlier record (docs/protocol/standard/).
+plane's defaults (docs/protocol/standard-v2/, before the plan prior and the camera map) and its earlier record
+(docs/protocol/standard/).
 
     python -m pipeline.evaluation.headline     # prints the table; tests/test_headline.py holds the README to it
 
