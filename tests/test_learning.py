@@ -26,7 +26,8 @@ CONFIG_DIR = Path(__file__).resolve().parents[1] / "recipes" / "config"
 # Without the plan prior: an untrained network with it already is the planner (tests/test_plan_prior.py), and this
 # test holds that Q-learning itself learns.
 GRID_ONLY = ["env.render=false", "algo.image_branch=false", "algo.plan_prior=false", "logger=none",
-             "run.progress=false", "evaluation.episodes=100", "evaluation.max_decision_maps=1", "evaluation.video=false"]
+             "run.progress=false", "evaluation.episodes=100", "evaluation.max_decision_maps=1",
+             "evaluation.video=false"]
 FRAME_BUDGET = 18_000  # to the first 50 in a row; seed 0 needs 10 887 on one thread (without the readout: ~20 000)
 MIN_FRAMES = 20_000  # then on to here and the next streak: enough for the unseen forest (the main job: 30 000)
 FRAME_CAP = 22_000
