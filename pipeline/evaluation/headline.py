@@ -1,7 +1,7 @@
 """The README's headline table, computed from the archived records rather than typed: the main job's three seeds
-(docs/protocol/planning/, issue 44's measurements), the standard protocol with the flight budget at the distance
-plane's defaults (docs/protocol/standard-v2/, before the plan prior and the camera map) and its earlier record
-(docs/protocol/standard/).
+(docs/protocol/planning/, issue 44's measurements), the standard protocol with the flight budget at today's
+defaults (docs/protocol/standard-v3/, DDQN*) and at the distance plane's (docs/protocol/standard-v2/, before the plan
+prior and the camera map), and its earlier record (docs/protocol/standard/).
 
     python -m pipeline.evaluation.headline     # prints the table; tests/test_headline.py holds the README to it
 
@@ -76,7 +76,7 @@ def _span(values, digits: int = 3, scale: float = 1.0) -> str:
     return f"{low:.{digits}f}" if f"{low:.{digits}f}" == f"{high:.{digits}f}" else f"{low:.{digits}f}–{high:.{digits}f}"
 
 
-PROTOCOL_RECORDS = (("standard-v2", "the distance plane's defaults"),)
+PROTOCOL_RECORDS = (("standard-v3", "today's defaults"), ("standard-v2", "the distance plane's defaults"))
 """The standard protocol's records with the flight budget, newest first: (docs/protocol/<record>, what it flew)."""
 
 
