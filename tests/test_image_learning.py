@@ -50,7 +50,9 @@ def _bandit_batch(n: int, g: torch.Generator) -> TensorDict:
 def trained():
     torch.manual_seed(0)
     g = torch.Generator().manual_seed(0)
-    net = make_q_network("ddqn", network=NetworkConfig(visit_plane=True, uav_readout=True))
+    # The frame reaches the moves through the Q-head here: no camera map, no plan prior.
+    net = make_q_network("ddqn", network=NetworkConfig(visit_plane=True, uav_readout=True, camera_map=False,
+                                                       plan_prior=False))
     learner = make_learner("ddqn", net, config=LearnerConfig(precision="fp32"))
     # 60 updates: greedy moves were all right from the 20th on and the probe's dq/spread 0.23 at the 60th (0.11 at
     # the 20th, 0.25 from the 80th; the bar is 0.1), measured every 10 updates to the 100th on the 2.0 GHz AMD EPYC.

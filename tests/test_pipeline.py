@@ -24,7 +24,8 @@ TINY = ["env.mission_distance=30", "env.view_distance=10", "env.max_steps=8", "c
 
 # For tests of the run's bookkeeping (summary, checkpoint format), not of what the agent sees: rendering the frames
 # and the image branch took most of their time.
-GRID_ONLY = ("env.render=false", "algo.image_branch=false")
+# A grid-only learner: without the plan prior, whose default (no correction) leaves the Q-loss nothing to train.
+GRID_ONLY = ("env.render=false", "algo.image_branch=false", "algo.plan_prior=false")
 
 
 def run_recipe(*overrides: str, timeout: float = 300) -> subprocess.CompletedProcess:

@@ -14,8 +14,8 @@ from pipeline.training.agent import build_agent
 from pipeline.training.run_config import compose_main
 from pipeline.training.update_step import UpdateStep, learner_device
 
-GRID_ONLY = ["env.render=false", "algo.image_branch=false", "learner.lr=0.001", "learner.lr_final=0.0001",
-             "learner.lr_decay_frames=1000", "learner.batch_size=8"]
+GRID_ONLY = ["env.render=false", "algo.image_branch=false", "algo.plan_prior=false", "learner.lr=0.001",
+             "learner.lr_final=0.0001", "learner.lr_decay_frames=1000", "learner.batch_size=8"]
 
 
 @pytest.fixture(scope="module")

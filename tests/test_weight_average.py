@@ -65,10 +65,9 @@ def test_a_run_with_an_average_trains_the_same_and_ends_with_it(tmp_path):
     from pipeline.training.train import train
 
     def run(name: str, *extra: str):
-        # grid-only: the average is over whatever parameters the network has; rendering would only add time. No
-        # plan prior: with it (and no correction) the Q-loss trains no weight, and the average equals the start.
-        t = train(compose_config(*TINY, *GRID_ONLY_OVERRIDES, "algo.plan_prior=false", "logger=none",
-                                 "train.max_frames=96",
+        # grid-only (a learner: no plan prior): the average is over whatever parameters the network has; rendering
+        # would only add time
+        t = train(compose_config(*TINY, *GRID_ONLY_OVERRIDES, "logger=none", "train.max_frames=96",
                                  "evaluation.episodes=0", f"run.dir={tmp_path / name}", *extra))
         t.close()
         metrics = [{k: v for k, v in r.items() if k != "wall_time"} for r in t.run.read_metrics()]
