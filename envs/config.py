@@ -22,6 +22,10 @@ without these a looping policy spends the whole step limit and then meets the sa
 (docs/results.md, "Failed decision maps in missions"). Both are departures from the paper; `loop_limit=None,
 retarget_failed=False` is its rule."""
 RETARGET_FAILED = True
+RETARGET_STALLED = True
+"""Missions also set aside a T_cell reached without getting closer to ĝ (`EnvConfig.retarget_stalled`): behind a
+wall wider than m̂ the closest reachable cell is a neighbour, reached every map (envs.navigation). A departure
+from the paper; protocol records flown before it existed read it as false (pipeline.evaluation.jobs)."""
 
 
 @dataclass(frozen=True)
@@ -59,6 +63,8 @@ class EnvConfig:
     # times (a loop); None: only max_steps ends it (the paper). Missions set 3 (pipeline.evaluation.mission)
     retarget_failed: bool = False  # failed maps' T_cells are not chosen again until a map succeeds and gets closer
     # to ĝ than the UAV had been (paper: False)
+    retarget_stalled: bool = False  # so are the T_cells of maps that succeed without getting closer (a wall wider
+    # than m̂: envs.navigation; paper: False)
     route_memory: str = "decision_map"  # the route m̂ shows and revisits count: this decision map's, or the whole
     # mission's ("mission", the earlier literal reading); the same in training from random starts (envs.navigation)
     render: bool = True  # False: grid-only, no pybullet; pixels are a constant black frame (a map-only ablation)
@@ -82,7 +88,8 @@ class EnvConfig:
         if self.mode not in MODES:
             raise ValueError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
         check_int("seed", self.seed)
-        for name in ("random_start", "reachable_target", "sense_neighbours", "retarget_failed", "render",
+        for name in ("random_start", "reachable_target", "sense_neighbours", "retarget_failed", "retarget_stalled",
+                     "render",
                      "occupancy_labels", "sense_ahead_in_sight"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false; got {getattr(self, name)!r}")

@@ -173,7 +173,8 @@ class NavigationCore:
                          sense_ahead_in_sight=cfg.sense_ahead_in_sight, sense_ahead_noise=cfg.sense_ahead_noise,
                          rng=self.rng,
                          loop_limit=cfg.loop_limit,
-                         retarget_failed=cfg.retarget_failed, route_memory=cfg.route_memory)
+                         retarget_failed=cfg.retarget_failed, retarget_stalled=cfg.retarget_stalled,
+                         route_memory=cfg.route_memory)
 
     def _random_mission(self) -> Navigator:
         """A mission in a random square, from a random free cell of it (random_start)."""

@@ -41,7 +41,11 @@ Conventions (sections "Mapping and Navigation" and "Reward Design"):
   loop (docs/results.md, "Failed decision maps in missions"). Putting the failed T_cells back on any success let
   a dead end cycle: fail its T_cells, hop to a cell a few steps away, put them back, fail them again (17 failed
   maps of 36 in one F100, docs/results.md, "A cycle of decision maps"); asking for progress as well is the leave
-  rule of the Bug algorithms (Lumelsky and Stepanov, 1987), and ends such a cycle.
+  rule of the Bug algorithms (Lumelsky and Stepanov, 1987), and ends such a cycle. With `retarget_stalled` a
+  decision map that *reaches* its T_cell without bringing the UAV closer to ĝ than before sets that T_cell aside
+  too: behind a wall wider than m̂ the reachable cell closest to ĝ is a neighbour, reached every time, and the
+  UAV rocked between two such cells to the decision-map cap (139 one-step maps in one P400, docs/results.md, "A
+  stall at a wall"); with the rule it walks along the wall, as a Bug algorithm's boundary following does.
 - Constraints: a move outside T_sa or outside m̂ is *invalid* and a move into an obstacle (one the probe finds
   within 1 m) is *blocked*; both are hard constraints (the move is voided) with rewards -0.75 and -1.5. The
   action mask leaves known P_o cells out, but a move into one is still sensed again when it is tried (a boxed-in
@@ -215,7 +219,8 @@ class Navigator:
     def __init__(self, start: tuple[int, int], goal: tuple[int, int], probe: Callable[[np.ndarray], bool],
                  rewards: RewardTable | None = None, max_steps: int = 100, area: SearchArea | None = None, *,
                  free: np.ndarray | None = None, sense_neighbours: bool = False, loop_limit: int | None = None,
-                 retarget_failed: bool = False, route_memory: str = "mission", sense_ahead: int = 0,
+                 retarget_failed: bool = False, retarget_stalled: bool = False, route_memory: str = "mission",
+                 sense_ahead: int = 0,
                  sense_ahead_in_sight: bool = False, sense_ahead_noise: tuple[float, float] = (1.0, 0.0),
                  rng: np.random.Generator | None = None) -> None:
         if max_steps < 1:
@@ -245,10 +250,11 @@ class Navigator:
         self._noise_rng = rng if rng is not None else np.random.default_rng(0)
         self.loop_limit = loop_limit
         self.retarget_failed = bool(retarget_failed)
+        self.retarget_stalled = bool(retarget_stalled)
         if route_memory not in ROUTE_MEMORIES:
             raise ValueError(f"route_memory must be one of {', '.join(ROUTE_MEMORIES)}; got {route_memory!r}")
         self.route_memory = route_memory
-        self.failed_targets: set[tuple[int, int]] = set()  # T_cells failed at since the last progress (retarget)
+        self.failed_targets: set[tuple[int, int]] = set()  # T_cells failed (or stalled) at since the last progress
         self.closest = float("inf")  # the least distance to ĝ the UAV has stood at in this mission
         # Global map M over T_sa: known obstacles P_o, the route P_r (see route_memory) and visits per route cell.
         self.obstacles = np.zeros(self.area.shape, dtype=bool)
@@ -501,5 +507,7 @@ class Navigator:
             self.failed_targets.add((int(self.target[0]), int(self.target[1])))
         elif reached and self.closest < self._closest_before:  # progress: the set-aside T_cells come back
             self.failed_targets.clear()
+        elif reached and self.retarget_stalled:  # reached, no closer to ĝ: a local minimum of the T_cell rule
+            self.failed_targets.add((int(self.target[0]), int(self.target[1])))
         return StepResult(outcome=outcome, reward=self.rewards(outcome), reached_target=reached,
                           reached_goal=bool((self.position == self.goal).all()), truncated=truncated)

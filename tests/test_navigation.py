@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from envs.config import EnvConfig
+from envs.metrics import shortest_path
 from envs.navigation import MAP_CODE, Action, Navigator, Outcome, RewardTable, SearchArea, search_area_m2
 
 F, B, L, R = Action.FORWARD, Action.BACKWARD, Action.LEFT, Action.RIGHT
@@ -457,3 +458,42 @@ def test_entering_the_goal_ends_the_mission_where_an_animal_had_moved_t_cell_off
     assert nav.position.tolist() == [5, 4]
     assert (entered.outcome, entered.reward, entered.reached_target, entered.reached_goal, entered.truncated) == (
         Outcome.REACHED, 1.0, True, True, False)
+
+
+def _fly_to_targets(nav, free, maps):
+    """Fly `maps` decision maps, each along a shortest path inside m̂ to its T_cell; the T_cells in order."""
+    xs, ys = np.meshgrid(np.arange(free.shape[0]), np.arange(free.shape[1]), indexing="ij")
+    targets = []
+    for _ in range(maps):
+        targets.append(tuple(int(v) for v in nav.target))
+        outside, a = ~nav.in_window(np.stack([xs, ys], -1)), nav.area
+        path = shortest_path(~free | outside, nav.position, nav.target, bounds=(a.x0, a.y0, a.x1, a.y1))
+        moves = {tuple(nav.move_vector(a)): a for a in Action}
+        for here, there in zip(path, path[1:]):
+            result = nav.step(moves[(there[0] - here[0], there[1] - here[1])])
+        assert result.reached_target
+        if result.reached_goal:
+            break
+        nav.new_decision_map()
+    return targets
+
+
+def test_a_t_cell_reached_without_progress_is_set_aside_with_retarget_stalled():
+    # A wall y = 6, x in [6, 12], across T_sa's east edge; ĝ (12, 12) beyond it. From (12, 5) forward is +y and
+    # m̂ spans x in [8, 17] ∩ T_sa: no way round inside it, so the reachable cell closest to ĝ, the UAV's own
+    # left out, is the neighbour (11, 5) (sqrt(50)); from there it is (12, 5) (7), no closer than the UAV had been.
+    walls = [(x, 6) for x in range(6, 13)]
+    free = _free_grid(walls)
+
+    def nav(stalled):
+        return Navigator((12, 5), (12, 12), probe=lambda c: False, area=SearchArea(0, 0, 12, 12), free=free,
+                         retarget_failed=True, retarget_stalled=stalled)
+
+    assert _fly_to_targets(nav(False), free, 6) == [(11, 5), (12, 5)] * 3  # rocks at the wall: every map "reached"
+    stalled = nav(True)
+    targets = _fly_to_targets(stalled, free, 40)
+    # Each T_cell reached no closer is set aside, so the UAV walks west along the wall: (10, 5), sqrt(53), then
+    # (9, 5), whose m̂ (x in [5, 14]) shows the gap at x = 5: T_cell (12, 10), 2 from ĝ, past the wall; then ĝ.
+    assert targets == [(11, 5), (12, 5), (10, 5), (9, 5), (12, 10), (12, 12)]
+    assert stalled.position.tolist() == [12, 12]
+    assert stalled.failed_targets == set()  # progress put them back

@@ -99,20 +99,24 @@ def test_the_recipe_builds_the_tables_in_the_archive_and_refuses_a_foreign_one(t
     assert not (tmp_path / "other").exists()
 
 
-def test_the_standard_archive_is_the_standard_preset_without_its_flight_budget():
-    """docs/protocol/standard was flown before `max_flight_time_s` existed: its protocol.json reads with the rule's
-    default (no budget), so the preset with its 50-minute budget is another protocol and the budget-less one is
-    the archive's own (continued with preset.mission.max_flight_time_s=null)."""
+@pytest.mark.parametrize("record, rules_since", [
+    ("standard", ("preset.mission.max_flight_time_s=null", "preset.mission.retarget_stalled=false")),
+    ("standard-v3", ("preset.mission.retarget_stalled=false",)),
+])
+def test_an_archive_flown_before_a_rule_is_another_protocol_until_its_rules_are_given(record, rules_since):
+    """A protocol.json reads a rule it predates as the rule's default (off): docs/protocol/standard was flown
+    before the flight budget and the stalled-T_cell rule, standard-v3 before the second. The preset, which sets
+    both, is then another protocol; the archive's own rules continue it."""
     from pathlib import Path
 
     from pipeline.cli.tables_recipe import plan_protocol, tables_settings
     from tests.test_config_errors import compose_config
 
-    kept = Path(__file__).resolve().parents[1] / "docs" / "protocol" / "standard"
-    budget = tables_settings(compose_config("paper_tables", "preset=standard", f"archive={kept}", "tables_only=true"))
-    assert budget.preset.mission.max_flight_time_s == 3000
+    kept = Path(__file__).resolve().parents[1] / "docs" / "protocol" / record
+    preset = tables_settings(compose_config("paper_tables", "preset=standard", f"archive={kept}", "tables_only=true"))
+    assert preset.preset.mission.max_flight_time_s == 3000 and preset.preset.mission.retarget_stalled
     with pytest.raises(ValueError, match=r"holds another protocol's runs \(its rules differ"):
-        plan_protocol(budget)
-    unlimited = tables_settings(compose_config("paper_tables", "preset=standard", f"archive={kept}",
-                                               "tables_only=true", "preset.mission.max_flight_time_s=null"))
-    assert plan_protocol(unlimited).rules.max_flight_time_s is None
+        plan_protocol(preset)
+    own = tables_settings(compose_config("paper_tables", "preset=standard", f"archive={kept}", "tables_only=true",
+                                         *rules_since))
+    assert plan_protocol(own).rules.retarget_stalled is False

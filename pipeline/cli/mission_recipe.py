@@ -48,7 +48,8 @@ def fly_mission(cfg: MissionSettings, job: MissionJob) -> MissionReport:
         frames: list | None = [] if cfg.video else None
         report = fly(agent, spec, mode=cfg.mode, seed=cfg.seed, learn=cfg.learn, correction=cfg.correction,
                      max_decision_maps=cfg.max_decision_maps, max_steps=cfg.max_steps, loop_limit=cfg.loop_limit,
-                     retarget_failed=cfg.retarget_failed, route_memory=cfg.route_memory, frames=frames,
+                     retarget_failed=cfg.retarget_failed, retarget_stalled=cfg.retarget_stalled,
+                     route_memory=cfg.route_memory, frames=frames,
                      progress=cfg.progress, max_flight_time_s=cfg.max_flight_time_s)
         write_report(report, spec, agent, out, frames)
     except BaseException:

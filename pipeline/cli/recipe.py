@@ -83,7 +83,7 @@ def report_training(t: Training) -> None:
                          max_decision_maps=ev.max_decision_maps, seed=t.config.seed, update=update,
                          frames_before=int(t.state.frames), frames=frames, progress=t.config.run.progress,
                          label=f"evaluation mission F{ev.mission_distance:.0f}", loop_limit=ev.loop_limit,
-                         retarget_failed=ev.retarget_failed)
+                         retarget_failed=ev.retarget_failed, retarget_stalled=ev.retarget_stalled)
     route_map(report, report.truth, run.path / "mission_route.png")
     write_mission_json(run.path / "mission.json", report, f"F{report.distance:.0f}", agent.algo)
     if frames:

@@ -15,7 +15,14 @@ from envs.navigation import ROUTE_MEMORIES
 from modules import LearnerConfig, check_algo
 from pipeline.evaluation.jobs import MissionRules
 from pipeline.evaluation.launchers import LauncherConfig
-from pipeline.evaluation.mission import LOOP_LIMIT, RETARGET_FAILED, TEST_SEQUENCE, check_flight_budget, mission_spec
+from pipeline.evaluation.mission import (
+    LOOP_LIMIT,
+    RETARGET_FAILED,
+    RETARGET_STALLED,
+    TEST_SEQUENCE,
+    check_flight_budget,
+    mission_spec,
+)
 from pipeline.training.config_schema import register
 from pipeline.training.run_config import LoggerSettings
 
@@ -44,6 +51,8 @@ class MissionSettings:
     """A decision map fails once the UAV enters one of its cells more than this often (None: off)."""
     retarget_failed: bool = RETARGET_FAILED
     """Failed maps' T_cells are set aside until a map succeeds closer to ĝ (None + False: the paper's rule)."""
+    retarget_stalled: bool = RETARGET_STALLED
+    """So are T_cells reached without getting closer to ĝ (a wall wider than m̂; false: the paper's rule)."""
     route_memory: str | None = None
     """The route m̂ shows: None keeps the run's env.route_memory | decision_map | mission."""
     max_flight_time_s: float | None = None

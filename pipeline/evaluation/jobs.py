@@ -53,6 +53,8 @@ class MissionRules:
     max_steps: int | None = None  # per decision map; None keeps the env's
     loop_limit: int | None = LOOP_LIMIT  # None: the paper's rule (no loop cut)
     retarget_failed: bool = RETARGET_FAILED  # False: the paper's rule
+    retarget_stalled: bool = False  # True: set aside T_cells reached without progress too (a wall wider than m̂,
+    # envs.navigation); false here because records flown before the rule read as its default; the presets set it
     epsilon: float | None = None  # None: the run's learner.epsilon_mission (0.05, the paper's)
     learn: bool = True  # learn online through the sequence, as the paper's models do
     max_flight_time_s: float | None = None  # a test fails once its simulated flight time passes this (None: no budget)
@@ -178,6 +180,7 @@ def flight(agent, spec, rules: MissionRules, *, mode: str, seed: int, learn: boo
     """One mission of `spec` under the protocol's caps and failed-map rule (evaluation/protocol.py's `fly`)."""
     return fly(agent, spec, mode=mode, seed=seed, learn=learn, max_decision_maps=rules.max_decision_maps,
                max_steps=rules.max_steps, loop_limit=rules.loop_limit, retarget_failed=rules.retarget_failed,
+               retarget_stalled=rules.retarget_stalled,
                epsilon=rules.epsilon, max_flight_time_s=rules.max_flight_time_s)
 
 

@@ -21,7 +21,7 @@ from tqdm import tqdm
 
 from envs import Outcome
 from envs.checks import is_number
-from envs.config import LOOP_LIMIT, RETARGET_FAILED
+from envs.config import LOOP_LIMIT, RETARGET_FAILED, RETARGET_STALLED
 from envs.factory import EnvFactory
 from envs.metrics import flight_spl, path_length, shortest_path_length
 from envs.navigation import move_vector
@@ -143,10 +143,12 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
                 max_decision_maps: int = 60, seed: int = 0, update: UpdateStep | None = None,
                 frames_before: int = 0, frames: list | None = None, progress: bool = False,
                 label: str | None = None, loop_limit: int | None = LOOP_LIMIT,
-                retarget_failed: bool = RETARGET_FAILED, max_flight_time_s: float | None = None) -> MissionReport:
+                retarget_failed: bool = RETARGET_FAILED, retarget_stalled: bool = RETARGET_STALLED,
+                max_flight_time_s: float | None = None) -> MissionReport:
     """Fly one mission; `frames`, when a list, receives the camera frames for a video.
 
-    `loop_limit` and `retarget_failed` are the mission's rules for a failed decision map (see `LOOP_LIMIT`).
+    `loop_limit`, `retarget_failed` and `retarget_stalled` are the mission's rules for a failed or stalled decision
+    map (see `LOOP_LIMIT` and `RETARGET_STALLED`).
     `max_flight_time_s` is a flight budget: the mission fails (`out_of_time`) when a decision map ends past that
     much simulated flight time (multirotor: physics time; computer vision: 1 s a move), as a battery would end it.
 
@@ -159,7 +161,7 @@ def run_mission(env_factory: EnvFactory, policy: TensorDictModuleBase, *, distan
         raise ValueError(f"max_decision_maps must be a positive int; got {max_decision_maps!r}")
     check_flight_budget("max_flight_time_s", max_flight_time_s)
     env = env_factory.with_env(random_start=False, mission_distance=float(distance), loop_limit=loop_limit,
-                               retarget_failed=retarget_failed)()
+                               retarget_failed=retarget_failed, retarget_stalled=retarget_stalled)()
     env.set_seed(seed)
     report = MissionReport(distance=float(distance))
     started = time.perf_counter()

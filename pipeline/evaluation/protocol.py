@@ -19,6 +19,7 @@ from modules import make_policy
 from pipeline.evaluation.mission import (
     LOOP_LIMIT,
     RETARGET_FAILED,
+    RETARGET_STALLED,
     MissionReport,
     MissionSpec,
     run_mission,
@@ -32,12 +33,14 @@ from pipeline.training.run_dir import atomic_write
 
 def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int = 0, learn: bool = True,
         correction: bool = True, max_decision_maps: int = 400, max_steps: int | None = None,
-        loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = RETARGET_FAILED, epsilon: float | None = None,
+        loop_limit: int | None = LOOP_LIMIT, retarget_failed: bool = RETARGET_FAILED,
+        retarget_stalled: bool = RETARGET_STALLED, epsilon: float | None = None,
         route_memory: str | None = None, frames: list | None = None, progress: bool = False,
         max_flight_time_s: float | None = None) -> MissionReport:
     """One mission of `spec` with `agent`, which keeps learning when `learn` (its learner and replay change).
 
-    `max_steps`, `loop_limit` and `retarget_failed` end and follow a failed decision map (see `run_mission`);
+    `max_steps`, `loop_limit`, `retarget_failed` and `retarget_stalled` end and follow a failed or stalled decision
+    map (see `run_mission`);
     `epsilon` overrides the agent's `learner.epsilon_mission` (the paper's 0.05), `route_memory` its
     `env.route_memory` (which route m̂ shows: envs.navigation); None keeps the run's. `max_flight_time_s`: the
     flight budget (see `run_mission`)."""
@@ -55,6 +58,7 @@ def fly(agent: Agent, spec: MissionSpec, *, mode: str = "multirotor", seed: int 
     report = run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=seed,
                          update=update, frames_before=agent.frames, frames=frames, progress=progress,
                          label=f"mission {spec.name}", loop_limit=loop_limit, retarget_failed=retarget_failed,
+                         retarget_stalled=retarget_stalled,
                          max_flight_time_s=max_flight_time_s)
     report.greedy_masked = agent.learner_cfg.greedy_masked
     if learn:

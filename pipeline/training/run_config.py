@@ -23,7 +23,7 @@ from omegaconf import MISSING, DictConfig, OmegaConf
 
 from envs import EnvConfig
 from envs.checks import check_int, check_number
-from envs.config import LOOP_LIMIT, RETARGET_FAILED
+from envs.config import LOOP_LIMIT, RETARGET_FAILED, RETARGET_STALLED
 from modules import LearnerConfig, NetworkConfig
 from modules.configs import PAPER_LEARNER, PAPER_NETWORK
 from pipeline.training.config_schema import compose as compose_config
@@ -117,6 +117,8 @@ class EvaluationSettings:
     """A decision map fails once the UAV enters one of its cells a 4th time (None: off; a departure)."""
     retarget_failed: bool = RETARGET_FAILED
     """A failed map's T_cell is set aside until a map succeeds closer to ĝ (a departure from the paper)."""
+    retarget_stalled: bool = RETARGET_STALLED
+    """So is a T_cell reached without getting closer to ĝ (a wall wider than m̂; a departure from the paper)."""
 
     def __post_init__(self) -> None:
         check_int("episodes", self.episodes, 0)
@@ -192,7 +194,7 @@ PAPER_SETTINGS = {
     "env": {"reachable_target": False, "sense_neighbours": False, "route_memory": "mission"},
     "train": {"min_frames": 0},  # stop at the first 50 in a row
     # a looping decision map runs to its step limit, and the next one may aim at the same T_cell
-    "evaluation": {"loop_limit": None, "retarget_failed": False},
+    "evaluation": {"loop_limit": None, "retarget_failed": False, "retarget_stalled": False},
 }
 """`settings=paper`: the paper's literal settings, where they differ from the defaults (which learn; docs/results.md
 says why each differs). Agents do not reach the criterion with them. `python recipes/eddqn_forest.py settings=paper

@@ -2,8 +2,8 @@
 # The model keeps learning in flight (ε = 0.05, the action-control correction on) and the updated checkpoint is
 # written with the report, in <checkpoint>/missions/<mission>-<date>/ unless `out` says otherwise.
 # Every key, its default and what it does: pipeline.cli.schemas.MissionSettings (mission, mode, seed, learn,
-# correction, max_decision_maps, max_steps, loop_limit, retarget_failed, route_memory, max_flight_time_s, video, out,
-# progress).
+# correction, max_decision_maps, max_steps, loop_limit, retarget_failed, retarget_stalled, route_memory,
+# max_flight_time_s, video, out, progress).
 defaults:
   - mission_schema
   - _self_
