@@ -28,6 +28,11 @@ from torch import nn
 
 from modules.configs import LearnerConfig
 
+ROUTE_TIE_BREAK = 0.01
+"""What the prior takes off a move onto the route (`NetworkConfig.plan_tie_break`): half the least difference the
+prior makes between two distances (Q_plan(29) - Q_plan(30) = 1.8 · 0.95^29 · 0.05 = 0.020 with the defaults), so it
+decides between moves the plan rates alike and never against a shorter route."""
+
 
 class PlanReturn(nn.Module):
     """``Q_plan(d)`` of the module docstring, for distances read off the network's distance plane (scaled as the

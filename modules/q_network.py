@@ -21,7 +21,7 @@ from tensordict.nn import TensorDictModule
 from torch import nn
 
 from modules.configs import IMAGE_ACTIVATIONS, MAP_BRANCHES, NetworkConfig  # noqa: F401  (re-exported)
-from modules.plan_prior import PlanReturn
+from modules.plan_prior import ROUTE_TIE_BREAK, PlanReturn
 
 NUM_ACTIONS = 4
 """forward, backward, left, right (Section "Network Structure", last paragraph)."""
@@ -426,7 +426,10 @@ class DualBranchTorchNet(nn.Module):
         if self.plan_return is None:
             return q
         distances = features[..., -2 * len(ACTION_STEPS):-len(ACTION_STEPS)].float()  # then the route at the moves
-        return self.encoder.network.plan_residual * q + self.plan_return(distances).to(q.dtype)
+        prior = self.plan_return(distances)
+        if self.encoder.network.plan_tie_break:
+            prior = prior - ROUTE_TIE_BREAK * features[..., -len(ACTION_STEPS):].float()
+        return self.encoder.network.plan_residual * q + prior.to(q.dtype)
 
 
 class DualBranchQNet(TensorDictModule):

@@ -37,12 +37,15 @@ def test_an_untrained_network_with_the_plan_prior_is_the_planner():
     with torch.no_grad():
         q = net(codes, visits)
     # Map 0: forward (4, 4) 2 moves from T_cell, backward (6, 4) 4 (on the route: the prior charges no revisit, a
-    # penalty that outweighs the discounted route lengths when T_cell is far), left (5, 3) 4, right (5, 5) 4.
+    # penalty that outweighs the discounted route lengths when T_cell is far, only the tie-break 0.01), left (5, 3)
+    # 4, right (5, 5) 4.
     d0 = torch.tensor([2.0, 4.0, 4.0, 4.0])
     # Map 1: forward (4, 4) 4 round (3, 4) by (4, 5), (3, 5), (2, 5); backward (6, 4) 6; left (5, 3) 6, back through
     # the UAV's cell (5 from T_cell: its way up is walled); right (5, 5) 4.
     d1 = torch.tensor([4.0, 6.0, 6.0, 4.0])
-    assert q.flatten().tolist() == pytest.approx((1.8 * 0.95 ** torch.cat([d0, d1]) - 0.8).tolist(), abs=1e-5)
+    route = torch.tensor([0.0, 0.01, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0])
+    assert q.flatten().tolist() == pytest.approx((1.8 * 0.95 ** torch.cat([d0, d1]) - 0.8 - route).tolist(),
+                                                 abs=1e-5)
     # The greedy move is the free-space planner's on both maps.
     for i in range(2):
         m = codes[i].numpy()
@@ -77,3 +80,27 @@ def test_the_correction_is_scaled_by_plan_residual():
     assert (outputs[1.0] - plan).tolist() == pytest.approx([0.4] * 4, abs=1e-5)
     with pytest.raises(ValueError, match=r"algo.plan_residual must be a number in \[0, 1\]; got 2"):
         NetworkConfig(plan_prior=True, plan_residual=2)
+
+
+def test_a_tie_in_the_plan_goes_off_the_route_and_never_against_a_shorter_one():
+    # T_cell (5, 8), the UAV at (5, 4): forward (4, 4) and backward (6, 4) are both 5 moves away, right (5, 5) 3,
+    # left (5, 3) 5. Map 0: backward is on the route; map 1: right (3 moves) is on it.
+    codes = torch.full((2, 10, 10), AVAILABLE)
+    codes[:, 5, 8], codes[:, 5, 4] = TARGET, CURRENT
+    codes[0, 6, 4] = ROUTE
+    codes[1, 5, 5] = ROUTE
+    plan = 1.8 * 0.95 ** torch.tensor([5.0, 5.0, 5.0, 3.0]) - 0.8
+    for tie_break, map0 in ((True, [0.0, 0.01, 0.0, 0.0]), (False, [0.0] * 4)):
+        net = make_q_network("ddqn", network=NetworkConfig(image_branch=False, plan_tie_break=tie_break)).module
+        with torch.no_grad():
+            q = net(codes, torch.zeros(2, 10, 10))
+        assert q[0].tolist() == pytest.approx((plan - torch.tensor(map0)).tolist(), abs=1e-6)
+        assert int(q[1].argmax()) == 3  # 3 moves on the route beat 5 off it: 0.01 < Q(3) - Q(5) = 0.155
+    # With forward and backward both on the route, left (5 moves, off it) ranks above them; right (3) stays first.
+    codes[0, 4, 4] = ROUTE
+    net = make_q_network("ddqn", network=NetworkConfig(image_branch=False)).module
+    with torch.no_grad():
+        q = net(codes[:1], torch.zeros(1, 10, 10))[0]
+    assert q.argmax().item() == 3 and q[2] > q[0] == q[1]
+    with pytest.raises(ValueError, match="algo.plan_tie_break must be true or false"):
+        NetworkConfig(plan_tie_break="yes")
