@@ -69,12 +69,13 @@ class NetworkConfig:
     camera's predictions (a departure from the paper; implies the move readout's four features). With the camera
     map, 3 cells ahead and no correction: F100 SPL 0.846-0.858 on three seeds, against 0.724-0.811 without the
     prior (docs/results.md, "Q-values that follow the plan"). DRQN* has no prior (its yaml sets it false)."""
-    plan_tie_break: bool = True
+    plan_tie_break: bool = False
     """With ``plan_prior``: between moves the plan rates alike, the one off the route wins (the prior less
     `modules.plan_prior.ROUTE_TIE_BREAK` for a move onto the route, below the return of one move's distance), as
-    the free-space planner breaks its ties. Without it a tie goes to the lower action index, and a camera head that
-    predicts many cells blocked (``learner.ahead_pos_weight=3``) makes ties that the UAV loops through (docs/results.md,
-    "Ties in the plan")."""
+    the free-space planner breaks its ties. Without it (the default) a tie goes to the lower action index, forward
+    first: with today's head F100 0.858 against 0.824 with it (the same model); a head that predicts many cells
+    blocked (``learner.ahead_pos_weight=3``) makes ties the UAV loops through without it (0.615, with it 0.864;
+    docs/results.md, "Ties in the plan")."""
     plan_residual: float = 0.0
     """With ``plan_prior``: the scale of the learned correction added to the plan's return. 0 (the default): no
     correction, the network is the planner over its map and its learned camera; the Q-loss then trains no weight

@@ -26,7 +26,8 @@ def test_the_plan_return_is_the_reward_tables_return_of_the_planned_route():
 
 
 def test_an_untrained_network_with_the_plan_prior_is_the_planner():
-    net = make_q_network("ddqn", network=NetworkConfig(image_branch=False, plan_prior=True)).module
+    net = make_q_network("ddqn", network=NetworkConfig(image_branch=False, plan_prior=True,
+                                                       plan_tie_break=True)).module
     codes = torch.full((2, 10, 10), AVAILABLE)
     codes[:, 2, 4] = TARGET
     codes[:, 5, 4] = CURRENT
@@ -98,7 +99,7 @@ def test_a_tie_in_the_plan_goes_off_the_route_and_never_against_a_shorter_one():
         assert int(q[1].argmax()) == 3  # 3 moves on the route beat 5 off it: 0.01 < Q(3) - Q(5) = 0.155
     # With forward and backward both on the route, left (5 moves, off it) ranks above them; right (3) stays first.
     codes[0, 4, 4] = ROUTE
-    net = make_q_network("ddqn", network=NetworkConfig(image_branch=False)).module
+    net = make_q_network("ddqn", network=NetworkConfig(image_branch=False, plan_tie_break=True)).module
     with torch.no_grad():
         q = net(codes[:1], torch.zeros(1, 10, 10))[0]
     assert q.argmax().item() == 3 and q[2] > q[0] == q[1]
