@@ -69,13 +69,13 @@ class NetworkConfig:
     camera's predictions (a departure from the paper; implies the move readout's four features). With the camera
     map, 3 cells ahead and no correction: F100 SPL 0.846-0.858 on three seeds, against 0.724-0.811 without the
     prior (docs/results.md, "Q-values that follow the plan"). DRQN* has no prior (its yaml sets it false)."""
-    plan_tie_break: bool = False
+    plan_tie_break: bool = True
     """With ``plan_prior``: between moves the plan rates alike, the one off the route wins (the prior less
     `modules.plan_prior.ROUTE_TIE_BREAK` for a move onto the route, below the return of one move's distance), as
-    the free-space planner breaks its ties. Without it (the default) a tie goes to the lower action index, forward
-    first: with today's head F100 0.858 against 0.824 with it (the same model); a head that predicts many cells
-    blocked (``learner.ahead_pos_weight=3``) makes ties the UAV loops through without it (0.615, with it 0.864;
-    docs/results.md, "Ties in the plan")."""
+    the free-space planner breaks its ties. False: a tie goes to the lower action index, forward first. The default
+    head (``learner.ahead_pos_weight=3``) predicts enough cells blocked to make ties that the UAV loops through
+    without it (F100 0.615; with it 0.864, the same model); a head trained at weight 1 prefers the index rule
+    (0.858 against 0.824; docs/results.md, "Ties in the plan")."""
     plan_residual: float = 0.0
     """With ``plan_prior``: the scale of the learned correction added to the plan's return. 0 (the default): no
     correction, the network is the planner over its map and its learned camera; the Q-loss then trains no weight
@@ -91,8 +91,8 @@ class NetworkConfig:
     """Branch I also predicts the occupancy of the camera's view wedge (1-5 cells ahead of the UAV, the env's
     ``ahead_occupancy``), trained against the world beside the Q-loss (``learner.ahead_weight``), and the prediction
     enters m̂ as a plane branch M reads; with ``distance_plane`` the cells predicted blocked also count as blocked in
-    the distances. A departure from the paper: the camera writes what it sees into the map (with the plan prior,
-    the camera is worth +0.02-0.03 of F100 SPL against a grey frame). Unused without branch I."""
+    the distances. A departure from the paper: the camera writes what it sees into the map (with the plan prior and
+    the default head, the camera is worth +0.09 of F100 SPL against a grey frame). Unused without branch I."""
     camera_head: str = "dense"
     """What the camera's occupancy head reads: ``dense``, branch I's 256 features after its first dense layer, or
     ``conv``, its last conv stage flattened (where in the frame things are, before the dense layer mixes it)."""
@@ -179,10 +179,11 @@ class LearnerConfig:
     ahead_weight: float = 1.0
     """Weight of the camera's occupancy loss (binary cross-entropy of ``algo.camera_map``'s prediction against the
     env's ``ahead_occupancy``, over the wedge's labelled cells). Unused without ``algo.camera_map`` and branch I."""
-    ahead_pos_weight: float = 1.0
+    ahead_pos_weight: float = 3.0
     """Weight of a blocked cell against a free one in that loss (BCE's ``pos_weight``): about a quarter of the
     labelled wedge cells are blocked, so at 1 the head says "free" where unsure and misses obstacles (recall
-    0.24-0.55 at 1 ahead to 5, docs/results.md). Unused without ``algo.camera_map``."""
+    0.24-0.55 at 1 ahead to 5, docs/results.md). At 3, with ``algo.plan_tie_break``, the main job's camera is worth
+    +0.09 of F100 SPL (F100 0.86 on three seeds; at 1: +0.03, 0.85). Unused without ``algo.camera_map``."""
     clutter_weight: float = 1.0
     """Weight of the auxiliary loss that asks branch I's features for the env's ``clutter`` (free depth per strip
     of the frame; `modules.losses.DQNStarLoss`); 0: none, the paper's. A departure from the paper: with it the

@@ -122,7 +122,7 @@ def test_occupancy_loss_is_the_cross_entropy_over_labelled_cells_by_hand():
     with torch.no_grad():
         head.weight.zero_()
         head.bias.fill_(1.0)  # every logit is 1 (set before the losses copy their target networks)
-    loss = make_loss("ddqn", q, config=LearnerConfig(clutter_weight=0.0, ahead_weight=2.0))
+    loss = make_loss("ddqn", q, config=LearnerConfig(clutter_weight=0.0, ahead_weight=2.0, ahead_pos_weight=1.0))
     labels = torch.full((2, 5, 11), -1.0)
     labels[:, 0, 4:7] = torch.tensor([1.0, 0.0, 0.0])  # 3 labelled cells a sample: one blocked, two free
     batch = _batch(2, labels)

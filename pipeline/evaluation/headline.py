@@ -21,7 +21,7 @@ from pipeline.evaluation import paper_numbers as paper
 from pipeline.evaluation.reports import METHOD_NAMES, METHOD_ORDER, TEST_ROMAN
 
 ARCHIVE = Path(__file__).resolve().parents[2] / "docs" / "protocol"
-MAIN_JOB = "PKn0"  # issue 44's name for today's defaults (the plan prior over the camera map, 3 cells ahead)
+MAIN_JOB = "PKw3"  # issue 44's name for today's defaults (the plan prior over the camera map, its head weighted 3x)
 MAIN_JOB_SEEDS = (0, 1, 2)
 MAIN_JOB_RUNS = tuple(f"img-{MAIN_JOB}-{s}" for s in MAIN_JOB_SEEDS)  # `python recipes/eddqn_forest.py seed=<s>`
 MAIN_JOB_FLIGHTS = tuple(f"{MAIN_JOB}-{s}.json" for s in MAIN_JOB_SEEDS)  # benchmarks/planning_gap.py on each run
@@ -116,7 +116,7 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
         ("main job (`python recipes/eddqn_forest.py seed=<0,1,2>`, DDQN*): the criterion, 50 decision maps in a "
          "row", f"{sum(r['reached_criterion'] for r in runs)} of {len(runs)} seeds, after {_thousands(min(steps))}–"
          f"{_thousands(max(steps))} env steps; the whole job {_span(minutes, 0)} min",
-         f"{summaries} ({MAIN_JOB_CPU}, two jobs side by side)",
+         f"{summaries} ({MAIN_JOB_CPU}, beside one to three other jobs)",
          "its stop rule; Table training_forest gives times, not steps"),
         ("main job: greedy success on an unseen forest (200 decision maps, ε = 0), path ratio",
          f"{_span([r['evaluation']['success_rate'] for r in runs], 1, 100)} %, "

@@ -144,7 +144,8 @@ SAVED_BEFORE = {("algo", "image_activation"): "relu", ("learner", "image_lr_scal
                 ("learner", "clutter_weight"): 0.0, ("algo", "camera_map"): False,
                 ("algo", "distance_plane"): False, ("algo", "value_iterations"): 0, ("algo", "camera_detour"): None,
                 ("algo", "camera_head"): "dense", ("algo", "plan_prior"): False,
-                ("algo", "camera_reach"): 5, ("algo", "plan_residual"): 1.0, ("algo", "plan_tie_break"): False}
+                ("algo", "camera_reach"): 5, ("algo", "plan_residual"): 1.0, ("algo", "plan_tie_break"): False,
+                ("learner", "ahead_pos_weight"): 1.0}
 """Keys that a run directory written before they existed lacks, and the value that run was trained with (its
 defaults then): a saved run reads back as the agent it was, not as today's defaults."""
 
