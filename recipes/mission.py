@@ -5,7 +5,8 @@
 
 Writes a mission directory with mission.json (the paper's table row and more), mission_row.md / .csv,
 mission_route.png (the route over the map, obstacles met in red), mission.gif and checkpoint/ (the model after
-learning in flight), plus config.yaml, so the directory can seed the next mission.
+learning in flight), plus config.yaml, so the directory can seed the next mission. With `learn=false` the flight is
+frozen: the networks alone are read (from a protocol test's `model/` too) and no checkpoint is written.
 """
 
 from __future__ import annotations

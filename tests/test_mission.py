@@ -89,6 +89,35 @@ def test_mission_recipe_writes_a_report_and_an_updated_checkpoint(trained_run, t
     assert agent.algo == "ddqn"  # the main recipe's default
 
 
+def test_a_frozen_mission_flies_from_a_protocol_tests_model_and_writes_no_checkpoint(trained_run, tmp_path):
+    """A protocol test's directory keeps the weights alone (model/): `learn=false` flies the model it left."""
+    import shutil
+
+    from pipeline.cli.mission_recipe import check_mission_config, fly_mission, prepare_mission
+    from pipeline.training.agent import load_agent
+    from pipeline.training.checkpoint import TrainCheckpoint
+    from tests.test_config_errors import compose_config
+
+    _, agent = load_agent(trained_run)
+    test_dir = tmp_path / "sequence" / "01-F100"
+    test_dir.mkdir(parents=True)
+    shutil.copy(trained_run / "config.yaml", test_dir / "config.yaml")
+    TrainCheckpoint(test_dir / "model", agent.algo, loss=agent.learner.loss, optimizer=agent.learner.optimizer).save()
+    args = (f"checkpoint={test_dir}", "mission=F100", "mode=computer_vision", "max_decision_maps=2", "max_steps=6",
+            "video=false", "progress=false")
+    with pytest.raises(ValueError, match=r"holds the weights alone \(model/, a protocol test's\): fly it with "
+                                         "learn=false"):
+        prepare_mission(check_mission_config(compose_config("mission", *args, f"out={tmp_path / 'learning'}")))
+    out = tmp_path / "frozen"
+    settings = check_mission_config(compose_config("mission", *args, "learn=false", f"out={out}"))
+    job = prepare_mission(settings)
+    saved, read = agent.q_net.state_dict(), job.agent.q_net.state_dict()
+    assert all(torch.equal(saved[k], read[k]) for k in saved) and len(job.agent.replay) == 0
+    report = fly_mission(settings, job)
+    assert report.decision_maps == 2 and report.updates == 0
+    assert (out / "mission.json").is_file() and not (out / "checkpoint").exists()
+
+
 def test_unknown_mission_is_named(trained_run):
     proc = subprocess.run([sys.executable, str(ROOT / "recipes" / "mission.py"), f"checkpoint={trained_run}",
                            "mission=F999"], capture_output=True, text=True, timeout=120, cwd=ROOT)

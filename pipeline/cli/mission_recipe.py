@@ -11,7 +11,7 @@ from omegaconf import DictConfig
 from pipeline.cli.schemas import MissionSettings
 from pipeline.evaluation.mission import MissionReport, MissionSpec, mission_spec
 from pipeline.evaluation.protocol import fly, write_report
-from pipeline.training.agent import Agent, load_agent
+from pipeline.training.agent import AGENT_COMPONENTS, Agent, load_agent
 from pipeline.training.config_schema import typed
 from pipeline.training.run_dir import RunDirectory
 
@@ -34,7 +34,8 @@ class MissionJob:
 def prepare_mission(cfg: MissionSettings) -> MissionJob:
     """Load the agent and lock the mission directory; a ValueError of one line otherwise."""
     spec = mission_spec(cfg.mission)
-    run, agent = load_agent(cfg.checkpoint)
+    # A frozen flight needs the networks alone (an image run's replay is about a gigabyte).
+    run, agent = load_agent(cfg.checkpoint, AGENT_COMPONENTS if cfg.learn else ("loss",))
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     out = Path(cfg.out) if cfg.out else run.path / "missions" / f"{spec.name}-{stamp}"
     mission_dir = RunDirectory.create("", "", 0, explicit=str(out), key="out")  # this process's, locked
@@ -51,7 +52,7 @@ def fly_mission(cfg: MissionSettings, job: MissionJob) -> MissionReport:
                      retarget_failed=cfg.retarget_failed, retarget_stalled=cfg.retarget_stalled,
                      route_memory=cfg.route_memory, frames=frames,
                      progress=cfg.progress, max_flight_time_s=cfg.max_flight_time_s)
-        write_report(report, spec, agent, out, frames)
+        write_report(report, spec, agent, out, frames, save_checkpoint=cfg.learn)  # frozen: nothing new to save
     except BaseException:
         job.directory.release()
         job.directory.discard_if_unused()

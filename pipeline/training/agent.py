@@ -25,6 +25,7 @@ from pipeline.training.update_step import UpdateStep, learner_device
 from pipeline.training.weight_average import make_weight_average
 
 AGENT_COMPONENTS = ("loss", "optimizer", "replay")
+MODEL_DIR, MODEL_COMPONENTS = "model", ("loss", "optimizer")  # a protocol test's weights alone (no replay)
 
 
 def not_replayed(q_net: torch.nn.Module) -> tuple:
@@ -171,10 +172,18 @@ def load_agent(run_dir: str | Path, components: tuple[str, ...] = AGENT_COMPONEN
     about a gigabyte).
 
     Read-only: the checkpoint is verified against its checksums and never written (a run still training may
-    hold the directory); checkpoints of an earlier canopy without checksums are read from a temporary copy."""
+    hold the directory); checkpoints of an earlier canopy without checksums are read from a temporary copy.
+    Networks alone can also come from a protocol test's directory, which keeps the weights without the replay in
+    ``model/`` (`pipeline.evaluation.jobs`): the model that test left, for a frozen flight."""
     run = RunDirectory.existing(run_dir, key="checkpoint")
+    source = run.checkpoint_dir
+    if not source.is_dir() and (run.path / MODEL_DIR).is_dir():
+        if not set(components) <= set(MODEL_COMPONENTS):
+            raise ValueError(f"checkpoint={str(run_dir)!r} holds the weights alone ({MODEL_DIR}/, a protocol test's): "
+                             "fly it with learn=false, or from a directory with checkpoint/")
+        source = run.path / MODEL_DIR
     agent = build_agent(saved_config(run))
-    agent.checkpoint(run.checkpoint_dir).load(components=components, allow_legacy=True)
+    agent.checkpoint(source).load(components=components, allow_legacy=True)
     agent.frames = learned_frames(run.path)
     return run, agent
 
