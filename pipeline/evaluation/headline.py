@@ -76,7 +76,8 @@ def _span(values, digits: int = 3, scale: float = 1.0) -> str:
     return f"{low:.{digits}f}" if f"{low:.{digits}f}" == f"{high:.{digits}f}" else f"{low:.{digits}f}–{high:.{digits}f}"
 
 
-PROTOCOL_RECORDS = (("standard-v3", "today's defaults"), ("standard-v2", "the distance plane's defaults"))
+PROTOCOL_RECORDS = (("standard-v4", "today's defaults"), ("standard-v3", "the plan prior's first defaults"),
+                    ("standard-v2", "the distance plane's defaults"))
 """The standard protocol's records with the flight budget, newest first: (docs/protocol/<record>, what it flew)."""
 
 
