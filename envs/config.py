@@ -89,8 +89,7 @@ class EnvConfig:
             raise ValueError(f"mode must be one of {', '.join(MODES)}; got {self.mode!r}")
         check_int("seed", self.seed)
         for name in ("random_start", "reachable_target", "sense_neighbours", "retarget_failed", "retarget_stalled",
-                     "render",
-                     "occupancy_labels", "sense_ahead_in_sight"):
+                     "render", "occupancy_labels", "sense_ahead_in_sight"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"{name} must be true or false; got {getattr(self, name)!r}")
         check_number("mission_distance", self.mission_distance, positive=True)

@@ -220,9 +220,8 @@ class Navigator:
                  rewards: RewardTable | None = None, max_steps: int = 100, area: SearchArea | None = None, *,
                  free: np.ndarray | None = None, sense_neighbours: bool = False, loop_limit: int | None = None,
                  retarget_failed: bool = False, retarget_stalled: bool = False, route_memory: str = "mission",
-                 sense_ahead: int = 0,
-                 sense_ahead_in_sight: bool = False, sense_ahead_noise: tuple[float, float] = (1.0, 0.0),
-                 rng: np.random.Generator | None = None) -> None:
+                 sense_ahead: int = 0, sense_ahead_in_sight: bool = False,
+                 sense_ahead_noise: tuple[float, float] = (1.0, 0.0), rng: np.random.Generator | None = None) -> None:
         if max_steps < 1:
             raise ValueError(f"max_steps must be a positive int; got {max_steps!r}")
         if loop_limit is not None and loop_limit < 1:
@@ -503,11 +502,10 @@ class Navigator:
         reached = outcome is Outcome.REACHED
         looping = self.loop_limit is not None and self.visits[self._index(self.position)] > self.loop_limit
         truncated = not reached and (self.steps >= self.max_steps or looping)
-        if truncated and self.retarget_failed:
-            self.failed_targets.add((int(self.target[0]), int(self.target[1])))
-        elif reached and self.closest < self._closest_before:  # progress: the set-aside T_cells come back
+        if reached and self.closest < self._closest_before:  # progress: the set-aside T_cells come back
             self.failed_targets.clear()
-        elif reached and self.retarget_stalled:  # reached, no closer to ĝ: a local minimum of the T_cell rule
+        # Else a failed map's T_cell, and one reached no closer to ĝ (a local minimum of the T_cell rule), is set aside.
+        elif (truncated and self.retarget_failed) or (reached and self.retarget_stalled):
             self.failed_targets.add((int(self.target[0]), int(self.target[1])))
         return StepResult(outcome=outcome, reward=self.rewards(outcome), reached_target=reached,
                           reached_goal=bool((self.position == self.goal).all()), truncated=truncated)

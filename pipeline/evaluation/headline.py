@@ -1,7 +1,7 @@
 """The README's headline table, computed from the archived records rather than typed: the main job's three seeds
-(docs/protocol/planning/, issue 44's measurements), the standard protocol with the flight budget at today's
-defaults (docs/protocol/standard-v3/, DDQN*) and at the distance plane's (docs/protocol/standard-v2/, before the plan
-prior and the camera map), and its earlier record (docs/protocol/standard/).
+(docs/protocol/planning/, issue 44's measurements), the standard protocol's records with the flight budget
+(`PROTOCOL_RECORDS`: today's defaults, docs/protocol/standard-v4/, back to the distance plane's, standard-v2/), and
+its earlier record (docs/protocol/standard/).
 
     python -m pipeline.evaluation.headline     # prints the table; tests/test_headline.py holds the README to it
 

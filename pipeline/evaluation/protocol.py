@@ -25,7 +25,7 @@ from pipeline.evaluation.mission import (
     run_mission,
 )
 from pipeline.evaluation.plots import route_map, write_gif
-from pipeline.training.agent import Agent
+from pipeline.training.agent import MODEL_DIR, Agent
 from pipeline.training.checkpoint import TrainCheckpoint
 from pipeline.training.run_config import to_yaml
 from pipeline.training.run_dir import atomic_write
@@ -85,7 +85,7 @@ def write_report(report: MissionReport, spec: MissionSpec, agent: Agent, out: Pa
     if save_checkpoint:
         agent.checkpoint(out / "checkpoint").save()
     if model:
-        TrainCheckpoint(out / "model", agent.algo, loss=agent.learner.loss, optimizer=agent.learner.optimizer).save()
+        TrainCheckpoint(out / MODEL_DIR, agent.algo, loss=agent.learner.loss, optimizer=agent.learner.optimizer).save()
     row = {"mission": spec.name, "method": agent.algo, **report.row()}
     with open(out / "mission_row.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(row))
