@@ -9,6 +9,7 @@ distances take as blocked). Prints per weather and distance: labelled cells, the
 
     python benchmarks/camera_map.py runs/<run>
     python benchmarks/camera_map.py runs/<run> --weather none,fog15,fog30,fog50,snow30,dust30 --steps 3000
+    python benchmarks/camera_map.py runs/<run> --weather none --mode multirotor   # the flying UAV's frames
 
 Counts, not times: the figures do not depend on the CPU.
 """
@@ -27,12 +28,13 @@ from modules.q_network import AHEAD, PREDICTED_BLOCKED, encoder_of
 from pipeline.training.agent import load_agent
 
 
-def occupancy_scores(agent, weather: str, world_seed: int, steps: int, seed: int) -> list[dict]:
+def occupancy_scores(agent, weather: str, world_seed: int, steps: int, seed: int,
+                     mode: str = "computer_vision") -> list[dict]:
     """Per distance ahead (1..5): labelled cells, blocked share, precision and recall of the prediction."""
     encoder = encoder_of(agent.q_net)
     if encoder is None or encoder.ahead_head is None:
         raise ValueError("this run's network has no occupancy head (trained without algo.camera_map)")
-    env = agent.env_factory.with_env(seed=world_seed, weather=weather)()
+    env = agent.env_factory.with_env(seed=world_seed, weather=weather, mode=mode)()
     env.set_seed(seed)
     torch.manual_seed(seed)
     policy = make_policy(agent.q_net, epsilon=0.05, greedy_masked=agent.learner_cfg.greedy_masked,
@@ -61,14 +63,16 @@ def main() -> None:
     parser.add_argument("--weather", default="none,fog15,fog30,fog50", help="comma-separated weathers")
     parser.add_argument("--steps", type=int, default=2000, help="states per weather")
     parser.add_argument("--seed", type=int, default=0, help="starts and ε-draws (the same for every weather)")
+    parser.add_argument("--mode", default="computer_vision", choices=["computer_vision", "multirotor"],
+                        help="the sim mode the frames come from (multirotor: the onboard camera of the flying UAV)")
     parser.add_argument("--json", default=None, help="write the figures here")
     args = parser.parse_args()
-    _, agent = load_agent(args.run)
+    _, agent = load_agent(args.run, components=("loss",))  # the networks alone: an image run's replay is ~1 GB
     results = {}
-    print(f"{args.run}: forest {args.world_seed}, {args.steps} states per weather; precision / recall at "
+    print(f"{args.run}: forest {args.world_seed}, {args.mode}, {args.steps} states per weather; precision / recall at "
           f"p >= {PREDICTED_BLOCKED}")
     for weather in args.weather.split(","):
-        rows = occupancy_scores(agent, weather, args.world_seed, args.steps, args.seed)
+        rows = occupancy_scores(agent, weather, args.world_seed, args.steps, args.seed, args.mode)
         results[weather] = rows
         print(f"  {weather:<7} " + " | ".join(
             f"{r['ahead']} ahead: {r['precision']:.2f} / {r['recall']:.2f} ({r['blocked_share']:.0%} of "

@@ -123,6 +123,9 @@ class MultirotorConfig:
     flight_timeout: float = 10.0  # s after the reference ends: a leg that has not arrived by then ends anyway
     decision_time: float = 0.1  # s of hover simulated for a voided move (the UAV waits for the next action)
     flight_time_budget: float | None = None  # battery capacity as seconds of hover; None: unlimited
+    gimbal: bool = True  # the camera held level (roll and pitch stabilised, as on a camera gimbal); false: fixed
+    # to the body, so the frame tilts with the airframe (~11.5° at each capture, the end of the leg's braking),
+    # which the occupancy head, trained on level frames, misreads (docs/results.md, "Why Test I flew below")
     quadrotor: QuadrotorParams = field(default_factory=QuadrotorParams)
     gains: ControllerGains = field(default_factory=ControllerGains)
 

@@ -305,13 +305,18 @@ class QuadrotorSim(Sim):
 
     # --- on-board camera ------------------------------------------------------------------------------------
     def render_onboard(self, t: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-        """RGB and metric depth from the camera fixed to the body: it looks along body +x with body +z up, so the
-        airframe's attitude tilts the image. Moving bodies stand where they are at world time `t`."""
+        """RGB and metric depth from the camera on the body, where the body is: on a gimbal
+        (`MultirotorConfig.gimbal`) it looks level along the body's heading; fixed to the body it looks along body
+        +x with body +z up, so the airframe's attitude tilts the image. Moving bodies stand where they are at world
+        time `t`."""
         self.connect()
         pos, rot, _, _ = self.state()
-        self._stream(float(pos[0]), float(pos[1]), self._yaw_of(rot))
+        yaw = self._yaw_of(rot)
+        self._stream(float(pos[0]), float(pos[1]), yaw)
         if getattr(self.world, "movers", ()):
             self._place_movers(float(pos[0]), float(pos[1]), t)
+        if self.config.gimbal:
+            return self.capture(self.view_matrix(float(pos[0]), float(pos[1]), float(pos[2]), yaw))
         view = self._pb.computeViewMatrix(pos.tolist(), (pos + rot[:, 0]).tolist(), rot[:, 2].tolist())
         return self.capture(view)
 

@@ -169,19 +169,23 @@ def test_colliders_are_the_blocked_grid_occupancy():
     assert sum(len(g) for g in groups) == len(solids) and all(len(g) <= 16 for g in groups)
 
 
-def test_the_camera_rides_on_the_body():
+def test_the_camera_rides_on_the_body_level_on_its_gimbal_and_tilting_without_it():
     world = make_world("forest", 1, 48)
-    sim = QuadrotorSim(world, Camera(48, 48, 90.0, 0.1, 15.0))
     free = np.argwhere(~world.blocked_cells(ALT, 1.0)[16:32, 16:32])[0] + 16
     x, y = free + 0.5
-    sim.set_pose([x, y, ALT], yaw=math.pi / 2)
-    level, _ = sim.render_onboard()
-    reference, _ = sim.render(x, y, ALT, math.pi / 2)  # computer-vision mode's level camera
-    assert np.array_equal(level, reference)
-    sim.set_pose([x, y, ALT], roll=math.radians(20), yaw=math.pi / 2)
-    rolled, _ = sim.render_onboard()
-    assert np.abs(rolled.astype(int) - level.astype(int)).mean() > 5
-    sim.close()
+    frames = {}
+    for gimbal in (True, False):
+        sim = QuadrotorSim(world, Camera(48, 48, 90.0, 0.1, 15.0), MultirotorConfig(gimbal=gimbal))
+        sim.set_pose([x, y, ALT], yaw=math.pi / 2)
+        level, _ = sim.render_onboard()
+        reference, _ = sim.render(x, y, ALT, math.pi / 2)  # computer-vision mode's level camera
+        assert np.array_equal(level, reference)
+        sim.set_pose([x, y, ALT], roll=math.radians(20), pitch=math.radians(-10), yaw=math.pi / 2)
+        frames[gimbal], _ = sim.render_onboard()
+        sim.close()
+    # On the gimbal a 20° roll and a 10° pitch leave the frame as the level camera's; fixed to the body they tilt it.
+    assert np.array_equal(frames[True], reference)
+    assert np.abs(frames[False].astype(int) - reference.astype(int)).mean() > 5
 
 
 @pytest.mark.parametrize("values, message", [
