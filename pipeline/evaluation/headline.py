@@ -1,6 +1,6 @@
 """The README's headline table, computed from the archived records rather than typed: the main job's three seeds
 (docs/protocol/planning/, issue 44's measurements), the standard protocol's records with the flight budget
-(`PROTOCOL_RECORDS`: today's defaults, docs/protocol/standard-v4/, back to the distance plane's, standard-v2/), and
+(`PROTOCOL_RECORDS`: today's defaults, docs/protocol/standard-v5/, back to the distance plane's, standard-v2/), and
 its earlier record (docs/protocol/standard/).
 
     python -m pipeline.evaluation.headline     # prints the table; tests/test_headline.py holds the README to it
@@ -76,7 +76,8 @@ def _span(values, digits: int = 3, scale: float = 1.0) -> str:
     return f"{low:.{digits}f}" if f"{low:.{digits}f}" == f"{high:.{digits}f}" else f"{low:.{digits}f}–{high:.{digits}f}"
 
 
-PROTOCOL_RECORDS = (("standard-v4", "today's defaults"), ("standard-v3", "the plan prior's first defaults"),
+PROTOCOL_RECORDS = (("standard-v5", "today's defaults"),
+                    ("standard-v4", "today's defaults, the multirotor camera fixed to the body"),
                     ("standard-v2", "the distance plane's defaults"))
 """The standard protocol's records with the flight budget, newest first: (docs/protocol/<record>, what it flew)."""
 
