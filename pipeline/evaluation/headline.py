@@ -21,7 +21,7 @@ from pipeline.evaluation import paper_numbers as paper
 from pipeline.evaluation.reports import METHOD_NAMES, METHOD_ORDER, TEST_ROMAN
 
 ARCHIVE = Path(__file__).resolve().parents[2] / "docs" / "protocol"
-MAIN_JOB = "D"  # the main job at today's defaults, retrained at 9b8d859 (issue 44's recipe PKw3 with the tie rule in training)
+MAIN_JOB = "D"  # the main job at today's defaults, retrained at 9b8d859 (recipe PKw3, the tie rule in training)
 MAIN_JOB_SEEDS = (0, 1, 2)
 MAIN_JOB_RUNS = tuple(f"img-{MAIN_JOB}-{s}" for s in MAIN_JOB_SEEDS)  # `python recipes/eddqn_forest.py seed=<s>`
 MAIN_JOB_FLIGHTS = tuple(f"{MAIN_JOB}-{s}.json" for s in MAIN_JOB_SEEDS)  # benchmarks/planning_gap.py on each run
