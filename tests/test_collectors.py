@@ -128,7 +128,7 @@ def test_a_worker_that_dies_while_the_workers_start_is_named_and_leaves_no_queue
     assert not queue_threads_left(before), "the torn-down collector left the weight-sync scheme's queues open"
 
 
-REFERENCE: dict[str, list] = {}  # per-worker first slices of the first sync run, shared by the kinds that follow
+REFERENCE: dict[str, list] = {}  # the first sync run's batches before new weights, shared by the kinds that follow
 
 
 @pytest.mark.parametrize("kind, options", KINDS)
@@ -139,18 +139,21 @@ def test_workers_collect_seeded_episodes_and_receive_new_weights(kind, options, 
     assert all(b.shape == ((WORKERS, FRAMES // WORKERS) if sync else (FRAMES,)) for b in batches)
 
     # Seeds: worker i's stream is fixed by worker_seed(0, i), whatever the kind. Different workers start
-    # different episodes; the same seed gives the same data (sync kinds are compared slice by slice with the
-    # first sync run, which another kind made; async batches must each begin as one of those workers' streams).
+    # different episodes; the same seed gives the same data (every batch before the new weights of each sync kind
+    # is compared slice by slice with the first sync run's, which another kind made, so a second run of one kind
+    # is not needed; async batches must each begin as one of those workers' streams).
     first = worker_slices(batches[0])
     if sync:
         assert not torch.equal(first[0]["position"], first[1]["position"])
         assert first[0]["position"][0].tolist() != first[1]["position"][0].tolist()
         REFERENCE.setdefault("first", first)
-        for mine, ref in zip(first, REFERENCE["first"]):
-            for key in ("position", "action", ("next", "reward")):
-                assert torch.equal(mine[key], ref[key]), key
-            # kinds may give torch different thread counts per worker: the same values up to summation order
-            assert torch.allclose(mine["action_value"], ref["action_value"], atol=1e-5)
+        REFERENCE.setdefault("before_weights", batches[:MARK_AT])
+        for batch, reference in zip(batches[:MARK_AT], REFERENCE["before_weights"], strict=True):
+            for mine, ref in zip(worker_slices(batch), worker_slices(reference), strict=True):
+                for key in ("position", "action", ("next", "reward"), ("next", "done")):
+                    assert torch.equal(mine[key], ref[key]), key
+                # kinds may give torch different thread counts per worker: the same values up to summation order
+                assert torch.allclose(mine["action_value"], ref["action_value"], atol=1e-5)
     elif "first" in REFERENCE:
         half = FRAMES // WORKERS
         seen = set()
@@ -171,14 +174,6 @@ def test_workers_collect_seeded_episodes_and_receive_new_weights(kind, options, 
         assert torch.allclose(values, marked.expand_as(values)), "a worker acted with old weights"
     for batch in batches[:MARK_AT]:
         assert not torch.allclose(batch["action_value"].reshape(-1, 4)[0], marked)
-
-
-def test_same_seed_twice_gives_the_same_batches():
-    first, _ = collect("multi_sync", {}, mark=False, count=3)
-    second, _ = collect("multi_sync", {}, mark=False, count=3)
-    for a, b in zip(first, second):
-        for key in ("position", "action", ("next", "reward"), "action_value", ("next", "done")):
-            assert torch.equal(a[key], b[key]), key
 
 
 # --- faults -------------------------------------------------------------------------------------------------------
