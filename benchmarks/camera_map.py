@@ -23,6 +23,7 @@ from pathlib import Path
 import torch
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from envs.config import MODES
 from modules import make_policy
 from modules.q_network import AHEAD, PREDICTED_BLOCKED, encoder_of
 from pipeline.training.agent import load_agent
@@ -63,7 +64,7 @@ def main() -> None:
     parser.add_argument("--weather", default="none,fog15,fog30,fog50", help="comma-separated weathers")
     parser.add_argument("--steps", type=int, default=2000, help="states per weather")
     parser.add_argument("--seed", type=int, default=0, help="starts and ε-draws (the same for every weather)")
-    parser.add_argument("--mode", default="computer_vision", choices=["computer_vision", "multirotor"],
+    parser.add_argument("--mode", default="computer_vision", choices=MODES,
                         help="the sim mode the frames come from (multirotor: the onboard camera of the flying UAV)")
     parser.add_argument("--json", default=None, help="write the figures here")
     args = parser.parse_args()

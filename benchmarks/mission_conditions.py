@@ -20,28 +20,26 @@ import argparse
 import json
 from pathlib import Path
 
-from omegaconf import OmegaConf
-
-from pipeline.cli.schemas import PresetSettings
+from envs.config import MODES
+from pipeline.cli.command_line import compose_recipe
+from pipeline.cli.tables_recipe import tables_settings
 from pipeline.evaluation.jobs import MissionRules, flight
 from pipeline.evaluation.mission import mission_spec
 from pipeline.training.agent import AGENT_COMPONENTS, load_agent
+from pipeline.training.run_config import RECIPE_CONFIG_DIR
 
-PRESETS = Path(__file__).resolve().parents[1] / "recipes" / "config" / "preset"
 CONDITIONS = ("computer_vision/frozen", "multirotor/frozen", "computer_vision/learn", "multirotor/learn")
 
 
 def preset_rules(name: str) -> MissionRules:
-    """The `mission:` rules of recipes/config/preset/<name>.yaml, typed as the protocol reads them."""
-    preset = OmegaConf.to_container(OmegaConf.load(PRESETS / f"{name}.yaml"))
-    return PresetSettings(name=preset["name"], seeds=preset["seeds"],
-                          mission=MissionRules(**preset.get("mission", {}))).mission
+    """The mission rules of `preset=<name>`, composed and typed as recipes/paper_tables.py reads them."""
+    return tables_settings(compose_recipe(RECIPE_CONFIG_DIR, "paper_tables", [f"preset={name}"])).preset.mission
 
 
 def fly_condition(run: str, condition: str, mission: str, seed: int, rules: MissionRules) -> dict:
     """One flight from the run's saved model; a learning flight reads the learner and replay too."""
     mode, learning = condition.split("/")
-    if mode not in ("computer_vision", "multirotor") or learning not in ("frozen", "learn"):
+    if mode not in MODES or learning not in ("frozen", "learn"):
         raise ValueError(f"a condition is <computer_vision|multirotor>/<frozen|learn>; got {condition!r}")
     learn = learning == "learn"
     _, agent = load_agent(run, AGENT_COMPONENTS if learn else ("loss",))
