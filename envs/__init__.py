@@ -20,7 +20,7 @@ _EXPORTS = {
     **dict.fromkeys(["Action", "Navigator", "Outcome", "RewardTable", "SearchArea", "search_area_m2"],
                     "envs.navigation"),
     **dict.fromkeys(["BlankImage", "ResizeImage", "default_transforms"], "envs.transforms"),
-    **dict.fromkeys(["WEATHER_NAMES", "Weather", "weather_from_name"], "envs.weather"),
+    **dict.fromkeys(["WEATHER_NAMES", "Weather", "WeatherMix", "weather_from_name"], "envs.weather"),
     **dict.fromkeys(["DOMAINS", "World", "make_world"], "envs.worlds"),
 }
 """Where each name of the package lives: imported on first use (PEP 562), so that reading a config (envs.config)
@@ -59,6 +59,6 @@ def make_env(config: EnvConfig | None = None, transforms: bool = True, weather: 
 __all__ = [
     "DOMAINS", "GYM_ID", "MODES", "Action", "EnvConfig", "EnvFactory", "ForestEnv", "NavigationCore", "Navigator",
     "Outcome",
-    "BlankImage", "ResizeImage", "RewardTable", "SearchArea", "UAVForestGymEnv", "WEATHER_NAMES", "Weather", "World",
+    "BlankImage", "ResizeImage", "RewardTable", "SearchArea", "UAVForestGymEnv", "WEATHER_NAMES", "Weather", "WeatherMix", "World",
     "default_transforms", "make_env", "make_world", "search_area_m2", "weather_from_name",
 ]

@@ -278,18 +278,57 @@ class Weather(Transform):
         return out.to(depth.device)
 
 
-def weather_from_name(name: str, **kwargs) -> Weather:
-    """A weather by name: the paper's snow15, snow30, dust15, dust30, fog15, fog30, or none; or any kind at a whole
-    percentage, e.g. fog5 or dust45 (intensity sweeps). kwargs: `Weather`."""
+class WeatherMix(Weather):
+    """A weather drawn afresh at every reset (every decision map) from `weathers`, uniformly over the list, so
+    that repeating a name weighs it: `WeatherMix([("none", 0), ("none", 0), ("fog", 0.3)])` is clear two maps in
+    three. For training a camera across weathers (`env.weather=none+snow15+fog30`, `weather_from_name`): the
+    paper trains in clear weather only, and a head that never saw weather reads light dust as walls and empties
+    in fog (docs/results.md, "weather through the camera").
+
+    The draw and the particles come from one generator (`seed`), so a seed gives one sequence of weathers and an
+    exact resume replays it (envs/recording.py restores that generator). A batched env's elements share the draw
+    of each reset; a partial reset redraws it for all of them.
+    """
+
+    def __init__(self, weathers, *, seed: int = 0, **kwargs) -> None:
+        weathers = [(str(kind), float(intensity)) for kind, intensity in weathers]
+        if not weathers:
+            raise ValueError("WeatherMix needs at least one (kind, intensity); got none")
+        for kind, intensity in weathers:
+            _check(kind, intensity)
+        super().__init__("none", 0.0, seed=seed, **kwargs)
+        self.weathers = tuple(weathers)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({', '.join(f'{k}{round(i * 100)}' for k, i in self.weathers)})"
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        kind, intensity = self.weathers[int(self._rng.integers(len(self.weathers)))]
+        if (kind, intensity) != (self.kind, self.intensity):
+            self.kind, self.intensity, self._state = kind, intensity, None  # another kind's particles don't carry
+        return super()._reset(tensordict, tensordict_reset)
+
+
+def _weather_params(name) -> tuple[str, float]:
     if isinstance(name, str) and name in PRESETS:
-        kind, intensity = PRESETS[name]
-        return Weather(kind, intensity, **kwargs)
+        return PRESETS[name]
     match = re.fullmatch(r"(snow|dust|fog)(\d{1,3})", name) if isinstance(name, str) else None
     if match is None or int(match[2]) > 100:
         raise ValueError(f"weather must be one of {', '.join(WEATHER_NAMES)}, or snow, dust or fog with a "
-                         f"percentage 0-100 (e.g. fog45); got {name!r}")
-    return Weather(match[1], int(match[2]) / 100, **kwargs)
+                         f"percentage 0-100 (e.g. fog45), or such names joined by + (a mix drawn per decision "
+                         f"map, e.g. none+fog15+dust30); got {name!r}")
+    return match[1], int(match[2]) / 100
 
 
-__all__ = ["KOSCHMIEDER", "WEATHER_KINDS", "WEATHER_NAMES", "Weather", "scatter", "visibility",
+def weather_from_name(name: str, **kwargs) -> Weather:
+    """A weather by name: the paper's snow15, snow30, dust15, dust30, fog15, fog30, or none; or any kind at a whole
+    percentage, e.g. fog5 or dust45 (intensity sweeps); or names joined by `+`, a `WeatherMix` drawn per decision
+    map (`none+none+fog15`: clear two maps in three). kwargs: `Weather`."""
+    if isinstance(name, str) and "+" in name:
+        return WeatherMix([_weather_params(part) for part in name.split("+")], **kwargs)
+    kind, intensity = _weather_params(name)
+    return Weather(kind, intensity, **kwargs)
+
+
+__all__ = ["KOSCHMIEDER", "WEATHER_KINDS", "WEATHER_NAMES", "Weather", "WeatherMix", "scatter", "visibility",
            "weather_from_name"]

@@ -57,7 +57,9 @@ def main_config(*overrides: str):
     ("learner.greedy_masked=maybe", "learner.greedy_masked must be true or false; got 'maybe'"),
     ("+learner.momentum=0.9", "unknown learner option(s) momentum; allowed:"),
     ("env.weather=rain", "env.weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, none, or snow, "
-                         "dust or fog with a percentage 0-100 (e.g. fog45); got 'rain'"),
+                         "dust or fog with a percentage 0-100 (e.g. fog45), or such names joined by + (a mix drawn "
+                         "per decision map, e.g. none+fog15+dust30); got 'rain'"),
+    ("env.weather=none+rain", "env.weather must be one of snow15"),
     ("env.weather=3", "env.weather must be a string; got 3"),
     ("env.weather=fog15 env.render=false", "env.weather='fog15' needs camera frames; env.render=false"),
     ("env.domain=jungle", "env.domain must be one of"),

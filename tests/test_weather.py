@@ -136,6 +136,34 @@ def test_weather_is_reproducible_under_a_seed(env):
         assert torch.equal(run(a), first_a)
 
 
+def test_a_mix_draws_its_weathers_per_reset_weighted_by_repeats_and_seeded(env):
+    td = _frame(env)
+    mix = weather_from_name("none+none+fog30+snow15", seed=3, view_distance=15.0)
+    assert isinstance(mix, envs.WeatherMix) and mix.weathers == (("none", 0.0), ("none", 0.0), ("fog", 0.3),
+                                                                  ("snow", 0.15))
+    fog = Weather("fog", 0.3, view_distance=15.0)(td.clone())["pixels"]
+    drawn = []
+    for _ in range(400):
+        out = mix._reset(td.empty(), td.clone())["pixels"]
+        drawn.append((mix.kind, mix.intensity))
+        # Each map is the drawn weather itself: clear untouched, fog exactly fog30's frame (fog has no particles).
+        if mix.kind == "none":
+            assert torch.equal(out, td["pixels"])
+        elif mix.kind == "fog":
+            assert torch.equal(out, fog)
+        else:
+            assert mix.particles["u"].shape[1] == round(2500 * 0.15)  # snow15's field, drawn for this map
+        mix._call(td.clone())  # a step in between: the next reset still draws afresh
+    share = {w: drawn.count(w) / len(drawn) for w in set(drawn)}
+    # Uniform over the list: clear 2 of 4 (sd 0.025 over 400 draws), fog and snow 1 of 4 each.
+    assert share[("none", 0.0)] == pytest.approx(0.5, abs=0.08)
+    assert share[("fog", 0.3)] == pytest.approx(0.25, abs=0.07) and share[("snow", 0.15)] == pytest.approx(0.25, abs=0.07)
+    again = weather_from_name("none+none+fog30+snow15", seed=3, view_distance=15.0)
+    assert [(again._reset(td.empty(), td.clone()), (again.kind, again.intensity))[1] for _ in range(50)] == drawn[:50]
+    with pytest.raises(ValueError, match=r"joined by \+.*got 'hail20'"):
+        weather_from_name("none+hail20")
+
+
 def test_particles_move_coherently_between_frames(env):
     td = _frame(env)
     for name in ("snow15", "dust30"):
@@ -209,10 +237,12 @@ def test_none_is_the_identity(env):
 
 @pytest.mark.parametrize("call, message", [
     (lambda: weather_from_name("rain"), "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, "
-                                        "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45); got 'rain'"),
+                                        "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45), or such names joined "
+                                        "by + (a mix drawn per decision map, e.g. none+fog15+dust30); got 'rain'"),
     (lambda: weather_from_name("fog101"),
      "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, "
-     "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45); got 'fog101'"),
+     "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45), or such names joined "
+     "by + (a mix drawn per decision map, e.g. none+fog15+dust30); got 'fog101'"),
     (lambda: Weather("rain", 0.15), "weather kind must be one of snow, dust, fog, none; got 'rain'"),
     (lambda: Weather("fog", 1.5), "weather intensity must be a number in [0, 1]; got 1.5"),
     (lambda: Weather("snow", -0.1), "weather intensity must be a number in [0, 1]; got -0.1"),

@@ -52,7 +52,8 @@ class EnvSettings(EnvConfig):
     """The `env:` node: an `EnvConfig` plus the weather transform on its frames (envs/weather.py)."""
 
     weather: str = "none"
-    """snow15 | snow30 | dust15 | dust30 | fog15 | fog30 | none, or snow|dust|fog at any percentage (fog50)."""
+    """snow15 | snow30 | dust15 | dust30 | fog15 | fog30 | none, or snow|dust|fog at any percentage (fog50), or names
+    joined by + (none+none+fog15): a mix drawn afresh for each decision map, repeats weighing a name."""
 
     def env(self) -> EnvConfig:
         return EnvConfig(**{f.name: getattr(self, f.name) for f in fields(EnvConfig)})
