@@ -80,12 +80,12 @@ def rows_for(run: str, args, planner_cache: dict) -> tuple[dict[str, dict[str, l
     detour = encoder.network.camera_detour if encoder is not None else CAMERA_DETOUR
     if encoder is not None and encoder.ahead_head is not None:
         camera = CameraMapPlanner(head_wedge(encoder), "image", camera_detour=detour,
-                                  camera_reach=encoder.network.camera_reach)
+                                  camera_reach=encoder.network.camera_reach, sensed_free=encoder.network.sensed_free)
         policies["planner, camera map"] = TensorDictSequential(
             camera, ValidEGreedyModule(Categorical(NUM_ACTIONS), eps)).eval()
         for threshold, reach in args.head_rules:
             rule = CameraMapPlanner(thresholded(head_wedge(encoder), threshold), "image", camera_detour=detour,
-                                    camera_reach=int(reach))
+                                    camera_reach=int(reach), sensed_free=encoder.network.sensed_free)
             policies[f"planner, camera map p≥{threshold:g}, reach {int(reach)}"] = TensorDictSequential(
                 rule, ValidEGreedyModule(Categorical(NUM_ACTIONS), eps)).eval()
     rows: dict[str, dict[str, list[dict]]] = {}

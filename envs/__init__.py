@@ -59,6 +59,7 @@ def make_env(config: EnvConfig | None = None, transforms: bool = True, weather: 
 __all__ = [
     "DOMAINS", "GYM_ID", "MODES", "Action", "EnvConfig", "EnvFactory", "ForestEnv", "NavigationCore", "Navigator",
     "Outcome",
-    "BlankImage", "ResizeImage", "RewardTable", "SearchArea", "UAVForestGymEnv", "WEATHER_NAMES", "Weather", "WeatherMix", "World",
+    "BlankImage", "ResizeImage", "RewardTable", "SearchArea", "UAVForestGymEnv", "WEATHER_NAMES", "Weather",
+    "WeatherMix", "World",
     "default_transforms", "make_env", "make_world", "search_area_m2", "weather_from_name",
 ]

@@ -106,6 +106,12 @@ class NetworkConfig:
     distances; the head still learns all five. Its far predictions are the least precise (0.65-0.72 at 5 ahead): a
     planner over the nearest three flies F100 0.844-0.902 over every head tested, over all five 0.711-0.846
     (docs/results.md)."""
+    sensed_free: bool = True
+    """With ``camera_map`` and ``distance_plane``: a cell the proximity sensor found free (beside the UAV's route or
+    its cell, asked on arrival: ``env.sense_neighbours``) stays free in the distances whatever the camera predicts,
+    so that a guess the sensor has already answered cannot bend the route, and a flickering prediction beside the
+    UAV cannot send it back and forth. False: the camera's prediction counts on every available cell (the rule of
+    runs saved before; needed with ``env.sense_neighbours=false``, where no neighbour is asked)."""
     map_convs: tuple[int, ...] = (32, 64)
     """Output channels of the conv branch's 3×3 'same' convolutions, one entry per layer ("multiple convolutions":
     the paper gives no number). Two layers see 5 × 5 cells around each cell; n layers see (2n + 1)²."""
@@ -122,7 +128,7 @@ class NetworkConfig:
             raise ValueError(f"algo.image_activation must be one of {', '.join(IMAGE_ACTIVATIONS)}; "
                              f"got {self.image_activation!r}")
         for name in ("image_branch", "visit_plane", "distance_plane", "uav_readout", "camera_map", "move_readout",
-                     "plan_prior", "plan_tie_break"):
+                     "plan_prior", "plan_tie_break", "sensed_free"):
             if not isinstance(getattr(self, name), bool):
                 raise ValueError(f"algo.{name} must be true or false; got {getattr(self, name)!r}")
         convs = tuple(self.map_convs) if isinstance(self.map_convs, (list, tuple)) else None

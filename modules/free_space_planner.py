@@ -113,7 +113,8 @@ class FreeSpacePlanner(TensorDictModuleBase):
 class CameraMapPlanner(FreeSpacePlanner):
     """The planner over m̂ and a camera's prediction of its wedge ahead (`algo.camera_map`'s map): an available cell
     predicted blocked (p ≥ `PREDICTED_BLOCKED`) costs ``camera_detour`` extra moves (a wall where None), up to
-    ``camera_reach`` cells ahead: the rule of the network's own distance plane (`MapPlanes`). Against
+    ``camera_reach`` cells ahead, unless the proximity sensor found it free (``sensed_free``): the rule of the
+    network's own distance plane (`MapPlanes`). Against
     `FreeSpacePlanner` on the same flights it measures what a camera's predictions are worth to a policy that plans
     over them without error (benchmarks/planning_gap.py).
 
@@ -122,9 +123,10 @@ class CameraMapPlanner(FreeSpacePlanner):
     chosen recall and false-positive rate: a camera of a given quality)."""
 
     def __init__(self, wedge: Callable[[torch.Tensor], torch.Tensor], wedge_key: NestedKey,
-                 camera_detour: int | None = None, camera_reach: int = AHEAD) -> None:
+                 camera_detour: int | None = None, camera_reach: int = AHEAD, sensed_free: bool = False) -> None:
         super().__init__()
         self.wedge, self.camera_detour, self.camera_reach = wedge, camera_detour, camera_reach
+        self.sensed_free = sensed_free
         self.in_keys = [wedge_key, *self.in_keys]
 
     def distances(self, tensordict: TensorDictBase, maps: np.ndarray) -> np.ndarray:
@@ -132,7 +134,7 @@ class CameraMapPlanner(FreeSpacePlanner):
         codes = torch.from_numpy(maps)
         kinds = torch.stack([(codes - code).abs() < CODE_TOLERANCE for code in MAP_CODES], dim=1)
         ahead = wedge_to_map(wedge, kinds[:, MapPlanes.CURRENT], self.camera_reach)
-        return camera_distances(kinds, ahead, self.camera_detour).numpy()
+        return camera_distances(kinds, ahead, self.camera_detour, self.sensed_free).numpy()
 
 
 def head_wedge(encoder: DualBranchEncoder) -> Callable[[torch.Tensor], torch.Tensor]:

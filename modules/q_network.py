@@ -198,16 +198,30 @@ def free_space_distances(passable: torch.Tensor, target: torch.Tensor,
 
 
 
-def camera_distances(kinds: torch.Tensor, ahead: torch.Tensor, camera_detour: int | None) -> torch.Tensor:
+def sensed_cells(kinds: torch.Tensor) -> torch.Tensor:
+    """The cells of m̂ ``(N, 10, 10)`` that the proximity sensor answered: the UAV's cell, its route and their four
+    neighbours (with `env.sense_neighbours` each arrival asks about the four; a blocked one joins M as an obstacle,
+    so an available cell among them is one the sensor found free)."""
+    visited = (kinds[:, MapPlanes.CURRENT] | kinds[:, MapPlanes.ROUTE]).to(torch.float32).unsqueeze(1)
+    cross = visited.new_tensor([[0.0, 1.0, 0.0], [1.0, 1.0, 1.0], [0.0, 1.0, 0.0]]).view(1, 1, 3, 3)
+    return nn.functional.conv2d(visited, cross, padding=1).squeeze(1) > 0
+
+
+def camera_distances(kinds: torch.Tensor, ahead: torch.Tensor, camera_detour: int | None,
+                     sensed_free: bool = False) -> torch.Tensor:
     """`free_space_distances` with the camera's predicted obstacles: ``kinds`` the cell kinds of m̂ ``(N, 6, 10, 10)``
     (bools in `MAP_CODES`' order), ``ahead`` its predicted P(blocked) laid into m̂ ``(N, 10, 10)`` (`wedge_to_map`).
     An available cell predicted blocked (p ≥ `PREDICTED_BLOCKED`) is a wall (``camera_detour`` None) or costs that
-    many extra moves to enter, and shows its own detour too: what a move into it costs to T_cell (not capped). The
-    rule of the network's distance plane (`MapPlanes`) and of `modules.free_space_planner.CameraMapPlanner`."""
+    many extra moves to enter, and shows its own detour too: what a move into it costs to T_cell (not capped); with
+    ``sensed_free``, not where the proximity sensor found the cell free (`sensed_cells`): the sensor's answer
+    overrules the camera's guess. The rule of the network's distance plane (`MapPlanes`) and of
+    `modules.free_space_planner.CameraMapPlanner`."""
     obstacle, outside, available, target = (MapPlanes.OBSTACLE, MapPlanes.OUTSIDE, MapPlanes.AVAILABLE,
                                             MapPlanes.TARGET)
     passable = ~(kinds[:, obstacle] | kinds[:, outside])
     seen_blocked = kinds[:, available] & (ahead >= PREDICTED_BLOCKED)
+    if sensed_free:
+        seen_blocked = seen_blocked & ~sensed_cells(kinds)
     if camera_detour is None:
         return free_space_distances(passable & ~seen_blocked, kinds[:, target])
     extra = seen_blocked.to(torch.float32) * float(camera_detour)
@@ -235,9 +249,9 @@ class MapPlanes(nn.Module):
     OBSTACLE, OUTSIDE, CURRENT, ROUTE, TARGET, AVAILABLE = 0, 1, 2, 3, 4, 5  # plane indices, in MAP_CODES' order
 
     def __init__(self, visit_plane: bool = False, distance_plane: bool = False, camera_plane: bool = False,
-                 camera_detour: int | None = None, camera_reach: int = AHEAD) -> None:
+                 camera_detour: int | None = None, camera_reach: int = AHEAD, sensed_free: bool = False) -> None:
         super().__init__()
-        self.camera_detour, self.camera_reach = camera_detour, camera_reach
+        self.camera_detour, self.camera_reach, self.sensed_free = camera_detour, camera_reach, sensed_free
         self.register_buffer("codes", torch.tensor(MAP_CODES, dtype=torch.float32).view(1, -1, 1, 1),
                              persistent=False)
         self.visit_plane, self.distance_plane, self.camera_plane = visit_plane, distance_plane, camera_plane
@@ -256,7 +270,7 @@ class MapPlanes(nn.Module):
             planes.append(ahead.to(decision_map.dtype).unsqueeze(1))
         if self.distance_plane:
             if self.camera_plane:  # what the camera sees blocked is planned around before the UAV bumps into it
-                dist = camera_distances(kinds, ahead, self.camera_detour).clamp(max=DISTANCE_CAP)
+                dist = camera_distances(kinds, ahead, self.camera_detour, self.sensed_free).clamp(max=DISTANCE_CAP)
             else:
                 dist = free_space_distances(~(kinds[:, self.OBSTACLE] | kinds[:, self.OUTSIDE]), kinds[:, self.TARGET])
             planes.append((dist / 10.0).to(decision_map.dtype).unsqueeze(1))
@@ -275,7 +289,8 @@ class ConvMapBranch(nn.Module):
         channels = network.map_convs
         camera = network.camera_map and network.image_branch
         self.planes = MapPlanes(network.visit_plane, network.distance_plane, camera_plane=camera,
-                                camera_detour=network.camera_detour, camera_reach=network.camera_reach)
+                                camera_detour=network.camera_detour, camera_reach=network.camera_reach,
+                                sensed_free=network.sensed_free)
         layers: list[nn.Module] = []
         for c_in, c_out in zip((self.planes.planes, *channels[:-1]), channels):
             layers += [nn.Conv2d(c_in, c_out, kernel_size=3, padding=1), nn.PReLU(c_out)]

@@ -191,6 +191,31 @@ def test_the_distance_plane_charges_a_predicted_cell_its_own_detour():
     assert dist[3, 4].item() == pytest.approx(1)
 
 
+def test_what_the_proximity_sensor_found_free_overrules_the_camera():
+    from modules.q_network import MAP_CODES, MapPlanes, sensed_cells
+
+    codes = torch.full((1, 10, 10), MAP_CODES[5])  # available
+    codes[0, 5, 4], codes[0, 2, 4] = MAP_CODES[2], MAP_CODES[4]  # the UAV at (5, 4), T_cell 3 ahead at (2, 4)
+    codes[0, 4, 6] = MAP_CODES[3]  # a route cell at (4, 6): its neighbours (3, 6), (4, 5), (4, 7), (5, 6) were asked
+    # Sensed: the UAV's cell and its four neighbours, the route cell and its four: 10 cells.
+    sensed = sensed_cells(MapPlanes()(codes).bool())
+    assert sensed[0].sum().item() == 10 and sensed[0, 4, 4] and sensed[0, 4, 5] and sensed[0, 3, 6]
+    assert not sensed[0, 3, 4] and not sensed[0, 3, 5]
+    ahead = torch.zeros(1, 5, 11)
+    ahead[0, 0, 5] = 0.9  # (4, 4), straight ahead: predicted blocked, but the sensor asked it on arrival
+    ahead[0, 1, 5] = 0.9  # (3, 4), two ahead: predicted blocked and never asked
+    trusting = MapPlanes(distance_plane=True, camera_plane=True, camera_detour=4, sensed_free=True)
+    dist = trusting(codes, None, ahead)[0, 7] * 10
+    # (3, 4) keeps its detour: 1 move on + 4. (4, 4) is free, and from it the way round (3, 4) by (4, 5), (3, 5),
+    # (2, 5) is 4 moves, against 1 + 1 + 4 = 6 through it; the UAV's cell is one more.
+    assert dist[3, 4].item() == pytest.approx(1 + 4) and dist[4, 4].item() == pytest.approx(4)
+    assert dist[5, 4].item() == pytest.approx(5)
+    blind = MapPlanes(distance_plane=True, camera_plane=True, camera_detour=4)(codes, None, ahead)[0, 7] * 10
+    assert blind[4, 4].item() == pytest.approx(4 + 4)  # the camera's guess counted: (4, 4) charged its detour too
+    with pytest.raises(ValueError, match="algo.sensed_free must be true or false; got 'yes'"):
+        NetworkConfig(sensed_free="yes")
+
+
 def test_the_conv_head_reads_the_last_conv_stage_and_trains_it():
     q = make_q_network("ddqn", network=NetworkConfig(camera_map=True, camera_head="conv"))
     head, branch = q.module.encoder.ahead_head, q.module.encoder.image_branch

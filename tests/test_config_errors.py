@@ -61,6 +61,8 @@ def main_config(*overrides: str):
                          "per decision map, e.g. none+fog15+dust30); got 'rain'"),
     ("env.weather=none+rain", "env.weather must be one of snow15"),
     ("env.weather=3", "env.weather must be a string; got 3"),
+    ("env.sense_neighbours=false", "algo.sensed_free=true trusts the neighbours the proximity sensor asks on "
+                                   "arrival, and env.sense_neighbours=false asks none: set algo.sensed_free=false"),
     ("env.weather=fog15 env.render=false", "env.weather='fog15' needs camera frames; env.render=false"),
     ("env.domain=jungle", "env.domain must be one of"),
     ("env.max_steps=abc", "env.max_steps must be an int; got 'abc'"),

@@ -157,7 +157,8 @@ def test_a_mix_draws_its_weathers_per_reset_weighted_by_repeats_and_seeded(env):
     share = {w: drawn.count(w) / len(drawn) for w in set(drawn)}
     # Uniform over the list: clear 2 of 4 (sd 0.025 over 400 draws), fog and snow 1 of 4 each.
     assert share[("none", 0.0)] == pytest.approx(0.5, abs=0.08)
-    assert share[("fog", 0.3)] == pytest.approx(0.25, abs=0.07) and share[("snow", 0.15)] == pytest.approx(0.25, abs=0.07)
+    assert share[("fog", 0.3)] == pytest.approx(0.25, abs=0.07)
+    assert share[("snow", 0.15)] == pytest.approx(0.25, abs=0.07)
     again = weather_from_name("none+none+fog30+snow15", seed=3, view_distance=15.0)
     assert [(again._reset(td.empty(), td.clone()), (again.kind, again.intensity))[1] for _ in range(50)] == drawn[:50]
     with pytest.raises(ValueError, match=r"joined by \+.*got 'hail20'"):
@@ -236,9 +237,10 @@ def test_none_is_the_identity(env):
 
 
 @pytest.mark.parametrize("call, message", [
-    (lambda: weather_from_name("rain"), "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, "
-                                        "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45), or such names joined "
-                                        "by + (a mix drawn per decision map, e.g. none+fog15+dust30); got 'rain'"),
+    (lambda: weather_from_name("rain"),
+     "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, "
+     "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45), or such names joined "
+     "by + (a mix drawn per decision map, e.g. none+fog15+dust30); got 'rain'"),
     (lambda: weather_from_name("fog101"),
      "weather must be one of snow15, snow30, dust15, dust30, fog15, fog30, "
      "none, or snow, dust or fog with a percentage 0-100 (e.g. fog45), or such names joined "

@@ -73,6 +73,9 @@ def agent_config(config: MainConfig) -> AgentConfig:
         raise ValueError(f"learner.prioritized=true needs a feed-forward algorithm (dqn, ddqn, eddqn); "
                          f"algo.name={algo} learns on DRQN*'s slices")
     network = config.algo.network()
+    if network.camera_map and network.image_branch and network.sensed_free and not env.sense_neighbours:
+        raise ValueError("algo.sensed_free=true trusts the neighbours the proximity sensor asks on arrival, and "
+                         "env.sense_neighbours=false asks none: set algo.sensed_free=false")
     if network.camera_map and network.image_branch:  # its occupancy head learns from the env's labels
         env = replace(env, occupancy_labels=True)
     return AgentConfig(algo, recurrent, network, learner, env, weather, config.seed)
@@ -146,7 +149,7 @@ SAVED_BEFORE = {("algo", "image_activation"): "relu", ("learner", "image_lr_scal
                 ("algo", "distance_plane"): False, ("algo", "value_iterations"): 0, ("algo", "camera_detour"): None,
                 ("algo", "camera_head"): "dense", ("algo", "plan_prior"): False,
                 ("algo", "camera_reach"): 5, ("algo", "plan_residual"): 1.0, ("algo", "plan_tie_break"): False,
-                ("learner", "ahead_pos_weight"): 1.0}
+                ("learner", "ahead_pos_weight"): 1.0, ("algo", "sensed_free"): False}
 """Keys that a run directory written before they existed lacks, and the value that run was trained with (its
 defaults then): a saved run reads back as the agent it was, not as today's defaults."""
 
