@@ -232,6 +232,22 @@ def test_the_first_line_says_when_the_q_loss_trains_nothing():
     assert PLAN_ONLY in first_line(compose_config("algo=eddqn"))  # EDDQN then flies as DDQN* does: said
 
 
+def test_the_camera_trains_across_the_papers_weathers_by_default_and_grid_only_in_none():
+    from envs import WeatherMix, weather_from_name
+    from pipeline.training.agent import agent_config, env_factory
+    from pipeline.training.run_config import TRAINING_WEATHER
+
+    config = compose_config()
+    assert config.env.weather == TRAINING_WEATHER  # auto, resolved: what the run's config.yaml keeps
+    mix = weather_from_name(TRAINING_WEATHER)
+    assert isinstance(mix, WeatherMix) and mix.weathers.count(("none", 0.0)) == 2 and len(mix.weathers) == 8
+    assert {f"{k}{round(i * 100)}" for k, i in mix.weathers} - {"none0"} == {"snow15", "snow30", "dust15", "dust30",
+                                                                           "fog15", "fog30"}
+    assert env_factory(agent_config(config)).weather == TRAINING_WEATHER
+    assert compose_config("env.render=false", "algo.image_branch=false").env.weather == "none"  # no frames to weather
+    assert compose_config("env.weather=fog15").env.weather == "fog15"
+
+
 def test_settings_paper_is_the_papers_tables_and_the_constructors():
     # settings=paper is written once (pipeline.training.run_config.PAPER_SETTINGS, hydra's `settings` group); the
     # numbers below are the paper's, read from its Table hyper-parameters and Table network_structure.
@@ -251,6 +267,7 @@ def test_settings_paper_is_the_papers_tables_and_the_constructors():
     assert config.setting == "paper" and config.train.min_frames == 0  # the first 50 in a row stops it
     assert config.evaluation.loop_limit is None and config.evaluation.retarget_failed is False
     assert config.env.env() == EnvConfig(reachable_target=False, sense_neighbours=False, route_memory="mission")
+    assert config.env.weather == "none"  # the paper trains in clear weather
     # an override after it wins, as on any command line
     assert compose_config("settings=paper", "learner.buffer_size=5000").learner.buffer_size == 5000
 

@@ -19,7 +19,7 @@ from modules import Learner, LearnerConfig, NetworkConfig, check_algo, make_lear
 from modules.plan_prior import PlanReturn
 from pipeline.training.checkpoint import ReplayState, TrainCheckpoint
 from pipeline.training.replay import NOT_REPLAYED, bf16_stored_keys, make_replay_buffer
-from pipeline.training.run_config import MainConfig, main_config, merged
+from pipeline.training.run_config import MainConfig, main_config, merged, training_weather
 from pipeline.training.run_dir import RunDirectory
 from pipeline.training.update_step import UpdateStep, learner_device
 from pipeline.training.weight_average import make_weight_average
@@ -63,7 +63,8 @@ def agent_config(config: MainConfig) -> AgentConfig:
         raise ValueError(f"algo.recurrent={str(given).lower()} contradicts algo.name={algo}, which is "
                          f"{'' if recurrent else 'not '}recurrent; leave algo.recurrent out, the algorithm "
                          "implies it")
-    env, weather = config.env.env(), config.env.weather
+    env = config.env.env()
+    weather = training_weather(config.env.weather, env.render)
     try:
         EnvFactory(env, (), weather, config.seed)  # the weather's name, and whether there are frames for it
     except ValueError as err:

@@ -51,12 +51,23 @@ class AlgoSettings(NetworkConfig):
 class EnvSettings(EnvConfig):
     """The `env:` node: an `EnvConfig` plus the weather transform on its frames (envs/weather.py)."""
 
-    weather: str = "none"
-    """snow15 | snow30 | dust15 | dust30 | fog15 | fog30 | none, or snow|dust|fog at any percentage (fog50), or names
-    joined by + (none+none+fog15): a mix drawn afresh for each decision map, repeats weighing a name."""
+    weather: str = "auto"
+    """The weather the agent trains in: snow15 | snow30 | dust15 | dust30 | fog15 | fog30 | none, or snow|dust|fog at
+    any percentage (fog50), or names joined by + (none+none+fog15): a mix drawn afresh for each decision map, repeats
+    weighing a name. auto (the default): `TRAINING_WEATHER` where the env renders, none in grid-only runs (a run's
+    config.yaml names the one resolved). Missions
+    and Tests I-X fly their own weather whatever the training's."""
 
     def env(self) -> EnvConfig:
         return EnvConfig(**{f.name: getattr(self, f.name) for f in fields(EnvConfig)})
+
+
+TRAINING_WEATHER = "none+none+snow15+snow30+dust15+dust30+fog15+fog30"
+"""`env.weather=auto`'s mix where there are frames: clear one decision map in four, each of the paper's six weathers
+one in eight. A departure from the paper, which trains in clear weather: a camera head trained in clear weather only
+reads light dust and snow as walls (a clear-trained model's paired F400 flights: dust 15 % +110 to +880 steps over
+clear, every dust flight of one seed failed) and goes blind in fog; trained across them it flies each weather
+within a few steps of clear (docs/results.md, "A camera trained across weathers")."""
 
 
 @dataclass(frozen=True)
@@ -192,7 +203,7 @@ PAPER_SETTINGS = {
     "learner": PAPER_LEARNER,  # Table hyper-parameters as written
     # T_cell the cell of m̂ ∩ T_sa closest to ĝ whether or not it can be reached; only bumped-into obstacles recorded;
     # m̂ shows every cell flown since the mission began (the earlier literal reading)
-    "env": {"reachable_target": False, "sense_neighbours": False, "route_memory": "mission"},
+    "env": {"reachable_target": False, "sense_neighbours": False, "route_memory": "mission", "weather": "none"},
     "train": {"min_frames": 0},  # stop at the first 50 in a row
     # a looping decision map runs to its step limit, and the next one may aim at the same T_cell
     "evaluation": {"loop_limit": None, "retarget_failed": False, "retarget_stalled": False},
@@ -232,7 +243,16 @@ def main_config(cfg: DictConfig | MainConfig) -> MainConfig:
     missing = sorted(k for k, v in values.items() if v == MISSING)
     if missing:
         raise ValueError(f"{missing[0]} has no value: give it on the command line ({missing[0]}=...)")
+    env = values.get("env", {})  # auto resolved here, so that a run's config.yaml names the weather it trained in
+    env["weather"] = training_weather(env.get("weather", EnvSettings.weather), env.get("render", EnvSettings.render))
     return construct(MainConfig, values)
+
+
+def training_weather(weather: str, render: bool) -> str:
+    """`env.weather` with auto resolved: `TRAINING_WEATHER` where the env renders, none without frames."""
+    if weather != "auto":
+        return weather
+    return TRAINING_WEATHER if render else "none"
 
 
 def to_yaml(config: MainConfig) -> str:
