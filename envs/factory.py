@@ -64,6 +64,9 @@ class EnvFactory:
         return env
 
     def with_env(self, weather: str | None = None, **changes) -> EnvFactory:
-        """The same factory with EnvConfig fields (and optionally the weather) changed."""
-        return EnvFactory(self.env.replace(**changes), self.extra_transforms,
-                          self.weather if weather is None else weather, self.weather_seed)
+        """The same factory with EnvConfig fields (and optionally the weather) changed; made grid-only
+        (``render=False``) without a weather given, it keeps none: there are no frames to weather."""
+        env = self.env.replace(**changes)
+        if weather is None:
+            weather = self.weather if env.render else "none"
+        return EnvFactory(env, self.extra_transforms, weather, self.weather_seed)

@@ -243,7 +243,9 @@ def test_the_camera_trains_across_the_papers_weathers_by_default_and_grid_only_i
     assert isinstance(mix, WeatherMix) and mix.weathers.count(("none", 0.0)) == 2 and len(mix.weathers) == 8
     assert {f"{k}{round(i * 100)}" for k, i in mix.weathers} - {"none0"} == {"snow15", "snow30", "dust15", "dust30",
                                                                            "fog15", "fog30"}
-    assert env_factory(agent_config(config)).weather == TRAINING_WEATHER
+    factory = env_factory(agent_config(config))
+    assert factory.weather == TRAINING_WEATHER and factory.with_env(seed=3).weather == TRAINING_WEATHER
+    assert factory.with_env(render=False).weather == "none"  # a planner's grid-only flights: no frames to weather
     assert compose_config("env.render=false", "algo.image_branch=false").env.weather == "none"  # no frames to weather
     assert compose_config("env.weather=fog15").env.weather == "fog15"
 
