@@ -1,6 +1,7 @@
 """The README's headline table, computed from the archived records rather than typed: the main job's three seeds
 (docs/protocol/planning/, issue 44's measurements), the standard protocol's records with the flight budget
-(`PROTOCOL_RECORDS`: today's defaults, docs/protocol/standard-v5/, back to the distance plane's, standard-v2/), and
+(`PROTOCOL_RECORDS`: docs/protocol/standard-v5/, the defaults before the camera trained across weathers, back to
+the distance plane's, standard-v2/), and
 its earlier record (docs/protocol/standard/).
 
     python -m pipeline.evaluation.headline     # prints the table; tests/test_headline.py holds the README to it
@@ -21,11 +22,12 @@ from pipeline.evaluation import paper_numbers as paper
 from pipeline.evaluation.reports import METHOD_NAMES, METHOD_ORDER, TEST_ROMAN
 
 ARCHIVE = Path(__file__).resolve().parents[2] / "docs" / "protocol"
-MAIN_JOB = "D"  # the main job at today's defaults, retrained at 9b8d859 (recipe PKw3, the tie rule in training)
+MAIN_JOB = "F"  # the main job at today's defaults, trained at 54a9817 (sensed_free, the camera trained across weathers)
 MAIN_JOB_SEEDS = (0, 1, 2)
 MAIN_JOB_RUNS = tuple(f"img-{MAIN_JOB}-{s}" for s in MAIN_JOB_SEEDS)  # `python recipes/eddqn_forest.py seed=<s>`
 MAIN_JOB_FLIGHTS = tuple(f"{MAIN_JOB}-{s}.json" for s in MAIN_JOB_SEEDS)  # benchmarks/planning_gap.py on each run
 MAIN_JOB_CPU = "AMD EPYC 2.6 GHz"
+MAIN_JOB_LOAD = "three trainings side by side with one or two flight jobs, on two cores"  # what its minutes ran beside
 PROTOCOL_CPU = "AMD EPYC 2.0 GHz"
 PAPER_SHORTEST = {"F100": 141, "F400": 566}
 BEGIN, END = "<!-- headline: python -m pipeline.evaluation.headline -->", "<!-- /headline -->"
@@ -76,8 +78,8 @@ def _span(values, digits: int = 3, scale: float = 1.0) -> str:
     return f"{low:.{digits}f}" if f"{low:.{digits}f}" == f"{high:.{digits}f}" else f"{low:.{digits}f}–{high:.{digits}f}"
 
 
-PROTOCOL_RECORDS = (("standard-v5", "today's defaults"),
-                    ("standard-v4", "today's defaults, the multirotor camera fixed to the body"),
+PROTOCOL_RECORDS = (("standard-v5", "the defaults of 5426716 (the camera trained in clear weather, no `sensed_free`)"),
+                    ("standard-v4", "the same defaults, the multirotor camera fixed to the body"),
                     ("standard-v2", "the distance plane's defaults"))
 """The standard protocol's records with the flight budget, newest first: (docs/protocol/<record>, what it flew)."""
 
@@ -118,7 +120,7 @@ def headline_rows() -> list[tuple[str, str, str, str]]:
         ("main job (`python recipes/eddqn_forest.py seed=<0,1,2>`, DDQN*): the criterion, 50 decision maps in a "
          "row", f"{sum(r['reached_criterion'] for r in runs)} of {len(runs)} seeds, after {_thousands(min(steps))}–"
          f"{_thousands(max(steps))} env steps; the whole job {_span(minutes, 0)} min",
-         f"{summaries} ({MAIN_JOB_CPU}, beside one to three other jobs)",
+         f"{summaries} ({MAIN_JOB_CPU}, {MAIN_JOB_LOAD})",
          "its stop rule; Table training_forest gives times, not steps"),
         ("main job: greedy success on an unseen forest (200 decision maps, ε = 0), path ratio",
          f"{_span([r['evaluation']['success_rate'] for r in runs], 1, 100)} %, "
