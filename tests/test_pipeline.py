@@ -4,6 +4,7 @@ after SIGKILL, determinism, and bad input at start."""
 from __future__ import annotations
 
 import csv
+import dataclasses
 import hashlib
 import json
 import os
@@ -294,12 +295,14 @@ def test_each_default_is_written_once_in_its_dataclass():
     from modules import LearnerConfig, NetworkConfig
     from pipeline.collection.collectors import OPTIONS
     from pipeline.training.config_schema import SCHEMAS
-    from pipeline.training.run_config import MainConfig
+    from pipeline.training.run_config import TRAINING_WEATHER, MainConfig
 
     config = compose_config()
     assert config.algo.network() == NetworkConfig() and config.env.env() == EnvConfig()
     assert config.learner == LearnerConfig()
-    assert config == MainConfig(algo=config.algo, logger=config.logger)  # the group choices: algo=ddqn, logger=wandb
+    # the group choices (algo=ddqn, logger=wandb), and env.weather's auto as main_config resolves it
+    assert config == MainConfig(algo=config.algo, logger=config.logger,
+                                env=dataclasses.replace(MainConfig().env, weather=TRAINING_WEATHER))
 
     config_dir = ROOT / "recipes" / "config"
     repeated = []
