@@ -32,7 +32,7 @@ def greedy_mission(agent: Agent, name: str, max_decision_maps: int) -> MissionRe
     spec = mission_spec(name)
     policy = make_policy(agent.q_net, epsilon=0.0, correction=False, greedy_masked=agent.learner_cfg.greedy_masked,
                          action_spec=agent.action_spec)
-    factory = agent.env_factory.with_env(mode="computer_vision", domain=spec.domain)
+    factory = agent.env_factory.with_env(mode="computer_vision", domain=spec.domain, weather=spec.weather)
     return run_mission(factory, policy, distance=spec.distance, max_decision_maps=max_decision_maps, seed=0)
 
 

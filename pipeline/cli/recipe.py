@@ -79,7 +79,8 @@ def report_training(t: Training) -> None:
                          greedy_masked=agent.learner_cfg.greedy_masked, action_spec=agent.action_spec)
     frames: list | None = [] if ev.video else None
     update = agent.update_step() if ev.learn else None
-    report = run_mission(agent.env_factory, policy, distance=ev.mission_distance,
+    clear = agent.env_factory.with_env(weather="none")  # F100 is a clear-weather mission, whatever training's weather
+    report = run_mission(clear, policy, distance=ev.mission_distance,
                          max_decision_maps=ev.max_decision_maps, seed=t.config.seed, update=update,
                          frames_before=int(t.state.frames), frames=frames, progress=t.config.run.progress,
                          label=f"evaluation mission F{ev.mission_distance:.0f}", loop_limit=ev.loop_limit,

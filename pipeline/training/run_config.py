@@ -116,7 +116,7 @@ class EvaluationSettings:
     world_seed: int | None = None
     """The unseen forest; None: env.seed + 1000."""
     mission_distance: float = 100.0
-    """F100."""
+    """F100, flown in clear weather whatever `env.weather` the run trained in (as the paper's Test I)."""
     max_decision_maps: int = 60
     """The mission fails when it needs more decision maps than this."""
     correction: bool = True
