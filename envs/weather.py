@@ -283,7 +283,7 @@ class WeatherMix(Weather):
     that repeating a name weighs it: `WeatherMix([("none", 0), ("none", 0), ("fog", 0.3)])` is clear two maps in
     three. For training a camera across weathers (`env.weather=none+snow15+fog30`, `weather_from_name`): the
     paper trains in clear weather only, and a head that never saw weather reads light dust as walls and empties
-    in fog (docs/results.md, "weather through the camera").
+    in fog (docs/results.md, "A camera trained across weathers").
 
     The draw and the particles come from one generator (`seed`), so a seed gives one sequence of weathers and an
     exact resume replays it (envs/recording.py restores that generator). A batched env's elements share the draw

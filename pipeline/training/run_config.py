@@ -55,8 +55,7 @@ class EnvSettings(EnvConfig):
     """The weather the agent trains in: snow15 | snow30 | dust15 | dust30 | fog15 | fog30 | none, or snow|dust|fog at
     any percentage (fog50), or names joined by + (none+none+fog15): a mix drawn afresh for each decision map, repeats
     weighing a name. auto (the default): `TRAINING_WEATHER` where the env renders, none in grid-only runs (a run's
-    config.yaml names the one resolved). Missions
-    and Tests I-X fly their own weather whatever the training's."""
+    config.yaml names the one resolved). Missions and Tests I-X fly their own weather whatever the training's."""
 
     def env(self) -> EnvConfig:
         return EnvConfig(**{f.name: getattr(self, f.name) for f in fields(EnvConfig)})
@@ -65,8 +64,8 @@ class EnvSettings(EnvConfig):
 TRAINING_WEATHER = "none+none+snow15+snow30+dust15+dust30+fog15+fog30"
 """`env.weather=auto`'s mix where there are frames: clear one decision map in four, each of the paper's six weathers
 one in eight. A departure from the paper, which trains in clear weather: a camera head trained in clear weather only
-reads light dust and snow as walls (a clear-trained model's paired F400 flights: dust 15 % +110 to +880 steps over
-clear, every dust flight of one seed failed) and goes blind in fog; trained across them it flies each weather
+reads light dust and snow as walls (two clear-trained models' paired F400 flights: dust +111 to +1 151 steps over
+clear, every dust flight of one of them failed) and goes blind in fog; trained across them it flies each weather
 within a few steps of clear (docs/results.md, "A camera trained across weathers")."""
 
 
